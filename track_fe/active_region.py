@@ -334,10 +334,13 @@ class ActiveRegionIntegrator:
         f_r = self._region_load(f0, r.lo, r.hi) if f0 is not None else np.zeros(n_r)
         return ActiveState(t0, r.lo, r.hi, self.n, u, np.zeros(n_r), np.zeros(n_r), f_r, f0, self._buffers(r))
 
-    def step(self, state: ActiveState, f_next, s_range: tuple[float, float] | None = None) -> ActiveState:
+    def step(self, state: ActiveState, f_next, s_range: tuple[float, float] | None = None,
+             damper=None) -> ActiveState:
         """Advance by dt under the load ``f_next`` (full (n,) vector or :class:`SparseLoad`) at t + dt.
 
         The load extent (or ``s_range = (s_min, s_max)``, m, centreline) decides whether the region moves first.
+        ``damper``: :class:`track_fe.contact_damping.PointDampers` integrated implicitly (the applied load at
+        t + dt is then ``f_next - D_c v_{n+1}``, stored as the next step's f_n).
         """
         s_min, s_max = s_range if s_range is not None else self._load_range(f_next)
         if not self.covers(s_min, s_max):
@@ -349,8 +352,20 @@ class ActiveRegionIntegrator:
         # velocity form of the trapezoidal rule, K_eff du = f_n + f_{n+1} + (4/dt) M v_n - 2 K u_n: identical to
         # the Newmark update for a consistent state, and it never uses a_n, so the state re-mapped at a region
         # move cannot carry an inconsistent acceleration (which the trapezoidal rule would never damp)
-        du = self._solve(r, f + f_n + self.c2 * (r.M @ v) - 2.0 * (r.K @ u))
+        b = f + f_n + self.c2 * (r.M @ v) - 2.0 * (r.K @ u)
+        if damper is None or damper.c == 0:
+            du = self._solve(r, b)
+        else:
+            # f_{n+1} = f - D_c v_{n+1}, v_{n+1} = c1 du - v_n: (K_eff + c1 D_c) du = b + D_c v_n
+            from track_fe.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
+
+            cache = r.info.get("influence")
+            if cache is None:
+                cache = r.info["influence"] = InfluenceCache(lambda x, r=r: self._solve(r, x), r.hi - r.lo, r.lo)
+            du = woodbury_solve(b + damper_matvec(damper, cache, v), damper, cache, self.c1)
         u1 = u + du
         v1 = self.c1 * du - v
         a1 = self.c0 * du - self.c2 * v - a
+        if damper is not None and damper.c:
+            f = f - damper_matvec(damper, cache, v1)
         return ActiveState(state.t + self.dt, r.lo, r.hi, self.n, u1, v1, a1, f, f_next, state.buffers)

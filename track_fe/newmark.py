@@ -91,9 +91,22 @@ class Newmark:
         v_next = state.v + 0.5 * self.dt * (state.a + a_next)
         return NewmarkState(state.t + self.dt, u_next, v_next, a_next)
 
-    def step(self, state: NewmarkState, f_next: np.ndarray) -> NewmarkState:
-        """Advance one step: the state at ``state.t + dt`` under the load ``f_next`` (n,) (N, N m) at that time."""
-        return self.finish(state, self.factor(self.rhs(state, np.asarray(f_next, dtype=float))))
+    def step(self, state: NewmarkState, f_next: np.ndarray, damper=None) -> NewmarkState:
+        """Advance one step: the state at ``state.t + dt`` under the load ``f_next`` (n,) (N, N m) at that time.
+
+        ``damper``: :class:`track_fe.contact_damping.PointDampers` integrated implicitly: the load at t + dt is
+        ``f_next - D_c v_{n+1}`` with ``v_{n+1} = c1 (u_{n+1} - u_n) - v_n``, so
+        ``(K_eff + c1 D_c) u_{n+1} = rhs + D_c (c1 u_n + v_n)`` (Sherman-Morrison-Woodbury on the kept factor)."""
+        b = self.rhs(state, np.asarray(f_next, dtype=float))
+        if damper is None or damper.c == 0:
+            return self.finish(state, self.factor(b))
+        from track_fe.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
+
+        cache = getattr(self, "_influence", None)
+        if cache is None:
+            cache = self._influence = InfluenceCache(self.factor, self.n)
+        b = b + damper_matvec(damper, cache, self.c1 * state.u + state.v)
+        return self.finish(state, woodbury_solve(b, damper, cache, self.c1))
 
     def initial_state(self, f0: np.ndarray, u0: np.ndarray | None = None, v0: np.ndarray | None = None,
                       t0: float = 0.0, solver: str = "auto") -> NewmarkState:

@@ -1,0 +1,171 @@
+"""Implicit contact dampers on the rails: the velocity-dependent part of the wheel-rail forces inside the track step.
+
+Why: the creep forces (Polach) and the normal hysteresis damping depend on the velocity of the rail material point
+under the wheel. When the vehicle evaluates them at the start of its step (zero-order hold) and the track applies
+them as given forces, they act on the rail as an *explicit* damper. At the rail head the mass a point force sees in
+one trapezoidal step of h = 0.1 ms is a few kg (the effective matrix ``4 M / h^2 + K`` localizes a point load to
+~0.1 m of rail; the rail's roll makes the head lighter still), while the linear creep coefficient is
+``G a b c22 / V ~ 5e5 N s/m``: ``c h / m`` is far above the explicit stability limit 2, and the coupled run showed
+a 3 kHz limit cycle of the lateral forces bounded only by friction saturation (std ~14 kN vs 0.3 kN on rigid rails).
+
+What: the vehicle sends, per contact point, besides the force ``f_W`` (N, on the rail) the linearization
+``C_W = -d f_W / d v_rail (3,3)`` (N s/m, world frame) and the rail point velocity ``v_ref_W`` (m/s) it used.
+The track applies
+
+    f(t) = f_W + C_W (v_ref_W - v_p(t)),        v_p = v_c + omega x (p - r_c) = W^T q_dot_e           (D1)
+
+with ``v_p`` the rail material point velocity of its own, implicit state (equation 10 at the point) and ``W (12,3)``
+the nodal loads of a unit force at the point (equations 20-22: ``W = N_W^T [I; [a]x]``, ``a = p - r_c``; the same
+matrix maps the element DOF rates to v_p, virtual work). At the vehicle's own rail velocity (D1) is the vehicle's
+force; only the step's increment of the rail velocity is damped implicitly. Summed over the points the damper is
+the low-rank matrix ``D_c = sum_i E_i W_i C_i W_i^T E_i^T`` (E_i: the element's 12 DOFs), so the trapezoidal step
+solves ``(K_eff + (2/h) D_c) x = b`` with the factorization of K_eff kept, by the Sherman-Morrison-Woodbury identity
+
+    x = y - Z s,  y = K_eff^{-1} b,  Z = K_eff^{-1} U,  s = (I + D U^T Z)^{-1} D U^T y,  U = [E_i W_i], D = (2/h) diag(C_i)
+
+where ``K_eff^{-1} E_e`` (the influence columns of a rail element's 12 DOFs, 12 solves) is computed once per
+element and factorization and cached; a wheel enters a new 0.3 m element every ~20 ms at 60 km/h.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from track_fe.shape import shape_matrix_W
+
+__all__ = ["PointDampers", "point_dampers", "InfluenceCache", "woodbury_solve"]
+
+
+@dataclass(frozen=True)
+class PointDampers:
+    """Implicit dampers of ``c`` contact points for one step (see the module docstring).
+
+    ``key (c,)`` int: side * 2^32 + rail element index (identifies the element for the influence cache);
+    ``dofs (c,12)`` int: global free-DOF indices of the element's two rail nodes (-1 = fixed);
+    ``W (c,12,3)``: nodal loads (N, N m) of a unit force (N) at the point = the map of element DOF rates to the
+    point velocity (transposed); ``C (c,3,3)`` N s/m: the damper matrices in W.
+    """
+
+    key: np.ndarray
+    dofs: np.ndarray
+    W: np.ndarray
+    C: np.ndarray
+
+    @property
+    def c(self) -> int:
+        return int(self.key.shape[0])
+
+    def point_velocity(self, x_at: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """Point velocities ``W^T q_dot (c,3)`` (m/s) with ``x_at(dofs) -> values`` of the DOF rates (0 at -1)."""
+        q = x_at(self.dofs)  # (c,12)
+        return np.einsum("cjk,cj->ck", self.W, q)
+
+    def nodal(self, f_point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nodal loads ``(dofs (c*12,), values (c*12,))`` of point forces ``f_point (c,3)`` N (fixed DOFs dropped)."""
+        vals = np.einsum("cjk,ck->cj", self.W, f_point).ravel()
+        d = self.dofs.ravel()
+        keep = d >= 0
+        return d[keep], vals[keep]
+
+
+def point_dampers(model, side, s_rail, arm_W, C_W) -> PointDampers:
+    """:class:`PointDampers` of points on rail ``side (c,)`` at rail arc lengths ``s_rail (c,)`` m with lever arms
+    ``arm_W = p - r_c (c,3)`` m (contact point minus the section centroid, equation 20) and dampers ``C_W (c,3,3)``
+    N s/m. Points off the meshed rail must be removed by the caller."""
+    side = np.atleast_1d(np.asarray(side, np.int64))
+    s = np.atleast_1d(np.asarray(s_rail, float))
+    a = np.asarray(arm_W, float).reshape(-1, 3)
+    C = np.asarray(C_W, float).reshape(-1, 3, 3)
+    c = s.shape[0]
+    mesh = model.mesh
+    W = np.zeros((c, 12, 3))
+    dofs = np.full((c, 12), -1, np.int64)
+    key = np.zeros(c, np.int64)
+    for sd in (0, 1):
+        sel = np.flatnonzero(side == sd)
+        if sel.size == 0:
+            continue
+        e, xi = model.locate(sd, s[sel])
+        Nw = shape_matrix_W(xi, mesh.rail_L[sd, e], mesh.rail_A_e_W[sd, e])  # (m,6,12)
+        ax = np.zeros((sel.size, 3, 3))  # [a]x: the moment a x f of the unit forces
+        ai = a[sel]
+        ax[:, 0, 1], ax[:, 0, 2] = -ai[:, 2], ai[:, 1]
+        ax[:, 1, 0], ax[:, 1, 2] = ai[:, 2], -ai[:, 0]
+        ax[:, 2, 0], ax[:, 2, 1] = -ai[:, 1], ai[:, 0]
+        W[sel] = Nw[:, :3, :].transpose(0, 2, 1) + Nw[:, 3:, :].transpose(0, 2, 1) @ ax
+        dofs[sel] = model.rail_dofs[sd, e]
+        key[sel] = sd * (1 << 32) + e
+    return PointDampers(key, dofs, W, C)
+
+
+class InfluenceCache:
+    """LRU cache of influence columns ``K_eff^{-1} E_e (n,12)`` per rail element for one factorization.
+
+    ``solve(b) -> x`` solves with K_eff in the caller's (local) numbering; ``offset`` is subtracted from global
+    DOF indices to get local ones (the active region's first DOF; 0 for the full model); ``n`` local size.
+    Columns of DOFs outside [0, n) (fixed, or outside a region) are zero and their rows of U are dropped.
+    """
+
+    def __init__(self, solve: Callable[[np.ndarray], np.ndarray], n: int, offset: int = 0, size: int = 48):
+        self.solve, self.n, self.offset, self.size = solve, int(n), int(offset), int(size)
+        self._cols: OrderedDict = OrderedDict()
+        self.solves = 0
+
+    def columns(self, key: int, dofs: np.ndarray) -> np.ndarray:
+        hit = self._cols.get(key)
+        if hit is not None:
+            self._cols.move_to_end(key)
+            return hit
+        G = np.zeros((self.n, 12))
+        loc = dofs - self.offset
+        for j in range(12):
+            if dofs[j] >= 0 and 0 <= loc[j] < self.n:
+                e = np.zeros(self.n)
+                e[loc[j]] = 1.0
+                G[:, j] = self.solve(e)
+                self.solves += 1
+        self._cols[key] = G
+        while len(self._cols) > self.size:
+            self._cols.popitem(last=False)
+        return G
+
+    def local(self, dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(local indices clipped to [0, n), mask of valid ones) of global ``dofs``."""
+        loc = dofs - self.offset
+        ok = (dofs >= 0) & (loc >= 0) & (loc < self.n)
+        return np.where(ok, loc, 0), ok
+
+
+def damper_matvec(d: PointDampers, cache: InfluenceCache, x: np.ndarray) -> np.ndarray:
+    """``D_c x`` (local numbering, (n,)): the dampers' nodal forces for DOF rates x, sum_i E_i W_i C_i W_i^T E_i^T x."""
+    loc, ok = cache.local(d.dofs)
+    q = np.where(ok, x[loc], 0.0)  # (c,12)
+    vp = np.einsum("cjk,cj->ck", d.W, q)
+    g = np.einsum("cjk,ckl,cl->cj", d.W, d.C, vp)
+    out = np.zeros_like(x)
+    np.add.at(out, loc[ok], g[ok])
+    return out
+
+
+def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: float) -> np.ndarray:
+    """Solve ``(K_eff + c1 D_c) x = b`` (local numbering) with ``cache.solve`` for K_eff (module docstring)."""
+    y = cache.solve(b)
+    if d.c == 0:
+        return y
+    loc, ok = cache.local(d.dofs)
+    Wm = np.where(ok[:, :, None], d.W, 0.0)  # rows of DOFs outside the system carry nothing
+    Z = np.stack([cache.columns(int(k), d.dofs[i]) @ Wm[i] for i, k in enumerate(d.key)])  # (c,n,3)
+    c = d.c
+    # U^T Z: block (i, j) = W_i^T Z_j[dofs_i]  (3c x 3c)
+    Zg = Z[:, loc, :]  # (c_j, c_i, 12, 3) rows of Z_j at the DOFs of point i
+    UtZ = np.einsum("ial,jiam->iljm", Wm, Zg).reshape(3 * c, 3 * c)
+    Dm = np.zeros((3 * c, 3 * c))
+    for i in range(c):
+        Dm[3 * i:3 * i + 3, 3 * i:3 * i + 3] = c1 * d.C[i]
+    Uty = np.einsum("ial,ia->il", Wm, np.where(ok, y[loc], 0.0)).ravel()
+    s = np.linalg.solve(np.eye(3 * c) + Dm @ UtZ, Dm @ Uty)
+    return y - np.einsum("cnk,ck->n", Z, s.reshape(c, 3))
