@@ -1,0 +1,74 @@
+"""Linearization of the wheel-rail forces w.r.t. the rail velocity: the contact damper handed to a flexible track.
+
+For a contact point with the creepages ``nu = v_rel_C[:2] / V_eff`` (:mod:`contact.creepage`, ``v_rel = v_wheel -
+v_rail``) and the penetration rate ``delta_dot = (v_rail - v_wheel) . n`` (:mod:`contact.normal`), the force ON THE
+RAIL, ``f_rail = -(N n + F_x t1 + F_y t2)``, changes with the rail material point velocity v_r (wheel state, spin,
+patch and normal load held) as ``d f_rail = -C_W d v_r`` with (all (3,3), N s/m, world frame)
+
+    C_W = T C_t T^T + c_n n n^T,   T = [t1 t2] (3,2),
+    C_t = -J / V_eff with its symmetric part clipped to >= 0,   J = d(F_x, F_y) / d(nu_x, nu_y) (2,2)    (R1)
+    c_n = hf(e) N / v_ref                                                                          (R2)
+
+J is the tangent of Polach's law (paper equations 17-18, spin included) by central differences of
+:func:`contact.polach.polach_forces` at the point's own normal load, semi-axes, creepages and spin: it falls
+from Kalker's linear coefficients ``G a b c_ii`` at small creepage to nearly zero in saturation (so a sliding
+flange contact hands over almost no damping). c_n is the hysteresis coefficient of equation 16,
+``dN/d delta_dot = K delta^1.5 hf / v0``, taken with ``K delta^1.5 ~ N`` and the lower bound ``v0 = v_ref`` of the
+reference velocity (exact in persistent rolling contact up to the factor 1 + hf delta_dot / v0). Negative
+eigenvalues of the symmetric part (a falling friction law) are clipped and the skew part does no work, so the
+damper never feeds energy into the rail.
+
+The track integrates this damper implicitly (:mod:`track_fe.contact_damping`); the wheel side of the same creep
+forces stays with the vehicle, whose wheelset mass makes the explicit treatment harmless there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .normal import NormalContactParams, hysteresis_factor
+from .polach import PolachParams, polach_forces
+
+__all__ = ["rail_damping_W"]
+
+
+def rail_damping_W(N, a, b, nu_x, nu_y, phi, A_contact_W, V, polach: PolachParams, normal: NormalContactParams,
+                   *, v_min: float = 0.1, d_nu: float = 1e-6) -> np.ndarray:
+    """Contact damper ``C_W (n,3,3)`` N s/m of n contact points (module docstring, equations R1-R2).
+
+    N (n,) N normal force (<= 0: no contact, zero damper); a, b (n,) m semi-axes; nu_x, nu_y (n,) creepages;
+    phi (n,) 1/m spin; A_contact_W (n,3,3) columns t1, t2, n; V (n,) or scalar m/s rolling speed (its magnitude,
+    floored at ``v_min``, is the creepage reference V_eff); d_nu: creepage step of the central differences.
+    """
+    N = np.atleast_1d(np.asarray(N, float))
+    n = N.shape[0]
+    if n == 0:
+        return np.zeros((0, 3, 3))
+    a, b, nu_x, nu_y, phi = (np.broadcast_to(np.asarray(x, float), (n,)) for x in (a, b, nu_x, nu_y, phi))
+    V = np.broadcast_to(np.asarray(V, float), (n,))
+    A = np.asarray(A_contact_W, float).reshape(n, 3, 3)
+    on = N > 0.0
+    Q = np.where(on, N, 0.0)
+    # four perturbed evaluations in one vectorized call: nu_x +- d, nu_y +- d
+    dx = np.array([d_nu, -d_nu, 0.0, 0.0])
+    dy = np.array([0.0, 0.0, d_nu, -d_nu])
+    rep = lambda x: np.tile(x, 4)  # noqa: E731
+    Fx, Fy = polach_forces(rep(Q), rep(a), rep(b), rep(nu_x) + np.repeat(dx, n), rep(nu_y) + np.repeat(dy, n),
+                           rep(phi), rep(V), polach)
+    Fx, Fy = Fx.reshape(4, n), Fy.reshape(4, n)
+    J = np.empty((n, 2, 2))
+    J[:, 0, 0] = (Fx[0] - Fx[1]) / (2 * d_nu)
+    J[:, 1, 0] = (Fy[0] - Fy[1]) / (2 * d_nu)
+    J[:, 0, 1] = (Fx[2] - Fx[3]) / (2 * d_nu)
+    J[:, 1, 1] = (Fy[2] - Fy[3]) / (2 * d_nu)
+    V_eff = np.maximum(np.abs(V), v_min)
+    Jv = -J / V_eff[:, None, None]
+    sym, skew = 0.5 * (Jv + Jv.transpose(0, 2, 1)), 0.5 * (Jv - Jv.transpose(0, 2, 1))
+    w, U = np.linalg.eigh(sym)
+    # the skew part (spin coupling C23, direction of saturation) does no work: kept; the symmetric part clipped
+    Ct = (U * np.maximum(w, 0.0)[:, None, :]) @ U.transpose(0, 2, 1) + skew
+    T = A[:, :, :2]
+    nn = A[:, :, 2]
+    cn = float(hysteresis_factor(normal.restitution, normal.law)) * Q / normal.v_ref
+    C = T @ Ct @ T.transpose(0, 2, 1) + cn[:, None, None] * nn[:, :, None] * nn[:, None, :]
+    return np.where(on[:, None, None], C, 0.0)
