@@ -205,3 +205,43 @@ def sparse_rail_loads_(model, sides, s):
     from track_fe.region_io import sparse_rail_loads
 
     return sparse_rail_loads(model, sides, s, np.array([[0, 1e4, -6e4], [0, -1e4, -6e4]]), np.zeros((2, 3)))
+
+
+def test_track_simulation_applies_the_dampers_of_the_loads():
+    """RailLoads with zero dampers step bit for bit like plain loads; with dampers the rail point velocity under
+    a creep-sized lateral damper follows v_ref instead of the free response; malformed dampers are refused."""
+    from track_fe.config import track_config_from_mapping
+    from track_fe.integration import IntegrationConfig
+    from track_fe.simulation import RailLoads, TrackSimulation
+
+    track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 300.0, "s_end": 360.0}})
+    sim = TrackSimulation(track, IntegrationConfig(method="active", dt=DT, ahead=5.0, behind=5.0))
+    side, s = np.array([0, 1]), np.array([330.0, 330.0])
+    p = sim.centroid(side, s) + [0.0, 0.0, 0.08]
+    f = np.array([[0.0, 1e4, -6e4], [0.0, -1e4, -6e4]])
+    plain = RailLoads(side, s, p, f)
+    zero = RailLoads(side, s, p, f, c_W=np.zeros((2, 3, 3)), v_ref_W=np.zeros((2, 3)))
+    runs = []
+    for ld in (plain, zero):
+        sim.start(plain)
+        for _ in range(5):
+            sim.step(ld)
+        runs.append(sim.state.u_r.copy())
+    assert np.array_equal(runs[0], runs[1])
+    C = np.array([np.diag([0.0, 5e5, 0.0])] * 2)
+    v_ref = np.array([[0.0, 1e-3, 0.0], [0.0, -1e-3, 0.0]])
+    damped = RailLoads(side, s, p, np.zeros((2, 3)), c_W=C, v_ref_W=v_ref)
+    sim.start(RailLoads(side, s, p, np.zeros((2, 3))))
+    for _ in range(200):
+        sim.step(damped)
+    st = sim.rail_state(side, s)
+    arm = p - sim.centroid(side, s)
+    v_p = st.v_W + np.cross(st.omega_W, arm)
+    # a stiff damper drags the rail point towards v_ref (the pads resist, so it does not quite reach it)
+    assert np.all(v_p[:, 1] * v_ref[:, 1] > 0) and np.all(np.abs(v_p[:, 1]) <= np.abs(v_ref[:, 1]) * 1.001)
+    with pytest.raises(ValueError, match="both c_W and v_ref_W"):
+        RailLoads(side, s, p, f, c_W=C)
+    with pytest.raises(ValueError, match="NaN"):
+        RailLoads(side, s, p, f, c_W=C * np.nan, v_ref_W=v_ref)
+    with pytest.raises(ValueError, match="expected"):
+        RailLoads(side, s, p, f, c_W=np.zeros((3, 3, 3)), v_ref_W=v_ref)

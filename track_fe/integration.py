@@ -72,11 +72,12 @@ class TrackIntegrator:
         u0 = static_solve(self.model.K, self._dense(f0), solver=self.cfg.solver) if static else np.zeros(n)
         return NewmarkState(t0, u0, np.zeros(n), np.zeros(n))
 
-    def step(self, state, f_next):
-        """Advance by dt under the load at t + dt (full vector or SparseLoad)."""
+    def step(self, state, f_next, damper=None):
+        """Advance by dt under the load at t + dt (full vector or SparseLoad); ``damper``: implicit contact
+        dampers (:class:`track_fe.contact_damping.PointDampers`) or None."""
         if isinstance(self.impl, ActiveRegionIntegrator):
-            return self.impl.step(state, f_next)
-        return self.impl.step(state, self._dense(f_next))
+            return self.impl.step(state, f_next, damper=damper)
+        return self.impl.step(state, self._dense(f_next), damper=damper)
 
     def frequency_report(self, dt_vehicle: float, f_hz=(20.0, 50.0, 100.0, 200.0, 500.0)) -> dict:
         """Trapezoidal frequency errors of the vehicle and track steps (see ``multirate_report``)."""

@@ -55,6 +55,11 @@ class RailLoads:
     rail surface; ``f_W (n,3)`` N force ON THE RAIL; ``active (n,)`` bool (default all True; inactive points
     carry no load whatever their force). Values must be finite. Built from a list of
     :class:`track_fe.loads.RailLoad` by :meth:`from_list`.
+
+    Optional implicit contact dampers (:mod:`track_fe.contact_damping`): ``c_W (n,3,3)`` N s/m, the
+    linearization ``-d f_W / d v_rail`` of the force on the rail w.r.t. the rail material point velocity, and
+    ``v_ref_W (n,3)`` m/s, the rail point velocity ``f_W`` was evaluated with; the track then applies
+    ``f_W + c_W (v_ref_W - v_p)`` with its own rail point velocity v_p at the step end (both None: f_W as given).
     """
 
     side: np.ndarray
@@ -62,6 +67,8 @@ class RailLoads:
     p_contact_W: np.ndarray
     f_W: np.ndarray
     active: np.ndarray | None = None
+    c_W: np.ndarray | None = None
+    v_ref_W: np.ndarray | None = None
 
     def __post_init__(self):
         side = np.ascontiguousarray(np.atleast_1d(self.side), dtype=np.int64)
@@ -80,18 +87,29 @@ class RailLoads:
                 raise ValueError(f"RailLoads.{name} contains NaN or infinity")
         for name, arr in (("side", side), ("s_rail", s), ("p_contact_W", p), ("f_W", f), ("active", act)):
             object.__setattr__(self, name, arr)
+        if (self.c_W is None) != (self.v_ref_W is None):
+            raise ValueError("RailLoads: give both c_W and v_ref_W (implicit contact dampers) or neither")
+        if self.c_W is not None:
+            c = np.ascontiguousarray(self.c_W, dtype=np.float64).reshape(-1, 3, 3) if n else np.zeros((0, 3, 3))
+            vr = np.ascontiguousarray(self.v_ref_W, dtype=np.float64).reshape(-1, 3) if n else np.zeros((0, 3))
+            if c.shape != (n, 3, 3) or vr.shape != (n, 3):
+                raise ValueError(f"RailLoads: c_W {c.shape} / v_ref_W {vr.shape}, expected ({n},3,3) / ({n},3)")
+            for name, arr in (("c_W", c), ("v_ref_W", vr)):
+                if not np.all(np.isfinite(arr)):
+                    raise ValueError(f"RailLoads.{name} contains NaN or infinity")
+                object.__setattr__(self, name, arr)
 
     @property
     def n(self) -> int:
         return int(self.side.shape[0])
 
     @staticmethod
-    def trusted(side, s_rail, p_contact_W, f_W, active) -> "RailLoads":
+    def trusted(side, s_rail, p_contact_W, f_W, active, c_W=None, v_ref_W=None) -> "RailLoads":
         """Construct without checks or copies from arrays already of the right dtype and shape (e.g. slices of a
         validated :class:`track_fe.recorded.LoadHistory`): the per-step fast path."""
         obj = object.__new__(RailLoads)
         for name, val in (("side", side), ("s_rail", s_rail), ("p_contact_W", p_contact_W), ("f_W", f_W),
-                          ("active", active)):
+                          ("active", active), ("c_W", c_W), ("v_ref_W", v_ref_W)):
             object.__setattr__(obj, name, val)
         return obj
 
@@ -265,18 +283,40 @@ class TrackSimulation:
             state = self.integrator.initial_state(f0, t0=t0, static=True)
         self._t0, self._n, self._state, self._loads = float(t0), 0, state, loads
 
+    def _dampers(self, loads: RailLoads):
+        """(loads with the explicit part ``f_W + c_W v_ref_W``, PointDampers of the active points on the meshed
+        rail with a nonzero c_W) or (loads, None) without dampers (:mod:`track_fe.contact_damping`)."""
+        if loads.c_W is None:
+            return loads, None
+        from track_fe.contact_damping import point_dampers
+
+        sel = loads.active & np.any(loads.c_W != 0.0, axis=(1, 2))
+        for sd in (0, 1):
+            m = sel & (loads.side == sd)
+            if m.any():
+                sel[m] = self.model.on_rail(sd, loads.s_rail[m])
+        if not sel.any():
+            return loads, None
+        f = loads.f_W.copy()
+        f[sel] += np.einsum("cij,cj->ci", loads.c_W[sel], loads.v_ref_W[sel])
+        side, s = loads.side[sel], loads.s_rail[sel]
+        arm = loads.p_contact_W[sel] - self.centroid(side, s)
+        eff = RailLoads.trusted(loads.side, loads.s_rail, loads.p_contact_W, f, loads.active)
+        return eff, point_dampers(self.model, side, s, arm, loads.c_W[sel])
+
     def step(self, loads_next: RailLoads) -> None:
-        """One step of ``dt`` under ``loads_next`` at ``t + dt``."""
+        """One step of ``dt`` under ``loads_next`` at ``t + dt`` (with its implicit contact dampers, if any)."""
         state = self.state
-        f = self.nodal_load(loads_next)
+        loads_eff, damper = self._dampers(loads_next)
+        f = self.nodal_load(loads_eff)
         impl = self.integrator.impl
         if isinstance(impl, ActiveRegionIntegrator) and not np.any(f.values != 0.0):
             # no force: let the region follow the (unloaded) contact points, else keep it
             rng = self._points_range(loads_next) or self._s_range
-            state = impl.step(state, f, s_range=rng)
+            state = impl.step(state, f, s_range=rng, damper=damper)
             self._s_range = rng
         else:
-            state = self.integrator.step(state, f)
+            state = self.integrator.step(state, f, damper=damper)
         self._state, self._loads = state, loads_next
         self._n += 1
 
