@@ -1,23 +1,35 @@
 """Wire protocol of the vehicle-track co-simulation (version :data:`PROTOCOL_VERSION`).
 
-Every message is one binary frame::
+Every message is one binary frame (all integers little endian)::
 
     offset  size  field
     0       4     magic b"RCSM"
-    4       2     protocol version (uint16, little endian)
+    4       2     protocol version (uint16)
     6       2     message kind (uint16, :class:`Kind`)
-    8       4     header length H (uint32)
-    12      4     payload length P (uint32)
-    16      8     sequence number (uint64): 0, 1, 2, ... per sender, checked by the receiver
-    24      8     simulated time t of the content (float64, s)
-    32      8     macro-step index (uint64)
-    40      4     implicit iteration index (uint32)
-    44      H     UTF-8 JSON header: {"meta": {...}, "arrays": [[name, dtype, shape], ...]}
-    44+H    P     the arrays' raw little-endian bytes, in header order, C order
+    8       4     array descriptor length D (uint32)
+    12      4     meta length M (uint32)
+    16      4     payload length P (uint32)
+    20      4     implicit iteration index (uint32)
+    24      8     sequence number (uint64): 0, 1, 2, ... per sender, checked by the receiver
+    32      8     simulated time t of the content (float64, s)
+    40      8     macro-step index (uint64)
+    48      D     UTF-8 JSON array descriptor: [[name, dtype, shape], ...], dtype one of "f8", "i8", "b1"
+    48+D    M     UTF-8 JSON object ``meta`` (JSON-able scalars), right-padded with spaces so that 48 + D + M is a
+                  multiple of 8 (the arrays then start 8-byte aligned in the receive buffer)
+    48+D+M  P     the arrays' raw bytes (float64/int64 little endian, bool one byte 0/1), in descriptor order,
+                  C order, no gaps
+
+The descriptor names every array with its dtype and shape, so a message may carry any set of named arrays (a new
+optional array is one more descriptor entry; readers look arrays up by name). It is kept apart from ``meta``
+because it repeats exactly from step to step while ``meta`` (e.g. the track's compute time) does not: both ends
+cache it by value (the sender its JSON text, the receiver the parsed layout), so the steady state runs no JSON on
+it.
 
 The receiver rejects (raises :class:`~cosim.errors.ProtocolError`, never uses) a frame whose magic, version, kind,
-lengths, sequence number, array sizes or required arrays are wrong. Arrays are raw float64/int64/bool bytes, so
-values cross the wire bit for bit (an in-process and a zenoh run give identical results).
+lengths, sequence number, array descriptor, array sizes or required arrays are wrong. Arrays are raw
+float64/int64/bool bytes, so values cross the wire bit for bit (an in-process and a zenoh run give identical
+results). Version history: 1 had one JSON header ``{"meta": ..., "arrays": ...}`` at offset 44; 2 splits it into
+descriptor and meta and aligns the payload.
 
 Message kinds: HELLO (handshake: role, protocol version, scenario hash, units, coupling setup), LOADS
 (:class:`~cosim.signals.ContactLoads` + the stations where the vehicle wants the rail state), RAIL_STATE
@@ -46,15 +58,23 @@ __all__ = [
     "scenario_hash",
 ]
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAGIC = b"RCSM"
-_FIXED = struct.Struct("<4sHHIIQdQI")
-_HEAD_CACHE: dict[bytes, tuple] = {}  # the JSON part repeats from step to step: parse it once
+_FIXED = struct.Struct("<4sHHIIIIQdQ")  # 48 bytes, see the module docstring
+_ALIGN = 8
 #: units of every quantity on the wire; checked at the handshake
 UNITS = {"length": "m", "time": "s", "force": "N", "angle": "rad", "mass": "kg"}
 _DTYPES = {"f8": np.dtype("<f8"), "i8": np.dtype("<i8"), "b1": np.dtype("|b1")}
 _DTYPE_NAMES = {v: k for k, v in _DTYPES.items()}
+_KINDS: dict[int, "Kind"] = {}
+_EMPTY_META = {b"{}" + b" " * i for i in range(_ALIGN)}
 MAX_FRAME = 256 * 2**20
+# The array descriptor repeats exactly from step to step, so both ends cache it by value: the sender maps
+# ((name, dtype code, shape), ...) to its JSON text, the receiver maps the JSON text to the parsed layout. Bounded:
+# a run uses a handful of layouts; a pathological sender that changes shapes every step only empties the cache.
+_DESCR_OUT: dict[tuple, bytes] = {}
+_DESCR_IN: dict[bytes, tuple] = {}
+_CACHE_MAX = 256
 
 
 class Kind(enum.IntEnum):
@@ -63,6 +83,9 @@ class Kind(enum.IntEnum):
     RAIL_STATE = 3
     STOP = 4
     ERROR = 5
+
+
+_KINDS.update({int(k): k for k in Kind})
 
 
 @dataclass(frozen=True)
@@ -79,82 +102,134 @@ class Message:
     seq: int = -1
 
 
+def _descriptor_json(key: tuple) -> bytes:
+    for name, _, _ in key:
+        if not isinstance(name, str):
+            raise TypeError(f"array names must be str, got {name!r}")
+    text = json.dumps([[name, code, list(shape)] for name, code, shape in key], separators=(",", ":")).encode()
+    if len(_DESCR_OUT) >= _CACHE_MAX:
+        _DESCR_OUT.clear()
+    _DESCR_OUT[key] = text
+    return text
+
+
 def encode(msg: Message, seq: int) -> bytes:
-    """Frame ``msg`` with sequence number ``seq`` (see the module docstring for the layout)."""
-    descr, blobs = [], []
+    """Frame ``msg`` with sequence number ``seq`` (see the module docstring for the layout).
+
+    Arrays go out as float64, int64 or bool (other dtypes are converted: bool kind -> b1, integer kinds -> i8,
+    everything else -> f8), C order."""
+    key, parts, plen = [], [b"", b"", b""], 0
     for name, arr in msg.arrays.items():
-        a = np.asarray(arr)
-        kind = a.dtype.kind
-        dt = _DTYPES["b1"] if kind == "b" else _DTYPES["i8"] if kind in "iu" else _DTYPES["f8"]
-        if a.dtype != dt or not a.flags.c_contiguous:
-            a = np.ascontiguousarray(a, dtype=dt)
-        descr.append([name, _DTYPE_NAMES[dt], list(a.shape)])
-        blobs.append(a.tobytes())
-    header = json.dumps({"meta": dict(msg.meta), "arrays": descr}, separators=(",", ":"), allow_nan=False).encode()
-    payload = b"".join(blobs)
-    return _FIXED.pack(MAGIC, PROTOCOL_VERSION, int(msg.kind), len(header), len(payload), seq, float(msg.t),
-                       int(msg.step), int(msg.iter)) + header + payload
+        a = arr if type(arr) is np.ndarray else np.asarray(arr)
+        code = _DTYPE_NAMES.get(a.dtype)
+        if code is None or not a.flags.c_contiguous:
+            kind = a.dtype.kind
+            code = "b1" if kind == "b" else "i8" if kind in "iu" else "f8"
+            a = np.ascontiguousarray(a, dtype=_DTYPES[code])
+        key.append((name, code, a.shape))
+        parts.append(a)  # bytes.join takes the array's buffer directly: one copy into the frame
+        plen += a.nbytes
+    key = tuple(key)
+    descr = _DESCR_OUT.get(key)
+    if descr is None:
+        descr = _descriptor_json(key)
+    meta = msg.meta
+    mbytes = json.dumps(dict(meta), separators=(",", ":"), allow_nan=False).encode() if meta else b"{}"
+    pad = -(_FIXED.size + len(descr) + len(mbytes)) % _ALIGN
+    if pad:
+        mbytes += b" " * pad  # JSON allows trailing white space; aligns the arrays
+    parts[0] = _FIXED.pack(MAGIC, PROTOCOL_VERSION, int(msg.kind), len(descr), len(mbytes), plen, int(msg.iter),
+                           seq, float(msg.t), int(msg.step))
+    parts[1], parts[2] = descr, mbytes
+    return b"".join(parts)
 
 
-def _parse_head(head_bytes: bytes) -> tuple:
-    cached = _HEAD_CACHE.get(head_bytes)
-    if cached is not None:
-        return cached
+def _parse_descriptor(text: bytes) -> tuple:
+    """((name, dtype code, dtype, shape, offset in the payload, nbytes), ...) and the payload size they need."""
     try:
-        head = json.loads(head_bytes)
-        meta, descr = head["meta"], head["arrays"]
-        if not isinstance(meta, dict):
-            raise TypeError("meta is not an object")
-        arrays = []
-        for entry in descr:
-            try:
-                name, dtn, shape = entry
-                dt = _DTYPES[dtn]
-                shape = tuple(int(x) for x in shape)
-            except (ValueError, KeyError, TypeError):
-                raise ProtocolError(f"malformed array descriptor {entry!r}") from None
-            if any(x < 0 for x in shape):
-                raise ProtocolError(f"array {name!r} has a negative dimension {shape}")
-            arrays.append((name, dtn, dt, shape, math.prod(shape) * dt.itemsize))
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ProtocolError(f"malformed message header: {exc}") from None
-    out = (meta, tuple(arrays))
-    if not meta and len(_HEAD_CACHE) < 64:  # only metadata-free headers repeat exactly
-        _HEAD_CACHE[head_bytes] = out
-    return out
+        descr = json.loads(text)
+    except ValueError as exc:
+        raise ProtocolError(f"malformed array descriptor (not JSON): {exc}") from None
+    if not isinstance(descr, list):
+        raise ProtocolError(f"malformed array descriptor: expected a list, got {type(descr).__name__}")
+    layout, seen, off = [], set(), 0
+    for entry in descr:
+        try:
+            name, dtn, shape = entry
+            dt = _DTYPES[dtn]
+            if not isinstance(name, str) or not isinstance(shape, list):
+                raise TypeError
+            if not all(type(x) is int for x in shape):
+                raise TypeError
+            shape = tuple(shape)
+        except (ValueError, KeyError, TypeError):
+            raise ProtocolError(f"malformed array descriptor {entry!r} (expected [name, 'f8'|'i8'|'b1', "
+                                "[dims...]])") from None
+        if any(x < 0 for x in shape):
+            raise ProtocolError(f"array {name!r} has a negative dimension {list(shape)}")
+        if name in seen:
+            raise ProtocolError(f"array {name!r} appears twice in the message")
+        seen.add(name)
+        nbytes = math.prod(shape) * dt.itemsize
+        layout.append((name, dtn, dt, shape, off, nbytes))
+        off += nbytes
+    return tuple(layout), off
 
 
 def decode(frame: bytes | bytearray | memoryview) -> Message:
-    """Parse and check one frame; raises ProtocolError naming what is wrong."""
-    buf = memoryview(frame)
-    if len(buf) < _FIXED.size:
-        raise ProtocolError(f"frame of {len(buf)} bytes is shorter than the {_FIXED.size}-byte fixed header")
-    magic, version, kind, hlen, plen, seq, t, step, it = _FIXED.unpack_from(buf, 0)
+    """Parse and check one frame; raises ProtocolError naming what is wrong.
+
+    The returned arrays are read-only views of one immutable copy of the frame (none when ``frame`` is bytes)."""
+    if type(frame) is not bytes:
+        frame = bytes(frame)  # the arrays must not alias a buffer the caller may reuse
+    size = len(frame)
+    if size < _FIXED.size:
+        raise ProtocolError(f"frame of {size} bytes is shorter than the {_FIXED.size}-byte fixed header")
+    magic, version, kind_no, dlen, mlen, plen, it, seq, t, step = _FIXED.unpack_from(frame, 0)
     if magic != MAGIC:
         raise ProtocolError(f"bad magic {bytes(magic)!r} (expected {MAGIC!r}): not a railcosim message")
     if version != PROTOCOL_VERSION:
         raise ProtocolError(f"protocol version {version} received, this program speaks version {PROTOCOL_VERSION}; "
                             "run the same railcosim version on both sides")
-    try:
-        kind = Kind(kind)
-    except ValueError:
-        raise ProtocolError(f"unknown message kind {kind}") from None
-    if _FIXED.size + hlen + plen != len(buf):
-        raise ProtocolError(f"frame size {len(buf)} bytes does not match its header: {_FIXED.size} + {hlen} + {plen} "
-                            f"= {_FIXED.size + hlen + plen} bytes (truncated or padded message)")
-    meta, descr = _parse_head(bytes(buf[_FIXED.size:_FIXED.size + hlen]))
-    arrays: dict[str, np.ndarray] = {}
-    off = _FIXED.size + hlen
-    end = off + plen
-    for name, dtn, dt, shape, nbytes in descr:
-        if off + nbytes > end:
-            raise ProtocolError(f"array {name!r} {dtn}{list(shape)} needs {nbytes} bytes but only {end - off} "
-                                "remain in the payload")
-        arrays[name] = np.frombuffer(buf, dtype=dt, count=nbytes // dt.itemsize, offset=off).reshape(shape)
-        off += nbytes
-    if off != end:
-        raise ProtocolError(f"payload has {end - off} bytes more than its arrays describe")
-    return Message(kind, float(t), int(step), int(it), dict(meta), arrays, seq)
+    kind = _KINDS.get(kind_no)
+    if kind is None:
+        raise ProtocolError(f"unknown message kind {kind_no}")
+    base = _FIXED.size + dlen + mlen
+    if base + plen != size:
+        raise ProtocolError(f"frame size {size} bytes does not match its header: {_FIXED.size} + {dlen} + {mlen} + "
+                            f"{plen} = {base + plen} bytes (truncated or padded message)")
+    if base % _ALIGN:
+        raise ProtocolError(f"payload starts at byte {base}, not a multiple of {_ALIGN}: the sender did not pad "
+                            "the meta JSON (not a version-2 railcosim frame)")
+    dtext = frame[_FIXED.size:_FIXED.size + dlen]
+    cached = _DESCR_IN.get(dtext)
+    if cached is None:
+        cached = _parse_descriptor(dtext)
+        if len(_DESCR_IN) >= _CACHE_MAX:
+            _DESCR_IN.clear()
+        _DESCR_IN[dtext] = cached
+    layout, need = cached
+    if need != plen:
+        left = plen
+        for name, dtn, _, shape, _, nbytes in layout:
+            if nbytes > left:
+                raise ProtocolError(f"array {name!r} {dtn}{list(shape)} needs {nbytes} bytes but only {left} "
+                                    "remain in the payload")
+            left -= nbytes
+        raise ProtocolError(f"payload has {left} bytes more than its arrays describe")
+    mtext = frame[_FIXED.size + dlen:base]
+    if mtext in _EMPTY_META:
+        meta = {}
+    else:
+        try:
+            meta = json.loads(mtext)
+        except ValueError as exc:
+            raise ProtocolError(f"malformed message meta (not JSON): {exc}") from None
+        if not isinstance(meta, dict):
+            raise ProtocolError(f"malformed message meta: expected a JSON object, got {type(meta).__name__}")
+    ndarray = np.ndarray
+    arrays = {name: ndarray(shape, dt, frame, base + off) for name, _, dt, shape, off, _ in layout}
+    return Message(kind, t, step, it, meta, arrays, seq)
 
 
 class SequenceChecker:
@@ -248,7 +323,9 @@ def parse_loads(msg: Message) -> tuple[ContactLoads, Stations]:
     _need(msg, Kind.LOADS, ("t", "side", "wheel", "s_rail", "p_contact_W", "f_W", "active",
                             "station_side", "station_s"))
     a = msg.arrays
-    loads = ContactLoads(a["t"], a["side"], a["wheel"], a["s_rail"], a["p_contact_W"], a["f_W"], a["active"])
+    damp = {k: a[k] for k in ("c_W", "v_ref_W") if k in a}  # optional contact dampers (both or neither)
+    loads = ContactLoads(a["t"], a["side"], a["wheel"], a["s_rail"], a["p_contact_W"], a["f_W"], a["active"],
+                         **damp)
     if loads.t[-1] != msg.t:
         raise ProtocolError(f"LOADS header time {msg.t} differs from its last sample time {loads.t[-1]}")
     return loads, Stations(a["station_side"], a["station_s"])

@@ -14,13 +14,51 @@ time. The vehicle interpolates them in s and in time inside a macro step and add
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import ProtocolError
 
-__all__ = ["ContactLoads", "RailStates", "Stations"]
+__all__ = ["ContactLoads", "RailStates", "Stations", "all_finite"]
+
+_ZEROS: dict[int, np.ndarray] = {}  # read-only zero vectors by length, for all_finite
+
+
+def all_finite(a: np.ndarray) -> bool:
+    """True when the C-contiguous float64 array ``a`` holds no NaN and no infinity.
+
+    Why a dot product with zeros: in IEEE 754 arithmetic 0 * x is (+-)0 for every finite x and NaN for NaN or
+    +-inf, so sum(0 * a) is exactly 0 for finite data (it cannot overflow, unlike sum(a)) and NaN as soon as one
+    element is not finite. That is one BLAS call instead of ``np.isfinite(a).all()`` (a temporary bool array and
+    a reduction): about half the time at the ~10 small arrays checked per macro-step exchange."""
+    n = a.size
+    z = _ZEROS.get(n)
+    if z is None:
+        if len(_ZEROS) > 256:
+            _ZEROS.clear()
+        z = _ZEROS[n] = np.zeros(n)
+        z.flags.writeable = False
+    return math.isfinite(a.ravel().dot(z))
+
+
+def _increasing(t: np.ndarray) -> bool:
+    """t[i] < t[i+1] for all i (False if any comparison involves NaN)."""
+    if t.size <= 32:  # the usual 1-10 samples: Python floats beat three numpy calls
+        tl = t.tolist()
+        return all(a < b for a, b in zip(tl, tl[1:]))
+    return bool((t[1:] > t[:-1]).all())
+
+
+def _float_array(owner: str, name: str, value, shape: tuple) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array of ``shape`` with finite values, else ProtocolError."""
+    arr = np.ascontiguousarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ProtocolError(f"{owner}.{name} has shape {arr.shape}, expected {shape}")
+    if not all_finite(arr):
+        raise ProtocolError(f"{owner}.{name} contains NaN or infinity; refusing to use it")
+    return arr
 
 
 @dataclass(frozen=True)
@@ -35,6 +73,8 @@ class Stations:
         s = np.ascontiguousarray(self.s_rail, dtype=np.float64)
         if side.ndim != 1 or s.shape != side.shape:
             raise ProtocolError(f"stations: side {side.shape} and s_rail {s.shape} must be equal 1-d shapes")
+        if not all_finite(s):
+            raise ProtocolError("stations: s_rail contains NaN or infinity; refusing to use it")
         object.__setattr__(self, "side", side)
         object.__setattr__(self, "s_rail", s)
 
@@ -46,6 +86,9 @@ class ContactLoads:
     Fields: ``t (m,)`` s; ``side (n,)`` int 0 left / 1 right; ``wheel (n,)`` int wheel index (for logs);
     ``s_rail (m,n)`` m rail arc length of the contact point; ``p_contact_W (m,n,3)`` m contact point on the rail
     surface; ``f_W (m,n,3)`` N force on the rail; ``active (m,n)`` bool (inactive points have zero force).
+    Optional, together (the implicit contact dampers of :mod:`track_fe.contact_damping`): ``c_W (m,n,3,3)``
+    N s/m, ``-d f_W / d v_rail`` (:mod:`contact.rail_damping`), and ``v_ref_W (m,n,3)`` m/s, the rail material
+    point velocity f_W was evaluated with; the track applies ``f_W + c_W (v_ref_W - v_rail)``.
     """
 
     t: np.ndarray
@@ -55,32 +98,39 @@ class ContactLoads:
     p_contact_W: np.ndarray
     f_W: np.ndarray
     active: np.ndarray
+    c_W: np.ndarray | None = None
+    v_ref_W: np.ndarray | None = None
 
     def __post_init__(self):
         t = np.atleast_1d(np.ascontiguousarray(self.t, dtype=np.float64))
         side = np.ascontiguousarray(self.side, dtype=np.int64)
         wheel = np.ascontiguousarray(self.wheel, dtype=np.int64)
-        m, n = t.shape[0], side.shape[0]
-        fields = {
-            "s_rail": (np.float64, (m, n)),
-            "p_contact_W": (np.float64, (m, n, 3)),
-            "f_W": (np.float64, (m, n, 3)),
-            "active": (np.bool_, (m, n)),
-        }
         if t.ndim != 1 or side.ndim != 1 or wheel.shape != side.shape:
             raise ProtocolError(f"ContactLoads: t {t.shape}, side {side.shape}, wheel {wheel.shape} inconsistent")
+        m, n = t.shape[0], side.shape[0]
+        if not all_finite(t):
+            raise ProtocolError(f"ContactLoads.t contains NaN or infinity; refusing to use it (t = {t})")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "side", side)
         object.__setattr__(self, "wheel", wheel)
-        for name, (dt, shape) in fields.items():
-            arr = np.ascontiguousarray(getattr(self, name), dtype=dt)
+        for name, shape in (("s_rail", (m, n)), ("p_contact_W", (m, n, 3)), ("f_W", (m, n, 3))):
+            arr = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
             if arr.shape != shape:
                 raise ProtocolError(f"ContactLoads.{name} has shape {arr.shape}, expected {shape} (m={m}, n={n})")
-            if dt is np.float64 and not np.all(np.isfinite(arr)):
+            if not all_finite(arr):
                 raise ProtocolError(f"ContactLoads.{name} contains NaN or infinity; refusing to use it")
             object.__setattr__(self, name, arr)
-        if np.any(np.diff(t) <= 0):
+        active = np.ascontiguousarray(self.active, dtype=np.bool_)
+        if active.shape != (m, n):
+            raise ProtocolError(f"ContactLoads.active has shape {active.shape}, expected {(m, n)} (m={m}, n={n})")
+        object.__setattr__(self, "active", active)
+        if m > 1 and not _increasing(t):
             raise ProtocolError(f"ContactLoads.t must increase strictly, got {t}")
+        if (self.c_W is None) != (self.v_ref_W is None):
+            raise ProtocolError("ContactLoads: c_W and v_ref_W (contact dampers) come together or not at all")
+        if self.c_W is not None:
+            for name, shape in (("c_W", (m, n, 3, 3)), ("v_ref_W", (m, n, 3))):
+                object.__setattr__(self, name, _float_array("ContactLoads", name, getattr(self, name), shape))
 
     @property
     def m(self) -> int:
@@ -93,21 +143,29 @@ class ContactLoads:
     def sample(self, i: int) -> "ContactLoads":
         """The i-th sample time alone (m = 1)."""
         sl = slice(i, i + 1) if i >= 0 else slice(self.m + i, self.m + i + 1)
+        damp = {} if self.c_W is None else {"c_W": self.c_W[sl], "v_ref_W": self.v_ref_W[sl]}
         return ContactLoads(self.t[sl], self.side, self.wheel, self.s_rail[sl], self.p_contact_W[sl],
-                            self.f_W[sl], self.active[sl])
+                            self.f_W[sl], self.active[sl], **damp)
 
     @staticmethod
     def concat(parts: list["ContactLoads"]) -> "ContactLoads":
         """Join batches of the same contact points along time."""
         first = parts[0]
+        damp = {}
+        if all(p.c_W is not None for p in parts):
+            damp = {"c_W": np.concatenate([p.c_W for p in parts]),
+                    "v_ref_W": np.concatenate([p.v_ref_W for p in parts])}
         return ContactLoads(
             np.concatenate([p.t for p in parts]), first.side, first.wheel,
             np.concatenate([p.s_rail for p in parts]), np.concatenate([p.p_contact_W for p in parts]),
-            np.concatenate([p.f_W for p in parts]), np.concatenate([p.active for p in parts]),
+            np.concatenate([p.f_W for p in parts]), np.concatenate([p.active for p in parts]), **damp,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in ("t", "side", "wheel", "s_rail", "p_contact_W", "f_W", "active")}
+        out = {k: getattr(self, k) for k in ("t", "side", "wheel", "s_rail", "p_contact_W", "f_W", "active")}
+        if self.c_W is not None:
+            out["c_W"], out["v_ref_W"] = self.c_W, self.v_ref_W
+        return out
 
 
 @dataclass(frozen=True)
@@ -127,21 +185,21 @@ class RailStates:
     dtheta_W: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "t", float(self.t))
+        t = float(self.t)
+        if not math.isfinite(t):
+            raise ProtocolError(f"RailStates.t is {t}; refusing to use it")
+        object.__setattr__(self, "t", t)
         side = np.ascontiguousarray(self.side, dtype=np.int64)
         s = np.ascontiguousarray(self.s_rail, dtype=np.float64)
-        k = side.shape[0]
-        if side.ndim != 1 or s.shape != (k,):
+        if side.ndim != 1 or s.shape != side.shape:
             raise ProtocolError(f"RailStates: side {side.shape} and s_rail {s.shape} inconsistent")
+        if not all_finite(s):
+            raise ProtocolError("RailStates.s_rail contains NaN or infinity; refusing to use it")
         object.__setattr__(self, "side", side)
         object.__setattr__(self, "s_rail", s)
+        shape = (side.shape[0], 3)
         for name in ("u_W", "theta_W", "du_W", "dtheta_W"):
-            arr = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
-            if arr.shape != (k, 3):
-                raise ProtocolError(f"RailStates.{name} has shape {arr.shape}, expected {(k, 3)}")
-            if not np.all(np.isfinite(arr)):
-                raise ProtocolError(f"RailStates.{name} contains NaN or infinity; refusing to use it")
-            object.__setattr__(self, name, arr)
+            object.__setattr__(self, name, _float_array("RailStates", name, getattr(self, name), shape))
 
     @property
     def k(self) -> int:

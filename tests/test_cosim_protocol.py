@@ -86,10 +86,12 @@ def test_array_size_mismatch_is_rejected():
     msg = loads_message(_loads(), Stations([0], [0.0]), 1)
     frame = bytearray(encode(msg, 0))
     # announce a bigger array than the payload holds, keeping the frame lengths consistent
-    hlen = struct.unpack_from("<I", frame, 8)[0]
-    head = bytes(frame[44:44 + hlen]).replace(b'"f_W","f8",[2,3,3]', b'"f_W","f8",[2,3,4]')
-    assert len(head) == hlen
-    frame[44:44 + hlen] = head
+    dlen = struct.unpack_from("<I", frame, 8)[0]
+    head = bytes(frame[48:48 + dlen])
+    assert b'["f_W","f8",[2,3,3]]' in head
+    head = head.replace(b'"f_W","f8",[2,3,3]', b'"f_W","f8",[2,3,4]')
+    assert len(head) == dlen
+    frame[48:48 + dlen] = head
     with pytest.raises(ProtocolError, match="f_W"):
         decode(bytes(frame))
 
