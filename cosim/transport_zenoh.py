@@ -6,15 +6,30 @@ hosts set ``track_listen`` to an address of the track host and ``vehicle_connect
 ``router`` set both sides run in client mode and connect to that zenoh router instead.
 
 Keys (``<prefix>`` = ``key_prefix/session``): frames from role R are published on ``<prefix>/R/msg`` (reliable,
-congestion control BLOCK, express) and received by a subscriber on the peer's key; each side declares the liveliness
-token ``<prefix>/alive/R`` and subscribes to the peer's, so when the peer process dies (even by SIGKILL) its token is
-dropped by zenoh and :meth:`ZenohTransport.recv` raises :class:`PeerLostError` at once.
+congestion control BLOCK, express: each frame is sent at once instead of waiting to be batched) and received by a
+subscriber on the peer's key; each side declares the liveliness token ``<prefix>/alive/R`` and subscribes to the
+peer's, so when the peer process dies (even by SIGKILL) its token is dropped by zenoh and
+:meth:`ZenohTransport.recv` raises :class:`PeerLostError` at once.
+
+Receiving: the subscriber delivers into zenoh's own FIFO channel and :meth:`ZenohTransport.recv` blocks in it
+(``Handler.recv``, which releases the GIL) in the caller's thread. A Python callback would need a zenoh thread to
+take the GIL for every frame and then wake the caller through a ``queue.Queue`` condition variable: two thread
+hand-offs instead of one (measured on loopback, 3.8 kB -> 10 kB round trip, same run: callback + queue 425-460 us,
+FIFO channel 300-340 us). zenoh's ``recv`` has no timeout, so the two events that must end a wait are delivered
+into the same channel as session-local samples (``Locality.SESSION_LOCAL``, never sent on the network) that carry
+an attachment, which the peer's frames never do: "lost" from the liveliness callback when the peer's token goes,
+queued behind every frame the peer sent before it died; "tick" from a watchdog thread when the current
+:meth:`recv` has waited past its timeout (resolution :data:`TIMEOUT_RESOLUTION`).
+
+Not used, measured: ``transport/unicast/lowlatency`` (with QoS off) cut the round trip by another ~25 % but lost a
+reliable 60 kB message in a loopback test with eclipse-zenoh 1.10.2 (the lowlatency transport does not fragment);
+a querier/queryable round trip instead of two publications was not faster (450-510 us vs 300-340 us); publisher
+priority REAL_TIME made no measurable difference.
 """
 
 from __future__ import annotations
 
 import json
-import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -29,7 +44,12 @@ __all__ = ["ZenohSettings", "ZenohTransport", "zenoh_config", "DEFAULT_PORT"]
 #: port of tools started separately (replay and its subscribers) when none is given
 DEFAULT_PORT = 17447
 
-_LOST = object()
+#: how late (s) a recv timeout may fire: the watchdog thread's period
+TIMEOUT_RESOLUTION = 0.05
+_LOST_MARK = b"railcosim:peer-lost"
+_TICK_MARK = b"railcosim:timeout-tick"
+_FIFO_CAPACITY = 1024  # frames in flight; the lock-step exchange has at most a few
+
 
 
 @dataclass(frozen=True)
@@ -86,30 +106,48 @@ class ZenohTransport(Transport):
         self.role = role
         self.settings = settings or ZenohSettings()
         prefix = f"{self.settings.key_prefix}/{session}"
-        self._inbox: queue.Queue = queue.Queue()
         self._peer_seen = threading.Event()
         self._peer_lost = threading.Event()
+        self._lost_delivered = False  # the "lost" marker was consumed: later recv calls raise at once
         self._closed = False
+        self._closing = threading.Event()
+        self._deadline: float | None = None  # monotonic deadline of the recv in progress
         self._put_kind = zenoh.SampleKind.PUT  # before any callback can fire
+        self._local = zenoh.Locality.SESSION_LOCAL
         self._session = zenoh.open(zenoh_config(self.settings, role))
         peer = self.peer
-        self._sub = self._session.declare_subscriber(f"{prefix}/{peer}/msg", self._on_sample)
+        self._rx_key = f"{prefix}/{peer}/msg"
+        self._sub = self._session.declare_subscriber(self._rx_key, zenoh.handlers.FifoChannel(_FIFO_CAPACITY))
+        self._rx = self._sub.handler
         self._pub = self._session.declare_publisher(
             f"{prefix}/{role}/msg", congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE, express=True)
         liveliness = self._session.liveliness()
         self._live_sub = liveliness.declare_subscriber(f"{prefix}/alive/{peer}", self._on_liveliness, history=True)
         self._token = liveliness.declare_token(f"{prefix}/alive/{role}")
+        self._watchdog = threading.Thread(target=self._watch, name=f"zenoh-{role}-timeouts", daemon=True)
+        self._watchdog.start()
 
-    def _on_sample(self, sample) -> None:
-        self._inbox.put(sample.payload.to_bytes())
+    def _wake(self, mark: bytes) -> None:
+        """Put a marker sample into our own receive channel (never leaves this session)."""
+        try:
+            self._session.put(self._rx_key, b"", attachment=mark, allowed_destination=self._local)
+        except Exception:  # session closing: nobody waits any more
+            pass
 
     def _on_liveliness(self, sample) -> None:
         if sample.kind == self._put_kind:
             self._peer_seen.set()
-        elif self._peer_seen.is_set():
+        elif self._peer_seen.is_set() and not self._peer_lost.is_set():
             self._peer_lost.set()
-            self._inbox.put(_LOST)
+            self._wake(_LOST_MARK)
+
+    def _watch(self) -> None:
+        """Wake a recv that has waited past its deadline (zenoh's blocking recv has no timeout)."""
+        while not self._closing.wait(TIMEOUT_RESOLUTION):
+            deadline = self._deadline
+            if deadline is not None and time.monotonic() >= deadline:
+                self._wake(_TICK_MARK)
 
     def wait_peer(self, timeout: float) -> None:
         """Block until the peer's liveliness token and its subscriber are visible (CosimTimeout otherwise)."""
@@ -129,15 +167,42 @@ class ZenohTransport(Transport):
             raise PeerLostError(f"{self.role}: the {self.peer} process is gone (zenoh liveliness token dropped)")
         self._pub.put(frame)
 
+    def _lost(self) -> PeerLostError:
+        return PeerLostError(f"{self.role}: the {self.peer} process is gone (its zenoh liveliness token was "
+                             "dropped: it crashed, was killed or lost the network)")
+
     def recv(self, timeout: float) -> bytes:
-        try:
-            item = self._inbox.get(timeout=timeout)
-        except queue.Empty:
-            raise CosimTimeout(f"{self.role}: no message from the {self.peer} within {timeout:g} s") from None
-        if item is _LOST:
-            raise PeerLostError(f"{self.role}: the {self.peer} process is gone (its zenoh liveliness token was "
-                                "dropped: it crashed, was killed or lost the network)")
-        return item
+        """The peer's next frame (bytes). CosimTimeout after ``timeout`` s (up to TIMEOUT_RESOLUTION late),
+        PeerLostError once every frame sent before the peer was lost has been received."""
+        if self._lost_delivered:
+            raise self._lost()
+        sample = self._rx.try_recv()  # usually the frame is not there yet; when it is, no deadline bookkeeping
+        deadline = None
+        while True:
+            if sample is None:
+                if deadline is None:
+                    deadline = time.monotonic() + timeout
+                self._deadline = deadline
+                try:
+                    sample = self._rx.recv()  # blocks without holding the GIL
+                except Exception as exc:  # the channel closes when the subscriber is undeclared
+                    raise PeerLostError(f"{self.role}: the zenoh transport was closed while waiting for the "
+                                        f"{self.peer} ({exc})") from None
+                finally:
+                    self._deadline = None
+            mark = sample.attachment
+            if mark is None:
+                return sample.payload.to_bytes()
+            mark = mark.to_bytes()
+            if mark == _LOST_MARK:
+                self._lost_delivered = True
+                raise self._lost()
+            if mark == _TICK_MARK:  # a tick may also be stale (from an earlier recv): check our own deadline
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise CosimTimeout(f"{self.role}: no message from the {self.peer} within {timeout:g} s")
+            else:
+                return sample.payload.to_bytes()  # not one of ours: let the protocol judge the frame
+            sample = None
 
     def close(self, linger: float = 0.2) -> None:
         """Undeclare everything and close the session. zenoh sends declarations at a higher priority than data,
@@ -146,6 +211,8 @@ class ZenohTransport(Transport):
         if self._closed:
             return
         self._closed = True
+        self._closing.set()
+        self._watchdog.join(timeout=1.0)
         if linger > 0 and not self._peer_lost.is_set():
             time.sleep(linger)
         for ent in (self._pub, self._token, self._live_sub, self._sub):
