@@ -307,12 +307,11 @@ class ActiveRegionIntegrator:
 
     def _region_load(self, f, lo: int, hi: int) -> np.ndarray:
         if isinstance(f, SparseLoad):
-            out = np.zeros(hi - lo)
             d = np.asarray(f.dofs)
             if d.size and (d.min() < lo or d.max() >= hi):
                 raise ValueError("ActiveRegionIntegrator: a load lies outside the active region")
-            np.add.at(out, d - lo, f.values)
-            return out
+            # bincount adds the values in entry order onto zeros: the bits of np.add.at, without its slow path
+            return np.bincount(d - lo, f.values, hi - lo)
         return np.asarray(f, float)[lo:hi]
 
     def _solve(self, r: _Region, b: np.ndarray) -> np.ndarray:

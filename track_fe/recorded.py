@@ -88,6 +88,8 @@ class LoadHistory:
             raise ConfigError(f"LoadHistory.wheel has shape {wheel.shape}, expected ({k},)")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "wheel", wheel)
+        # per sample: every slot active (the common case; at() then skips the activity bookkeeping)
+        object.__setattr__(self, "_all_active", self.active.all(axis=1))
 
     @property
     def m(self) -> int:
@@ -120,7 +122,7 @@ class LoadHistory:
             raise ValueError(f"LoadHistory.at: t = {t} s outside the history [{tt[0]}, {tt[-1]}] s")
         if self.m == 1:
             return self.sample(0)
-        j = int(np.clip(np.searchsorted(tt, t, side="right") - 1, 0, self.m - 2))
+        j = min(max(int(np.searchsorted(tt, t, side="right")) - 1, 0), self.m - 2)
         w = (t - tt[j]) / (tt[j + 1] - tt[j])
         if interpolation == "hold":
             return self.sample(j + 1 if w >= 1.0 else j)
@@ -130,6 +132,13 @@ class LoadHistory:
             return self.sample(j)
         if w >= 1.0:
             return self.sample(j + 1)
+        if self._all_active[j] and self._all_active[j + 1]:
+            # every slot active at both samples: the general rule below reduces to x0 + w (x1 - x0) everywhere
+            # (f * True is f exactly), the same bits with a third of the array operations
+            f0, f1 = self.f_W[j], self.f_W[j + 1]
+            s0, p0 = self.s_rail[j], self.p_contact_W[j]
+            return RailLoads.trusted(self.side[j], s0 + w * (self.s_rail[j + 1] - s0),
+                                     p0 + w * (self.p_contact_W[j + 1] - p0), f0 + w * (f1 - f0), self.active[j])
         a0, a1 = self.active[j], self.active[j + 1]
         both = a0 & a1
 
@@ -211,6 +220,51 @@ def _check_history(sim: TrackSimulation, history: LoadHistory) -> tuple[np.ndarr
     return wheels, sides
 
 
+class _RailReader:
+    """Vertical and lateral rail displacement (m; section 4.2 directions: world z and z x xi_r normalized) at fixed
+    observation points and at moving wheel points, equation 10 in one pass per step.
+
+    The observation points ``(obs_side (q,), obs_s_rail (q,) m, obs_xi (q,3) rail tangents)`` never move, so
+    their rows ``[e_z; lat] N_W[:3]`` (q,2,12) of equation 10 are formed once (zero off the meshed rail); per step
+    only the wheels' elements are located and their shape functions evaluated (:func:`track_fe.shape.point_state`),
+    their lateral direction from the rail element axis (a per-element table). One gather reads the nodal values
+    of both (:func:`track_fe.region_io.gather_state`). Same values as ``TrackSimulation.rail_displacement`` +
+    ``vertical_lateral`` to round-off (tests)."""
+
+    def __init__(self, model, obs_side, obs_s_rail, obs_xi):
+        from track_fe.region_io import locate_points
+        from track_fe.shape import shape_matrix_W
+
+        self.model = model
+        mesh = model.mesh
+        e, xi, on = locate_points(model, obs_side, obs_s_rail)
+        Nw = shape_matrix_W(xi, mesh.rail_L[obs_side, e], mesh.rail_A_e_W[obs_side, e])[:, :3]  # (q,3,12)
+        _, lat = vertical_lateral(np.eye(3)[None], obs_xi[:, None, :])  # (q,3): lateral unit vector . e_k
+        self._obs_coef = np.stack([Nw[:, 2], np.einsum("qk,qkj->qj", lat, Nw)], axis=1) * on[:, None, None]
+        self._obs_dofs = model.rail_dofs[obs_side, e]  # (q,12)
+        self._q = self._obs_dofs.shape[0]
+        # lateral direction z x xi_r / |z x xi_r| of every rail element (xi_r: element axis), (2, ne, 3)
+        ax = mesh.rail_A_e_W[..., 0]
+        lat_e = np.stack([-ax[..., 1], ax[..., 0], np.zeros(ax.shape[:-1])], axis=-1)
+        self._lat_e = lat_e / np.linalg.norm(lat_e, axis=-1, keepdims=True)
+
+    def __call__(self, state, side, s_rail):
+        """``((vertical, lateral) (q,) at the observation points, (vertical, lateral) (m,) at the points
+        (side (m,), s_rail (m,) m))``, m; points off the meshed rail read zero."""
+        from track_fe.region_io import gather_state, locate_points
+        from track_fe.shape import point_state
+
+        model, mesh = self.model, self.model.mesh
+        e, xi, on = locate_points(model, side, s_rail)
+        dofs = model.rail_dofs[side, e]
+        qv = gather_state(state, np.concatenate([self._obs_dofs, dofs]))
+        q_o = qv[: self._q]
+        obs = (self._obs_coef @ q_o[:, :, None])[:, :, 0]  # (q,2)
+        u = point_state(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], qv[self._q:])[:, :3] * on[:, None]
+        lat = self._lat_e[side, e]
+        return (obs[:, 0], obs[:, 1]), (u[:, 2], np.sum(u * lat, axis=1))
+
+
 def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_points: Sequence[float] | None = None,
                  progress: bool = True, *, integration=None, output_interval: float | None = None,
                  vtk_interval: float | None = None, sim: TrackSimulation | None = None,
@@ -264,9 +318,8 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     slot_wheel = np.searchsorted(wheels, history.wheel)
     frames, frame_t = [], []
     rail_nodes = [sim.mesh.rail_nodes(sd) for sd in (0, 1)]
-
     obs_srail, obs_xi = sim._observation_setup(obs_arr)  # (2,p) m, (2,p,3)
-    obs_side = np.repeat([0, 1], obs_arr.size)
+    reader = _RailReader(sim.model, np.repeat([0, 1], obs_arr.size), obs_srail.ravel(), obs_xi.reshape(-1, 3))
     p = obs_arr.size
 
     def record(i: int) -> None:
@@ -275,20 +328,11 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         W = np.bincount(slot_wheel, wgt, wheels.size)
         has = W > 0
         S = np.bincount(slot_wheel, wgt * ld.s_rail, wheels.size)[has] / W[has]
-        sd = wheel_sides[has]
         # one equation-10 evaluation for the observation points and the wheels
-        u = sim.rail_displacement(np.r_[obs_side, sd], np.r_[obs_srail.ravel(), S])[0]
-        v, l = vertical_lateral(u[: 2 * p].reshape(2, p, 3), obs_xi)
-        out["obs_v"][i], out["obs_l"][i] = v.T, l.T
+        (v_o, l_o), (v_w, l_w) = reader(sim.state, wheel_sides[has], S)
+        out["obs_v"][i], out["obs_l"][i] = v_o.reshape(2, p).T, l_o.reshape(2, p).T
         out["w_s"][i, has] = S
-        if has.any():
-            xi = np.zeros((S.size, 3))
-            for side in (0, 1):
-                m = sd == side
-                if m.any():
-                    e, _ = sim.model.locate(side, S[m])
-                    xi[m] = sim.mesh.rail_A_e_W[side, e][:, :, 0]  # element axis: the rail tangent to L kappa / 2
-            out["w_v"][i, has], out["w_l"][i, has] = vertical_lateral(u[2 * p:], xi)
+        out["w_v"][i, has], out["w_l"][i, has] = v_w, l_w
 
     def frame(k: int) -> None:
         full = sim.model.full_vector(sim.state.u)

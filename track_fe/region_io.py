@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from track_fe.newmark import frequency_error
-from track_fe.shape import nodal_loads, section_state
+from track_fe.shape import point_loads, point_state
 
 __all__ = ["SparseLoad", "ActiveState", "sparse_rail_loads", "rail_displacement", "interpolate_rail",
-           "multirate_report"]
+           "multirate_report", "locate_points", "gather_state"]
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,13 @@ class ActiveState:
     buffers: tuple = field(default=(), repr=False, compare=False)
 
     def _x(self, which: str) -> np.ndarray:
-        return {"u": self.u_r, "v": self.v_r, "a": self.a_r}[which]
+        if which == "u":
+            return self.u_r
+        if which == "v":
+            return self.v_r
+        if which == "a":
+            return self.a_r
+        raise ValueError(f"ActiveState: which must be 'u', 'v' or 'a', got {which!r}")
 
     def _full(self, which: str) -> np.ndarray:
         out = np.zeros(self.n)
@@ -79,6 +85,9 @@ class ActiveState:
         x = self._x(which)
         d = np.asarray(dofs)
         inside = (d >= self.lo) & (d < self.hi)
+        if inside.all():
+            # the per-step case (wheels and observers inside the region): one gather, no buffer search
+            return x[d - self.lo]
         out = np.where(inside, x[np.clip(d - self.lo, 0, x.size - 1)], 0.0)
         for b in self.buffers:
             sel = (d >= b.o_lo) & (d < b.o_hi)
@@ -87,28 +96,59 @@ class ActiveState:
         return out
 
 
+def gather_state(state, dofs: np.ndarray, which: str = "u") -> np.ndarray:
+    """Values of ``u``/``v``/``a`` (m, rad, or their rates) at global free-DOF indices ``dofs`` (any shape; -1 =
+    fixed reads 0) of an :class:`ActiveState` (O(len(dofs)), see :meth:`ActiveState.gather`) or of any state with
+    full (n,) arrays (e.g. :class:`track_fe.newmark.NewmarkState`)."""
+    if isinstance(state, ActiveState):
+        return state.gather(dofs, which)
+    x = np.asarray(getattr(state, which))
+    d = np.asarray(dofs)
+    return np.where(d >= 0, x[np.maximum(d, 0)], 0.0)
+
+
+def locate_points(model, side, s_rail) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rail element ``e (m,)``, natural coordinate ``xi (m,)`` (-) and on-rail flag ``(m,)`` of points on rail
+    ``side`` (int or (m,) int) at rail arc lengths ``s_rail (m,)`` (m): :meth:`TrackModel.locate` and
+    :meth:`TrackModel.on_rail` for both rails in one vectorized pass (same element choice, same xi)."""
+    s = np.atleast_1d(np.asarray(s_rail, dtype=float))
+    sd = np.asarray(side)
+    if sd.shape != s.shape:
+        sd = np.broadcast_to(sd, s.shape)
+    si, sj = model.mesh.rail_s_i, model.mesh.rail_s_j  # (2, ne) m
+    ne = si.shape[1]
+    # the binary search of locate() against each rail's table, then the one of the point's side
+    e = np.where(sd == 0, np.searchsorted(si[0], s, side="right"), np.searchsorted(si[1], s, side="right")) - 1
+    e = np.minimum(np.maximum(e, 0), ne - 1)
+    s_i = si[sd, e]
+    xi = (s - s_i) / (sj[sd, e] - s_i)
+    on = (s >= si[sd, 0]) & (s <= sj[sd, ne - 1])
+    return e, xi, on
+
+
 def sparse_rail_loads(model, side, s_rail, f_e_W, n_e_W) -> SparseLoad:
     """Equation 22 as a :class:`SparseLoad`: equivalent forces ``f_e_W (m,3)`` N and moments ``n_e_W (m,3)`` N m at
-    the rail centroid of rail ``side`` (int or (m,)) at rail arc lengths ``s_rail (m,)`` m. Off-rail points ignored."""
+    the rail centroid of rail ``side`` (int or (m,)) at rail arc lengths ``s_rail (m,)`` m. Off-rail points ignored.
+
+    Entries in point order (12 per point, fixed DOFs left out); repeated DOFs add up in that order."""
     s_rail = np.atleast_1d(np.asarray(s_rail, dtype=float))
-    side = np.broadcast_to(np.asarray(side), s_rail.shape)
+    side = np.asarray(side)
+    if side.shape != s_rail.shape:
+        side = np.broadcast_to(side, s_rail.shape)
     f_e = np.atleast_2d(np.asarray(f_e_W, dtype=float))
     n_e = np.atleast_2d(np.asarray(n_e_W, dtype=float))
+    e, xi, on = locate_points(model, side, s_rail)
+    if not on.all():
+        if not on.any():
+            return SparseLoad(np.zeros(0, np.int64), np.zeros(0))
+        side, e, xi, f_e, n_e = side[on], e[on], xi[on], f_e[on], n_e[on]
     mesh = model.mesh
-    dofs, vals = [], []
-    for sd in (0, 1):
-        sel = np.flatnonzero((side == sd) & model.on_rail(sd, s_rail))
-        if sel.size == 0:
-            continue
-        e, xi = model.locate(sd, s_rail[sel])
-        q = nodal_loads(xi, mesh.rail_L[sd, e], mesh.rail_A_e_W[sd, e], f_e[sel], n_e[sel])
-        d = model.rail_dofs[sd, e]
-        keep = d >= 0
-        dofs.append(d[keep])
-        vals.append(q[keep])
-    if not dofs:
-        return SparseLoad(np.zeros(0, np.int64), np.zeros(0))
-    return SparseLoad(np.concatenate(dofs), np.concatenate(vals))
+    q = point_loads(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], f_e, n_e)
+    d = model.rail_dofs[side, e]
+    keep = d >= 0
+    if keep.all():
+        return SparseLoad(d.ravel(), q.ravel())
+    return SparseLoad(d[keep], q[keep])
 
 
 def rail_displacement(model, side: int, s_rail, state, which: str = "u") -> tuple[np.ndarray, np.ndarray]:
@@ -116,14 +156,10 @@ def rail_displacement(model, side: int, s_rail, state, which: str = "u") -> tupl
     rail centroid displacement (m,3) m and rotation (m,3) rad (or their rates, ``which="v"``) at ``s_rail (m,)``."""
     s = np.atleast_1d(np.asarray(s_rail, dtype=float))
     e, xi = model.locate(side, s)
-    dofs = model.rail_dofs[side, e]
-    if isinstance(state, ActiveState):
-        q = state.gather(dofs, which)
-    else:
-        x = np.asarray(getattr(state, which))
-        q = np.where(dofs >= 0, x[np.maximum(dofs, 0)], 0.0)
+    q = gather_state(state, model.rail_dofs[side, e], which)
     mesh = model.mesh
-    return section_state(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], q[:, :6], q[:, 6:])
+    st = point_state(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], q)
+    return st[:, :3], st[:, 3:]
 
 
 def interpolate_rail(model, side: int, s_rail, state0, state1, t: float):

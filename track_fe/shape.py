@@ -16,13 +16,21 @@ loads of a point force f and moment n at xi (equation 22) are the exact transpos
 
 All functions accept one point (xi scalar, A_e_W (3,3), q (6,)) or m points (xi (m,), L (m,) or scalar,
 A_e_W (m,3,3), q (m,6)); the outputs have a leading m axis in the batched case.
+
+Per-step fast path (:func:`point_state`, :func:`point_loads`, a few points per track step): the same equations
+with N built from the 10 shape-function values by two small constant matrices (cubic coefficients, signed
+scatter) and the nodal values rotated into the element frame (``A_e^T``) and back, i.e. ~10 numpy calls instead of
+~40 (the cost of a few points is per call, not per flop): 40 us for 8 points (loads and state) against 330 us for
+:func:`nodal_loads` + :func:`section_state`, equal to them to round-off (tests). A numba loop of the same was
+measured at 3-8 us but its first call costs 0.6 s per process even from numba's disk cache (plus 0.5 s to import
+numba), more than it saves in a 20 m track-only run (1200 steps), so the track keeps the pure numpy path.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["shape_matrix_local", "shape_matrix_W", "section_state", "nodal_loads"]
+__all__ = ["shape_matrix_local", "shape_matrix_W", "section_state", "nodal_loads", "point_state", "point_loads"]
 
 
 def shape_matrix_local(xi, L) -> np.ndarray:
@@ -82,3 +90,90 @@ def nodal_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
     g = np.broadcast_to(g, (Nw.shape[0], 6))
     out = np.einsum("mij,mi->mj", Nw, g)
     return out[0] if single else out
+
+
+def _shape_values(xi, L):
+    """The 10 shape-function values of equation 10 at xi (-) for element length L (m): (1 - xi), xi, H1..H4 (-, m,
+    -, m) and their x-derivatives dH1..dH4 (1/m, -, 1/m, -). Scalars or arrays of equal shape."""
+    x2 = xi * xi
+    x3 = x2 * xi
+    return (1.0 - xi, xi, 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2),
+            (6.0 * x2 - 6.0 * xi) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi)
+
+
+def _shape_tables():
+    """Constant tables of the numpy path: ``C (4,10)`` the cubic coefficients of the 10 shape-function values of
+    :func:`_shape_values` in ``[1, xi, xi^2, xi^3]``, ``E (10,)`` their power of L (m), and ``S (10,72)`` the
+    signed scatter of those values into the flattened local shape matrix N (6,12) of :func:`shape_matrix_local`."""
+    C = np.array([[1, 0, 1, 0, 0, 0, 0, 1, 0, 0],
+                  [-1, 1, 0, 1, 0, 0, -6, -4, 6, -2],
+                  [0, 0, -3, -2, 3, -1, 6, 3, -6, 3],
+                  [0, 0, 2, 1, -2, 1, 0, 0, 0, 0]], float)
+    E = np.array([0, 0, 0, 1, 0, 1, -1, 0, -1, 0], float)
+    # (row, column, value index, sign) of the nonzeros of N, as in shape_matrix_local
+    l0, l1, H1, H2, H3, H4, d1, d2, d3, d4 = range(10)
+    nz = [(0, 0, l0, 1), (0, 6, l1, 1), (1, 1, H1, 1), (1, 5, H2, 1), (1, 7, H3, 1), (1, 11, H4, 1),
+          (2, 2, H1, 1), (2, 4, H2, -1), (2, 8, H3, 1), (2, 10, H4, -1), (3, 3, l0, 1), (3, 9, l1, 1),
+          (4, 2, d1, -1), (4, 4, d2, 1), (4, 8, d3, -1), (4, 10, d4, 1),
+          (5, 1, d1, 1), (5, 5, d2, 1), (5, 7, d3, 1), (5, 11, d4, 1)]
+    S = np.zeros((10, 72))
+    for r, c, k, sg in nz:
+        S[k, 12 * r + c] = sg
+    return C, E, S
+
+
+_C, _E, _S = _shape_tables()
+
+
+def _local_N(xi, L):
+    # few numpy calls for a few points (the cost is per call, not per point): N = ((X C) * L^E) S
+    X = xi[:, None] ** np.arange(4.0)
+    return (((X @ _C) * L[:, None] ** _E) @ _S).reshape(-1, 6, 12)
+
+
+def _point_state_np(xi, L, A, q):
+    m = xi.shape[0]
+    ql = (q.reshape(m, 4, 3) @ A).reshape(m, 12, 1)  # nodal blocks in the element frame: A^T q_b
+    loc = (_local_N(xi, L) @ ql).reshape(m, 2, 3)
+    return (loc @ A.transpose(0, 2, 1)).reshape(m, 6)  # A [u; theta]_local
+
+
+def _point_loads_np(xi, L, A, f, n):
+    m = xi.shape[0]
+    gl = (np.concatenate([f, n], axis=1).reshape(m, 2, 3) @ A).reshape(m, 1, 6)  # A^T f, A^T n
+    loc = (gl @ _local_N(xi, L)).reshape(m, 4, 3)  # N^T g
+    return (loc @ A.transpose(0, 2, 1)).reshape(m, 12)
+
+
+def _as_points(xi, L, A_e_W):
+    xi = np.ascontiguousarray(np.atleast_1d(xi), dtype=np.float64)
+    L = np.asarray(L, dtype=np.float64)
+    if L.shape != xi.shape:  # (broadcasting only when needed: it costs more than the kernel for a few points)
+        L = np.broadcast_to(L, xi.shape)
+    A = np.asarray(A_e_W, dtype=np.float64)
+    if A.shape != xi.shape + (3, 3):
+        A = np.broadcast_to(A, xi.shape + (3, 3))
+    return xi, np.ascontiguousarray(L), np.ascontiguousarray(A)
+
+
+def point_state(xi, L, A_e_W, q) -> np.ndarray:
+    """Equation 10 for m points without the shape matrix: ``[u_W, theta_W] (m,6)`` (m, rad; or their rates) from
+    the element nodal values ``q (m,12)`` = ``[u_i, theta_i, u_j, theta_j]`` in W (m, rad). ``xi (m,)`` (-),
+    ``L`` (m) scalar or (m,), ``A_e_W (m,3,3)`` element -> world. Equals :func:`section_state` to round-off."""
+    xi, L, A = _as_points(xi, L, A_e_W)
+    q = np.ascontiguousarray(q, dtype=np.float64).reshape(xi.shape[0], 12)
+    if xi.shape[0] == 0:
+        return np.zeros((0, 6))
+    return _point_state_np(xi, L, A, q)
+
+
+def point_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
+    """Equation 22 for m points without the shape matrix: nodal ``[f_i, n_i, f_j, n_j]`` in W (m,12) (N, N m) of
+    point forces ``f_W (m,3)`` N and moments ``n_W (m,3)`` N m at xi (arguments as :func:`point_state`); the exact
+    transpose of :func:`point_state`. Equals :func:`nodal_loads` to round-off."""
+    xi, L, A = _as_points(xi, L, A_e_W)
+    f = np.ascontiguousarray(f_W, dtype=np.float64).reshape(xi.shape[0], 3)
+    n = np.ascontiguousarray(n_W, dtype=np.float64).reshape(xi.shape[0], 3)
+    if xi.shape[0] == 0:
+        return np.zeros((0, 12))
+    return _point_loads_np(xi, L, A, f, n)
