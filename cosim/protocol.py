@@ -72,6 +72,7 @@ MAX_FRAME = 256 * 2**20
 # The array descriptor repeats exactly from step to step, so both ends cache it by value: the sender maps
 # ((name, dtype code, shape), ...) to its JSON text, the receiver maps the JSON text to the parsed layout. Bounded:
 # a run uses a handful of layouts; a pathological sender that changes shapes every step only empties the cache.
+_JSON = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # json.dumps with options builds one per call
 _DESCR_OUT: dict[tuple, bytes] = {}
 _DESCR_IN: dict[bytes, tuple] = {}
 _CACHE_MAX = 256
@@ -106,7 +107,7 @@ def _descriptor_json(key: tuple) -> bytes:
     for name, _, _ in key:
         if not isinstance(name, str):
             raise TypeError(f"array names must be str, got {name!r}")
-    text = json.dumps([[name, code, list(shape)] for name, code, shape in key], separators=(",", ":")).encode()
+    text = _JSON.encode([[name, code, list(shape)] for name, code, shape in key]).encode()
     if len(_DESCR_OUT) >= _CACHE_MAX:
         _DESCR_OUT.clear()
     _DESCR_OUT[key] = text
@@ -119,9 +120,10 @@ def encode(msg: Message, seq: int) -> bytes:
     Arrays go out as float64, int64 or bool (other dtypes are converted: bool kind -> b1, integer kinds -> i8,
     everything else -> f8), C order."""
     key, parts, plen = [], [b"", b"", b""], 0
+    names = _DTYPE_NAMES
     for name, arr in msg.arrays.items():
         a = arr if type(arr) is np.ndarray else np.asarray(arr)
-        code = _DTYPE_NAMES.get(a.dtype)
+        code = names.get(a.dtype)
         if code is None or not a.flags.c_contiguous:
             kind = a.dtype.kind
             code = "b1" if kind == "b" else "i8" if kind in "iu" else "f8"
@@ -134,7 +136,7 @@ def encode(msg: Message, seq: int) -> bytes:
     if descr is None:
         descr = _descriptor_json(key)
     meta = msg.meta
-    mbytes = json.dumps(dict(meta), separators=(",", ":"), allow_nan=False).encode() if meta else b"{}"
+    mbytes = _JSON.encode(meta if type(meta) is dict else dict(meta)).encode() if meta else b"{}"
     pad = -(_FIXED.size + len(descr) + len(mbytes)) % _ALIGN
     if pad:
         mbytes += b" " * pad  # JSON allows trailing white space; aligns the arrays
