@@ -15,6 +15,7 @@ time. The vehicle interpolates them in s and in time inside a macro step and add
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +25,9 @@ from .errors import ProtocolError
 __all__ = ["ContactLoads", "RailStates", "Stations", "all_finite"]
 
 _ZEROS: dict[int, np.ndarray] = {}  # read-only zero vectors by length, for all_finite
+# 0 * inf in all_finite sets the invalid flag: that is how it detects infinity, not something to warn about
+warnings.filterwarnings("ignore", message="invalid value encountered in dot", category=RuntimeWarning,
+                        module=__name__)
 
 
 def all_finite(a: np.ndarray) -> bool:
@@ -40,7 +44,10 @@ def all_finite(a: np.ndarray) -> bool:
             _ZEROS.clear()
         z = _ZEROS[n] = np.zeros(n)
         z.flags.writeable = False
-    return math.isfinite(a.ravel().dot(z))
+    try:
+        return math.isfinite(a.ravel().dot(z))
+    except (FloatingPointError, RuntimeWarning):  # 0 * inf under np.seterr(invalid="raise") or -W error
+        return False
 
 
 def _increasing(t: np.ndarray) -> bool:

@@ -222,3 +222,55 @@ def test_replay_paces_messages_by_simulated_time(tmp_path):
     span = msgs[-1]["t"] - msgs[0]["t"]  # 3.8 ms simulated at 1/100 of real time = 0.38 s of wall time
     assert span / 0.01 * 0.95 < wall < span / 0.01 + 2.0
     assert [m["step"] for m in msgs] == list(range(1, 21))
+
+
+def _pair(session):
+    zs = ZenohSettings(port=free_port())
+    track = ZenohTransport("track", zs, session)
+    vehicle = ZenohTransport("vehicle", zs, session)
+    vehicle.wait_peer(20.0)
+    track.wait_peer(20.0)
+    return vehicle, track
+
+
+def test_recv_times_out_and_a_late_frame_still_arrives():
+    """zenoh's channel recv has no timeout: the watchdog's tick must end the wait, and a stale tick must not end
+    the next wait early nor swallow a frame."""
+    from cosim.errors import CosimTimeout
+    from cosim.transport_zenoh import TIMEOUT_RESOLUTION
+
+    vehicle, track = _pair("timeouts")
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(CosimTimeout, match="no message from the track within 0.3 s"):
+            vehicle.recv(0.3)
+        waited = time.monotonic() - t0
+        assert 0.3 <= waited < 0.3 + TIMEOUT_RESOLUTION + 0.5
+        time.sleep(3 * TIMEOUT_RESOLUTION)  # let stale ticks pile up, if the watchdog sent any after the timeout
+        track.send(b"frame-1")
+        assert vehicle.recv(5.0) == b"frame-1"
+        threading.Timer(0.2, track.send, args=(b"frame-2",)).start()
+        assert vehicle.recv(5.0) == b"frame-2"  # a blocking wait woken by the frame itself
+    finally:
+        vehicle.close(0)
+        track.close(0)
+
+
+def test_frames_sent_before_the_peer_left_arrive_before_the_loss():
+    vehicle, track = _pair("loss-order")
+    try:
+        for i in range(3):
+            track.send(b"frame-%d" % i)
+        track.close()  # drops its liveliness token after the linger
+        assert [vehicle.recv(5.0) for _ in range(3)] == [b"frame-0", b"frame-1", b"frame-2"]
+        t0 = time.monotonic()
+        with pytest.raises(PeerLostError, match="liveliness"):
+            vehicle.recv(10.0)
+        assert time.monotonic() - t0 < 1.0
+        with pytest.raises(PeerLostError):  # and so does every later call, at once
+            vehicle.recv(10.0)
+        with pytest.raises(PeerLostError):
+            vehicle.send(b"x")
+    finally:
+        vehicle.close(0)
+        track.close(0)
