@@ -138,6 +138,10 @@ class VehicleAdapter:
         self.sim, self.provider = sim, provider
         self.half_width, self.spacing = half_width, spacing
         self.sample_every = 1  # advance() returns the loads of every N-th vehicle step (extract decimates)
+        #: send each contact point's rail-velocity damper (contact.rail_damping) and the rail point velocity the
+        #: contact used with the loads, so that the track integrates the velocity-dependent forces implicitly
+        self.dampers = False
+        self._centroids = None
         self.settle_info: dict = {}
         if not sim.settled:
             if static_track is None:
@@ -161,30 +165,68 @@ class VehicleAdapter:
     def dt(self) -> float:
         return float(self.sim.dt)
 
-    def _sample(self, batch) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _sample(self, batch, t: float = 0.0) -> tuple:
+        """(s_rail (16,), p_rail_W (16,3), f_W (16,3) on the rail, active (16,)) of a contact batch, plus with
+        :attr:`dampers` (c_W (16,3,3), v_ref_W (16,3)) evaluated at run time ``t`` (s) of the batch."""
         from vehicle_mbs.outputs import points_to_records
 
         if batch is None:
-            return np.zeros(N_SLOTS), np.zeros((N_SLOTS, 3)), np.zeros((N_SLOTS, 3)), np.zeros(N_SLOTS, bool)
+            out = (np.zeros(N_SLOTS), np.zeros((N_SLOTS, 3)), np.zeros((N_SLOTS, 3)), np.zeros(N_SLOTS, bool))
+            return out + ((np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))) if self.dampers else ())
         rec = points_to_records(batch).reshape(-1)
         act = rec["active"].astype(bool)
         f = np.where(act[:, None], -(rec["f_normal_W"] + rec["f_tangent_W"]), 0.0)
-        return rec["s_rail"].astype(float), rec["p_rail_W"].astype(float), f, act
+        s, p = rec["s_rail"].astype(float), rec["p_rail_W"].astype(float)
+        if not self.dampers:
+            return s, p, f, act
+        return (s, p, f, act) + self._dampers(batch, s, p, act, t)
+
+    def _dampers(self, batch, s, p, act, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """c_W (16,3,3) N s/m = -d f_rail / d v_rail of every active point (contact.rail_damping) and v_ref_W
+        (16,3) m/s, the rail material point velocity the contact was evaluated with: v + omega x (p - r_c) of the
+        rail state field at (side, s_rail, t), r_c the displaced section centroid (equation 20's reference)."""
+        from contact.rail_damping import rail_damping_W
+
+        c, v = np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))
+        idx = np.flatnonzero(act)
+        if idx.size == 0:
+            return c, v
+        cfg = self.sim.wheel_rail.model.config
+        fl = lambda x: np.asarray(x).reshape((N_SLOTS,) + np.shape(x)[2:])[idx]  # noqa: E731
+        c[idx] = rail_damping_W(fl(batch.N), fl(batch.a), fl(batch.b), fl(batch.nu_x), fl(batch.nu_y),
+                                fl(batch.phi), fl(batch.A_contact_W), float(self.sim.speed_ref), cfg.polach,
+                                cfg.normal, v_min=cfg.v_min)
+        field = self.provider.field
+        if field is not None:
+            side = _SLOT_SIDE[idx]
+            u, _, du, dth = field.at(side, s[idx], t)
+            if self._centroids is None:
+                from track_fe.centroid_table import CentroidTable
+
+                g = self.sim.geometry
+                rng = [(float(g.s_rail(sd, g.s_begin)[0]), float(g.s_rail(sd, g.s_end)[0])) for sd in (0, 1)]
+                self._centroids = CentroidTable(g, rng)
+            arm = p[idx] - (self._centroids(side, s[idx]) + u)
+            v[idx] = du + np.cross(dth, arm)
+        return c, v
 
     def _loads(self, ts, samples) -> ContactLoads:
-        s, p, f, a = (np.stack([x[i] for x in samples]) for i in range(4))
-        return ContactLoads(np.asarray(ts, float), _SLOT_SIDE, _SLOT_WHEEL, s, p, f, a)
+        arrs = [np.stack([x[i] for x in samples]) for i in range(len(samples[0]))]
+        damp = {"c_W": arrs[4], "v_ref_W": arrs[5]} if len(arrs) == 6 else {}
+        return ContactLoads(np.asarray(ts, float), _SLOT_SIDE, _SLOT_WHEEL, *arrs[:4], **damp)
 
     def initial_loads(self) -> ContactLoads:
         """Loads of the settled car (normal forces only: creep is undefined at rest) at the current time."""
         batch = self.sim.last_batch
-        s, p, f, a = self._sample(batch)
+        smp = self._sample(batch, self.t)
+        s, p, f, a = smp[:4]
         if batch is not None:
             from vehicle_mbs.outputs import points_to_records
 
             rec = points_to_records(batch).reshape(-1)
             f = np.where(a[:, None], -rec["f_normal_W"], 0.0)
-        return self._loads([self.t], [(s, p, f, a)])
+        # at rest no damper acts (v_ref = v_rail = 0); its c_W is kept so that every sample has the same arrays
+        return self._loads([self.t], [(s, p, f, a) + tuple(smp[4:])])
 
     def stations(self, horizon: float) -> Stations:
         sim = self.sim
@@ -214,7 +256,7 @@ class VehicleAdapter:
             n[0] += 1
             if m == 1 or round(t / dt) % m == 0:
                 ts.append(t)
-                samples.append(self._sample(sim.last_batch))
+                samples.append(self._sample(sim.last_batch, t))
 
         try:
             self.sim.advance(t_end, on_step=on_step)
@@ -282,7 +324,11 @@ class TrackAdapter:
         except ValueError as exc:
             raise CosimError(f"track: {exc}; the macro step must be a multiple of the track step {self.dt:g} s "
                              "(cosim.track_dt, cosim.coupling.macro_step)") from None
-        self.sim.step_to(t_end, lambda t: RailLoads.trusted(side, *loads.arrays_at(t)))
+        def at(t: float) -> RailLoads:
+            damp = loads.dampers_at(t)
+            return RailLoads.trusted(side, *loads.arrays_at(t), *(damp if damp is not None else (None, None)))
+
+        self.sim.step_to(t_end, at)
 
     def rail_state(self, stations: Stations) -> RailStates:
         r = self.sim.rail_state(stations.side, stations.s_rail)
@@ -324,7 +370,9 @@ def make_vehicle(scenario: Any, coupled: bool = False) -> VehicleAdapter:
     provider = FieldProvider()
     sim = build_vehicle_simulation(case, provider)
     static = build_track(case) if coupled else None
-    return VehicleAdapter(sim, provider, case.cosim.station_half_width, case.cosim.station_spacing, static)
+    veh = VehicleAdapter(sim, provider, case.cosim.station_half_width, case.cosim.station_spacing, static)
+    veh.dampers = bool(coupled and case.cosim.coupling.contact_dampers)
+    return veh
 
 
 def make_coupled_vehicle(scenario: Any) -> VehicleAdapter:

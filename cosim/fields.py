@@ -140,7 +140,34 @@ class LoadField:
         w = (t - ts[i - 1]) / (ts[i] - ts[i - 1])
         return _lerp(h, i - 1, i, float(w))
 
+    def dampers_at(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(c_W (n,3,3) N s/m, v_ref_W (n,3) m/s) of the implicit contact dampers at time t (s) by the rule of
+        :meth:`arrays_at` (c_W linear like the force, zero where inactive; v_ref_W like the position), or None
+        when the history carries no dampers."""
+        h = self.h
+        if h.c_W is None:
+            return None
+        ts = h.t
+        i = int(np.searchsorted(ts, t, side="left"))
+        if i < h.m and ts[i] == t:
+            return h.c_W[i], h.v_ref_W[i]
+        if i == 0:
+            return h.c_W[0], h.v_ref_W[0]
+        if i >= h.m:
+            if h.m == 1 or self.extrapolation == "constant":
+                return h.c_W[h.m - 1], h.v_ref_W[h.m - 1]
+            i = h.m - 1
+        w = float((t - ts[i - 1]) / (ts[i] - ts[i - 1]))
+        a, b = i - 1, i
+        act_a, act_b = h.active[a], h.active[b]
+        ca, cb = h.c_W[a] * act_a[:, None, None], h.c_W[b] * act_b[:, None, None]
+        v_lin = h.v_ref_W[a] + w * (h.v_ref_W[b] - h.v_ref_W[a])
+        v = np.where((act_a & act_b)[:, None], v_lin, np.where(act_a[:, None], h.v_ref_W[a], h.v_ref_W[b]))
+        return ca + w * (cb - ca), v
+
     def at(self, t: float) -> ContactLoads:
         """Loads (m = 1) at time t (s), see :meth:`arrays_at`."""
         s, p, f, act = self.arrays_at(t)
-        return ContactLoads(np.array([t]), self.h.side, self.h.wheel, s[None], p[None], f[None], act[None])
+        d = self.dampers_at(t)
+        damp = {} if d is None else {"c_W": d[0][None], "v_ref_W": d[1][None]}
+        return ContactLoads(np.array([t]), self.h.side, self.h.wheel, s[None], p[None], f[None], act[None], **damp)

@@ -157,12 +157,18 @@ class CosimRecorder:
         # observations, coupling residuals and timing at every step (``[cosim] log_every``)
         self.every = int(every)
 
+    @staticmethod
+    def _loads_msg(loads, i: int, step: int, it: int) -> dict:
+        msg = {"t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
+               "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
+               "active": loads.active[i]}
+        if getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
+            msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]
+        return msg
+
     def record_loads(self, loads, step: int = 0, it: int = 0) -> None:
         for i in range(loads.m):
-            self.w.write("/cosim/loads", float(loads.t[i]), {
-                "t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
-                "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
-                "active": loads.active[i]})
+            self.w.write("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it))
 
     def record_rail(self, rail, step: int = 0) -> None:
         self.w.write("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()})
@@ -174,10 +180,8 @@ class CosimRecorder:
     def record_step(self, *, step: int, t: float, loads, stations, rail, track_obs, vehicle_obs, iterations: int,
                     residuals, wall: Mapping[str, float]) -> None:
         w0 = self.w.wall
-        items = [("/cosim/loads", float(loads.t[i]), {
-            "t": float(loads.t[i]), "step": step, "iter": iterations - 1, "side": loads.side, "wheel": loads.wheel,
-            "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
-            "active": loads.active[i]}) for i in range(loads.m)]
+        items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, iterations - 1))
+                 for i in range(loads.m)]
         heavy = step % self.every == 0
         if heavy:
             items.append(("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()}))

@@ -167,11 +167,15 @@ def loads_from_messages(msgs: list[dict]) -> ContactLoads:
     """ContactLoads from decoded ``/cosim/loads`` messages (one per sample time, in time order)."""
     first = msgs[0]
     m, n = len(msgs), len(first["side"])
+    damp = {}
+    if all("c_W" in x and "v_ref_W" in x for x in msgs):  # the coupled run's contact dampers
+        damp = {"c_W": np.array([x["c_W"] for x in msgs], dtype=float).reshape(m, n, 3, 3),
+                "v_ref_W": np.array([x["v_ref_W"] for x in msgs], dtype=float).reshape(m, n, 3)}
     return ContactLoads(np.array([x["t"] for x in msgs]), first["side"], first["wheel"],
                         np.array([x["s_rail"] for x in msgs], dtype=float).reshape(m, n),
                         np.array([x["p_contact_W"] for x in msgs], dtype=float).reshape(m, n, 3),
                         np.array([x["f_W"] for x in msgs], dtype=float).reshape(m, n, 3),
-                        np.array([x["active"] for x in msgs], dtype=bool).reshape(m, n))
+                        np.array([x["active"] for x in msgs], dtype=bool).reshape(m, n), **damp)
 
 
 def loads_history(log: LogData) -> ContactLoads:

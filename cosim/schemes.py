@@ -66,6 +66,10 @@ class CouplingSettings:
     connect_timeout: float = param(60.0, "s", "longest wait for the peer to appear and answer the handshake",
                                    gt=0.0)
     substep_loads: bool = param(True, "-", "send the loads of every vehicle step (else only the macro-step end)")
+    contact_dampers: bool = param(True, "-", "send each contact point's rail-velocity damper (creep tangent and "
+                                  "hysteresis, contact.rail_damping) so that the track integrates the velocity-"
+                                  "dependent part of the forces implicitly; false: zero-order-hold forces, which "
+                                  "drive a ~3 kHz limit cycle of the creep forces on the light rail at 0.1 ms")
 
     def setup(self) -> dict[str, Any]:
         """What both sides must agree on at the handshake."""
