@@ -171,3 +171,52 @@ def test_load_history_all_active_branch_is_the_general_rule_bitwise():
     tq = t[-2] + 0.5 * (t[-1] - t[-2])
     b = g.at(tq)
     assert b.s_rail[2] == h.s_rail[-2, 2] and np.allclose(b.f_W[2], 0.5 * h.f_W[-2, 2])
+
+
+def test_region_condensation_equals_condense_side(curve):
+    """The active region's condensation (sparse Schur product) = track_fe.condensation.condense_side."""
+    from track_fe.active_region import _condense_side
+    from track_fe.condensation import condense_side
+
+    K = curve.model.K
+    n = K.shape[0]
+    lo, hi = n // 3, n // 2
+    for o_lo, o_hi in ((lo - 600, lo), (hi, hi + 600), (lo, lo)):
+        a, b = _condense_side(K, o_lo, o_hi, lo, hi, "auto"), condense_side(K, o_lo, o_hi, lo, hi, "auto")
+        assert np.array_equal(a.cols, b.cols) and a.S.shape == b.S.shape and a.X.shape == b.X.shape
+        if b.S.size:
+            assert np.abs(a.S - b.S).max() <= 1e-12 * np.abs(b.S).max()
+            assert np.array_equal(a.X, b.X)
+
+
+@pytest.mark.parametrize("chunk", [50, 2048])
+def test_lazy_centroid_table_equals_the_whole_table_bitwise(chunk):
+    """CentroidTable fills its grid chunk by chunk where it is read; the values (and so the interpolation) are
+    those of the whole grid evaluated at once, bit for bit, also for stencils across chunk boundaries."""
+    from track_fe.centroid_table import CentroidTable
+
+    class Small(CentroidTable):
+        CHUNK = chunk
+
+    cfg = track_config_from_mapping({"geometry": {"include": "sharp_curves", "s_start": 100.0, "s_end": 130.0}})
+    geo = cfg.build_geometry()
+    ranges = [(float(geo.s_rail(sd, 101.0)[0]), float(geo.s_rail(sd, 129.0)[0])) for sd in (0, 1)]
+    table = Small(geo, ranges)
+    rng = np.random.default_rng(7)
+    s = np.r_[rng.uniform(ranges[0][0], ranges[0][1], 30), ranges[0][0] + chunk * table.ds * np.arange(1, 4)]
+    side = np.zeros(s.size, np.int64)
+    got = table(side, s)
+    assert 0 < table._built.sum() < table._built.size or chunk == 2048
+    # the whole grid at once (the eager construction)
+    whole = []
+    for sd in (0, 1):
+        n = table._sizes[sd]
+        grid = np.minimum(table.s0[sd] + table.ds * np.arange(n), table._hi_g[sd])
+        whole.append(np.asarray(geo.rail(sd, geo.s_from_rail(sd, grid), irregular=True).r_centroid_W))
+    table._build_chunks(np.arange(table._built.size))
+    assert table._r.tobytes() == np.concatenate(whole).tobytes()
+    assert table(side, s).tobytes() == got.tobytes()
+    side1 = np.ones(5, np.int64)
+    s1 = np.linspace(ranges[1][0], ranges[1][1], 5)
+    fresh = Small(geo, ranges)
+    assert fresh(side1, s1).tobytes() == table(side1, s1).tobytes()
