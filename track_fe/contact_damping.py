@@ -23,8 +23,8 @@ solves ``(K_eff + (2/h) D_c) x = b`` with the factorization of K_eff kept, by th
 
     x = y - Z s,  y = K_eff^{-1} b,  Z = K_eff^{-1} U,  s = (I + D U^T Z)^{-1} D U^T y,  U = [E_i W_i], D = (2/h) diag(C_i)
 
-where ``K_eff^{-1} E_e`` (the influence columns of a rail element's 12 DOFs, 12 solves) is computed once per
-element and factorization and cached; a wheel enters a new 0.3 m element every ~20 ms at 60 km/h.
+where ``K_eff^{-1} E_k`` (the influence columns of a rail node's 6 DOFs, 6 solves) is computed once per node and
+factorization and cached; a wheel enters a new 0.3 m element (one new node) every ~20 ms at 60 km/h.
 """
 
 from __future__ import annotations
@@ -103,30 +103,34 @@ def point_dampers(model, side, s_rail, arm_W, C_W) -> PointDampers:
 
 
 class InfluenceCache:
-    """LRU cache of influence columns ``K_eff^{-1} E_e (n,12)`` per rail element for one factorization.
+    """LRU cache of influence columns ``K_eff^{-1} E_k`` per rail node k (its 6 DOFs) for one factorization,
+    stored transposed as (6, n) rows (a (6,) @ (6, n) product is several times faster than (n, 6) @ (6,)).
 
     ``solve(b) -> x`` solves with K_eff in the caller's (local) numbering; ``offset`` is subtracted from global
     DOF indices to get local ones (the active region's first DOF; 0 for the full model); ``n`` local size.
     Columns of DOFs outside [0, n) (fixed, or outside a region) are zero and their rows of U are dropped.
+    Per node rather than per element: a wheel entering the next element needs only its new node (6 solves).
     """
 
-    def __init__(self, solve: Callable[[np.ndarray], np.ndarray], n: int, offset: int = 0, size: int = 48):
+    def __init__(self, solve: Callable[[np.ndarray], np.ndarray], n: int, offset: int = 0, size: int = 64):
         self.solve, self.n, self.offset, self.size = solve, int(n), int(offset), int(size)
         self._cols: OrderedDict = OrderedDict()
         self.solves = 0
 
-    def columns(self, key: int, dofs: np.ndarray) -> np.ndarray:
+    def node(self, key: int, dofs6: np.ndarray) -> np.ndarray:
+        """(6,n): the influence columns, as rows, of the node with global DOFs ``dofs6 (6,)``; ``key`` identifies
+        the node (its largest DOF index: unique among nodes with a free DOF)."""
         hit = self._cols.get(key)
         if hit is not None:
             self._cols.move_to_end(key)
             return hit
-        G = np.zeros((self.n, 12))
-        loc = dofs - self.offset
-        for j in range(12):
-            if dofs[j] >= 0 and 0 <= loc[j] < self.n:
+        G = np.zeros((6, self.n))
+        for j, dof in enumerate(dofs6.tolist()):
+            loc = dof - self.offset
+            if dof >= 0 and 0 <= loc < self.n:
                 e = np.zeros(self.n)
-                e[loc[j]] = 1.0
-                G[:, j] = self.solve(e)
+                e[loc] = 1.0
+                G[j] = self.solve(e)
                 self.solves += 1
         self._cols[key] = G
         while len(self._cols) > self.size:
@@ -146,26 +150,43 @@ def damper_matvec(d: PointDampers, cache: InfluenceCache, x: np.ndarray) -> np.n
     q = np.where(ok, x[loc], 0.0)  # (c,12)
     vp = np.einsum("cjk,cj->ck", d.W, q)
     g = np.einsum("cjk,ckl,cl->cj", d.W, d.C, vp)
-    out = np.zeros_like(x)
-    np.add.at(out, loc[ok], g[ok])
-    return out
+    return np.bincount(loc[ok], g[ok], x.shape[0])
 
 
 def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: float) -> np.ndarray:
-    """Solve ``(K_eff + c1 D_c) x = b`` (local numbering) with ``cache.solve`` for K_eff (module docstring)."""
+    """Solve ``(K_eff + c1 D_c) x = b`` (local numbering) with ``cache.solve`` for K_eff (module docstring).
+
+    With the node columns G_k = K_eff^{-1} E_k: ``U^T Z`` has the blocks ``W_i^T G_k[dofs_i] W_jk`` (k the two
+    nodes of point j, W_jk its 6 rows of W_j) and the correction ``Z s = sum_k G_k (sum W_jk s_j)`` is one
+    (n,6) product per distinct node."""
     y = cache.solve(b)
-    if d.c == 0:
+    c = d.c
+    if c == 0:
         return y
     loc, ok = cache.local(d.dofs)
     Wm = np.where(ok[:, :, None], d.W, 0.0)  # rows of DOFs outside the system carry nothing
-    Z = np.stack([cache.columns(int(k), d.dofs[i]) @ Wm[i] for i, k in enumerate(d.key)])  # (c,n,3)
-    c = d.c
-    # U^T Z: block (i, j) = W_i^T Z_j[dofs_i]  (3c x 3c)
-    Zg = Z[:, loc, :]  # (c_j, c_i, 12, 3) rows of Z_j at the DOFs of point i
-    UtZ = np.einsum("ial,jiam->iljm", Wm, Zg).reshape(3 * c, 3 * c)
+    nd = d.dofs.reshape(c, 2, 6)
+    keys, first, inv = np.unique(nd.max(axis=2).ravel(), return_index=True, return_inverse=True)
+    idx = inv.reshape(c, 2)
+    blocks = [cache.node(int(keys[k]), nd.reshape(2 * c, 6)[first[k]]) for k in range(keys.size)]
+    # rows of every node block at the DOFs of every point: R[k, i] = G_k[loc_i] (12,6)
+    R = np.stack([G[:, loc] for G in blocks]).transpose(0, 2, 3, 1)  # (nb, c, 12, 6)
+    Wj = Wm.reshape(c, 2, 6, 3)
+    WmT = Wm.transpose(0, 2, 1)[None]  # (1, c_i, 3, 12)
+    # UtZ[i, :, j, :] = sum_h W_i^T R[idx[j,h], i] W_j[h]
+    blk = np.zeros((c, c, 3, 3))  # [j, i]
+    for h in (0, 1):
+        blk += WmT @ (R[idx[:, h]] @ Wj[:, h][:, None])  # (c_j, c_i, 3, 3)
+    UtZ = blk.transpose(1, 2, 0, 3).reshape(3 * c, 3 * c)
     Dm = np.zeros((3 * c, 3 * c))
     for i in range(c):
         Dm[3 * i:3 * i + 3, 3 * i:3 * i + 3] = c1 * d.C[i]
     Uty = np.einsum("ial,ia->il", Wm, np.where(ok, y[loc], 0.0)).ravel()
-    s = np.linalg.solve(np.eye(3 * c) + Dm @ UtZ, Dm @ Uty)
-    return y - np.einsum("cnk,ck->n", Z, s.reshape(c, 3))
+    sv = np.linalg.solve(np.eye(3 * c) + Dm @ UtZ, Dm @ Uty).reshape(c, 3)
+    zc = (Wj @ sv[:, None, :, None])[..., 0]  # (c, 2, 6): W_jh s_j
+    z = np.zeros((len(blocks), 6))
+    np.add.at(z, idx.ravel(), zc.reshape(2 * c, 6))
+    x = y.copy()
+    for k, G in enumerate(blocks):
+        x -= z[k] @ G
+    return x
