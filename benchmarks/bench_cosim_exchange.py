@@ -4,7 +4,39 @@ FE track (vehicle, contact, track, exchange, logging).
 
 One exchange = the vehicle encodes and sends a LOADS message (16 contact points x 2 vehicle steps, 88 rail-state
 stations requested), the track process decodes and checks it, builds and sends a RAIL_STATE reply at the 88
-stations, the vehicle receives, decodes and checks it. Goal: <= 200 us median.
+stations with ``meta["wall_track"]`` (as ``serve_track`` does), the vehicle receives, decodes and checks it.
+Goal: <= 200 us median.
+
+Measured in the same run, round by round interleaved (exchange, raw, bare, exchange, ...) so that a change of the
+machine's load hits all three alike:
+
+* raw frames: a frame of the LOADS size echoed by the track as a frame of the same size through the same
+  :class:`~cosim.transport_zenoh.ZenohTransport` (no codec): the transport's own floor;
+* bare query: an empty zenoh query answered by an empty reply from a queryable callback in the track process,
+  both express (without express the query waits ~1 ms for zenoh's batching when interleaved with the other
+  traffic: 1180-1230 us median measured);
+* codec: encode + decode + checks of both messages in one process, hot caches (best of 5 blocks): a lower bound
+  of what the codec costs inside the exchange, where it runs after every wake-up with cold caches (~2x).
+
+Measured 2026-12-17 ~10:28 UTC on the project's shared 2-core VM while another engineer's pytest kept both cores
+busy (load average 2.1-2.4, ~20 % steal), ``--n 2000 --no-real``, medians; "before" is commit 74cabd3 (protocol
+1, callback + queue.Queue receive) run with this same harness right before "after" (two runs each):
+
+==========================  ===================  ===================
+                            before (74cabd3)     after (protocol 2)
+==========================  ===================  ===================
+exchange                    987-1119 us          682-704 us
+bare zenoh query            460-493 us           443-446 us
+raw frames                  397-410 us           324-338 us
+codec (one process)         312-539 us           121-156 us
+exchange / bare query       2.15-2.27            1.53-1.59
+==========================  ===================  ===================
+
+(Earlier the same day at load average ~0.8: codec 247-301 us before and 126-135 us after in one run; raw frames
+209 us after.) The 200 us goal is NOT met: on this machine the transport alone (raw frames 320-340 us, a bare
+zenoh query 440 us under this load, ~215 us on a quiet machine) is at or above the goal before any codec work.
+What is left of the exchange above the raw frames is the Python codec and checks (~15 numpy arrays per exchange,
+~1 us each hot) running with cold caches after each wake-up.
 
 Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real]``
 """
@@ -12,6 +44,7 @@ Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 import time
@@ -38,7 +71,7 @@ def serve(port: int) -> None:
 
     _, _, rail = _messages()
     tr = ZenohTransport("track", ZenohSettings(port=port), "bench")
-    q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b""))
+    q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b"", express=True))
     ch = Channel(tr, 30.0)
     ch.handshake("bench", {})
     while True:
@@ -52,14 +85,20 @@ def serve(port: int) -> None:
         if msg.kind == Kind.STOP:
             ch.stop()
             break
+        t0 = time.perf_counter()
         loads, stations = parse_loads(msg)
-        ch.send(rail_state_message(rail, msg.step, msg.iter))
+        # like serve_track: the reply carries the track's compute time, so its meta differs every step
+        ch.send(rail_state_message(rail, msg.step, msg.iter, meta={"wall_track": time.perf_counter() - t0}))
     q.undeclare()
     tr.close()
 
 
-def exchange_benchmark(n: int) -> dict:
-    from cosim.protocol import Kind, loads_message, parse_rail_state
+def exchange_benchmark(n: int, warmup: int = 100) -> dict:
+    """Medians/p90/p99 (us) of the exchange, a raw frame echo of the same sizes and a bare zenoh query.
+
+    The three are interleaved round by round (exchange, raw, bare, exchange, ...), so a change of the machine's
+    load during the run hits all three alike and their ratio stays meaningful."""
+    from cosim.protocol import Kind, encode, loads_message, parse_rail_state, rail_state_message
     from cosim.runner import free_port
     from cosim.transport import Channel
     from cosim.transport_zenoh import ZenohSettings, ZenohTransport
@@ -71,33 +110,29 @@ def exchange_benchmark(n: int) -> dict:
         ch = Channel(tr, 30.0)
         ch.handshake("bench", {})
         loads, st, _ = _messages()
-        ex = np.zeros(n)
-        for i in range(n + 100):
-            t0 = time.perf_counter()
+        ping = b"PING" + bytes(len(encode_probe(loads, st)) - 4)
+        querier = tr._session.declare_querier("railcosim/bench/query", express=True)
+        while not querier.matching_status.matching:
+            time.sleep(0.001)
+        ex, raw, bare = np.zeros(n), np.zeros(n), np.zeros(n)
+        perf = time.perf_counter
+        for i in range(n + warmup):
+            t0 = perf()
             ch.send(loads_message(loads, st, i + 1))
             parse_rail_state(ch.expect(Kind.RAIL_STATE, i + 1, 0))
-            if i >= 100:  # warm-up
-                ex[i - 100] = time.perf_counter() - t0
-        ping = b"PING" + bytes(len(encode_probe(loads, st)) - 4)
-        raw = np.zeros(n)
-        for i in range(n + 100):
-            t0 = time.perf_counter()
+            t1 = perf()
             tr.send(ping)
             tr.recv(30.0)
-            if i >= 100:
-                raw[i - 100] = time.perf_counter() - t0
-        querier = tr._session.declare_querier("railcosim/bench/query")
-        bare = np.zeros(n)
-        for i in range(n + 100):
-            t0 = time.perf_counter()
+            t2 = perf()
             for reply in querier.get():
                 reply.ok
-            if i >= 100:
-                bare[i - 100] = time.perf_counter() - t0
+            t3 = perf()
+            if i >= warmup:
+                ex[i - warmup], raw[i - warmup], bare[i - warmup] = t1 - t0, t2 - t1, t3 - t2
         querier.undeclare()
         ch.stop()
         ch.expect(Kind.STOP)
-        size = ch.stats["bytes_out"] / ch.stats["messages"], ch.stats["bytes_in"] / (n + 101)
+        size = len(encode_probe(loads, st)), len(encode(rail_state_message(_messages()[2], 1, 0, meta={"wall_track": 1e-5}), 0))
         tr.close()
     finally:
         child.wait(timeout=20)
@@ -111,16 +146,20 @@ def encode_probe(loads, st) -> bytes:
     return encode(loads_message(loads, st, 1), 0)
 
 
-def codec_cost(n: int = 2000) -> dict:
-    """Encode + decode + validation of both messages in one process (us per exchange)."""
+def codec_cost(n: int = 400, repeat: int = 5) -> float:
+    """Encode + decode + validation of both messages in one process (us per exchange, best of ``repeat`` blocks of
+    ``n``: the least disturbed by other work on the machine; hot caches, so a lower bound of the in-run cost)."""
     from cosim.protocol import decode, encode, loads_message, parse_loads, parse_rail_state, rail_state_message
 
     loads, st, rail = _messages()
-    t0 = time.perf_counter()
-    for i in range(n):
-        parse_loads(decode(encode(loads_message(loads, st, i), i)))
-        parse_rail_state(decode(encode(rail_state_message(rail, i), i)))
-    return (time.perf_counter() - t0) / n * 1e6
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for i in range(n):
+            parse_loads(decode(encode(loads_message(loads, st, i), i)))
+            parse_rail_state(decode(encode(rail_state_message(rail, i, 0, meta={"wall_track": 1e-5 * i}), i)))
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    return best
 
 
 def real_split(duration: float) -> dict:
@@ -158,8 +197,8 @@ def main() -> None:
     print(f"  bare query  median {b[0]:7.1f} us   p90 {b[1]:7.1f} us   p99 {b[2]:7.1f} us")
     w = r["raw_us"]
     print(f"  raw frames  median {w[0]:7.1f} us   p90 {w[1]:7.1f} us   p99 {w[2]:7.1f} us   (same transport, no codec)")
-    print(f"  codec (encode + decode + checks of both messages, one process): {codec_cost():.1f} us")
-    print(f"  ratio exchange / bare query (median): {e[0] / b[0]:.2f}")
+    print(f"  codec (encode + decode + checks of both messages, one process, best of 5): {codec_cost():.1f} us")
+    print(f"  ratio exchange / bare query (median): {e[0] / b[0]:.2f}   exchange / raw frames: {e[0] / w[0]:.2f}")
     if not args.no_real:
         w = real_split(args.duration)
         sim = args.duration
