@@ -246,23 +246,20 @@ class _RailReader:
         # lateral direction z x xi_r / |z x xi_r| of every rail element (xi_r: element axis), (2, ne, 3)
         ax = mesh.rail_A_e_W[..., 0]
         lat_e = np.stack([-ax[..., 1], ax[..., 0], np.zeros(ax.shape[:-1])], axis=-1)
-        self._lat_e = lat_e / np.linalg.norm(lat_e, axis=-1, keepdims=True)
+        self._lat_e = (lat_e / np.linalg.norm(lat_e, axis=-1, keepdims=True)).reshape(-1, 3)  # flat (2 ne, 3)
 
     def __call__(self, state, side, s_rail):
         """``((vertical, lateral) (q,) at the observation points, (vertical, lateral) (m,) at the points
         (side (m,), s_rail (m,) m))``, m; points off the meshed rail read zero."""
-        from track_fe.region_io import gather_state, locate_points
+        from track_fe.region_io import _locate_flat, _rail_tables, gather_state
         from track_fe.shape import point_state
 
-        model, mesh = self.model, self.model.mesh
-        e, xi, on = locate_points(model, side, s_rail)
-        dofs = model.rail_dofs[side, e]
-        qv = gather_state(state, np.concatenate([self._obs_dofs, dofs]))
-        q_o = qv[: self._q]
-        obs = (self._obs_coef @ q_o[:, :, None])[:, :, 0]  # (q,2)
-        u = point_state(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], qv[self._q:])[:, :3] * on[:, None]
-        lat = self._lat_e[side, e]
-        return (obs[:, 0], obs[:, 1]), (u[:, 2], np.sum(u * lat, axis=1))
+        fe, _, xi, on = _locate_flat(self.model, side, s_rail)
+        L, A, dofs = _rail_tables(self.model)
+        qv = gather_state(state, np.concatenate([self._obs_dofs, dofs[fe]]))
+        obs = (self._obs_coef @ qv[: self._q, :, None])[:, :, 0]  # (q,2)
+        u = point_state(xi, L[fe], A[fe], qv[self._q:])[:, :3] * on[:, None]
+        return (obs[:, 0], obs[:, 1]), (u[:, 2], np.sum(u * self._lat_e[fe], axis=1))
 
 
 def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_points: Sequence[float] | None = None,

@@ -111,19 +111,35 @@ def locate_points(model, side, s_rail) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """Rail element ``e (m,)``, natural coordinate ``xi (m,)`` (-) and on-rail flag ``(m,)`` of points on rail
     ``side`` (int or (m,) int) at rail arc lengths ``s_rail (m,)`` (m): :meth:`TrackModel.locate` and
     :meth:`TrackModel.on_rail` for both rails in one vectorized pass (same element choice, same xi)."""
-    s = np.atleast_1d(np.asarray(s_rail, dtype=float))
+    _, e, xi, on = _locate_flat(model, side, s_rail)
+    return e, xi, on
+
+
+def _locate_flat(model, side, s_rail):
+    """:func:`locate_points` plus the flat element index ``side * ne + e`` into the (2 * ne, ...) views of the rail
+    tables (one-axis gathers: a few points cost per numpy call, and 2-axis fancy indexing costs 3x more)."""
+    s = s_rail if isinstance(s_rail, np.ndarray) and s_rail.ndim == 1 and s_rail.dtype == np.float64 else (
+        np.atleast_1d(np.asarray(s_rail, dtype=float)))
     sd = np.asarray(side)
     if sd.shape != s.shape:
         sd = np.broadcast_to(sd, s.shape)
-    si, sj = model.mesh.rail_s_i, model.mesh.rail_s_j  # (2, ne) m
+    mesh = model.mesh
+    si, sj = mesh.rail_s_i, mesh.rail_s_j  # (2, ne) m
     ne = si.shape[1]
     # the binary search of locate() against each rail's table, then the one of the point's side
     e = np.where(sd == 0, np.searchsorted(si[0], s, side="right"), np.searchsorted(si[1], s, side="right")) - 1
     e = np.minimum(np.maximum(e, 0), ne - 1)
-    s_i = si[sd, e]
-    xi = (s - s_i) / (sj[sd, e] - s_i)
-    on = (s >= si[sd, 0]) & (s <= sj[sd, ne - 1])
-    return e, xi, on
+    fe = sd * ne + e
+    s_i = si.ravel()[fe]
+    xi = (s - s_i) / (sj.ravel()[fe] - s_i)
+    on = (s >= si[:, 0][sd]) & (s <= sj[:, ne - 1][sd])
+    return fe, e, xi, on
+
+
+def _rail_tables(model):
+    """Flat (2 * ne, ...) views of the rail element tables: L (m), A_e_W, rail DOFs (see :func:`_locate_flat`)."""
+    mesh = model.mesh
+    return mesh.rail_L.ravel(), mesh.rail_A_e_W.reshape(-1, 3, 3), model.rail_dofs.reshape(-1, 12)
 
 
 def sparse_rail_loads(model, side, s_rail, f_e_W, n_e_W) -> SparseLoad:
@@ -131,20 +147,18 @@ def sparse_rail_loads(model, side, s_rail, f_e_W, n_e_W) -> SparseLoad:
     the rail centroid of rail ``side`` (int or (m,)) at rail arc lengths ``s_rail (m,)`` m. Off-rail points ignored.
 
     Entries in point order (12 per point, fixed DOFs left out); repeated DOFs add up in that order."""
-    s_rail = np.atleast_1d(np.asarray(s_rail, dtype=float))
-    side = np.asarray(side)
-    if side.shape != s_rail.shape:
-        side = np.broadcast_to(side, s_rail.shape)
-    f_e = np.atleast_2d(np.asarray(f_e_W, dtype=float))
-    n_e = np.atleast_2d(np.asarray(n_e_W, dtype=float))
-    e, xi, on = locate_points(model, side, s_rail)
+    f_e = np.asarray(f_e_W, dtype=float)
+    n_e = np.asarray(n_e_W, dtype=float)
+    if f_e.ndim != 2 or n_e.ndim != 2:
+        f_e, n_e = np.atleast_2d(f_e), np.atleast_2d(n_e)
+    fe, _, xi, on = _locate_flat(model, side, s_rail)
     if not on.all():
         if not on.any():
             return SparseLoad(np.zeros(0, np.int64), np.zeros(0))
-        side, e, xi, f_e, n_e = side[on], e[on], xi[on], f_e[on], n_e[on]
-    mesh = model.mesh
-    q = point_loads(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], f_e, n_e)
-    d = model.rail_dofs[side, e]
+        fe, xi, f_e, n_e = fe[on], xi[on], f_e[on], n_e[on]
+    L, A, dofs = _rail_tables(model)
+    q = point_loads(xi, L[fe], A[fe], f_e, n_e)
+    d = dofs[fe]
     keep = d >= 0
     if keep.all():
         return SparseLoad(d.ravel(), q.ravel())

@@ -125,9 +125,12 @@ def _shape_tables():
 _C, _E, _S = _shape_tables()
 
 
+_P4 = np.arange(4.0)
+
+
 def _local_N(xi, L):
     # few numpy calls for a few points (the cost is per call, not per point): N = ((X C) * L^E) S
-    X = xi[:, None] ** np.arange(4.0)
+    X = xi[:, None] ** _P4
     return (((X @ _C) * L[:, None] ** _E) @ _S).reshape(-1, 6, 12)
 
 
@@ -146,6 +149,10 @@ def _point_loads_np(xi, L, A, f, n):
 
 
 def _as_points(xi, L, A_e_W):
+    if (isinstance(xi, np.ndarray) and isinstance(L, np.ndarray) and isinstance(A_e_W, np.ndarray)
+            and xi.ndim == 1 and L.shape == xi.shape and A_e_W.shape == xi.shape + (3, 3)
+            and xi.dtype == L.dtype == A_e_W.dtype == np.float64):
+        return xi, L, A_e_W  # the per-step case: gathered table rows (the matmuls take any strides)
     xi = np.ascontiguousarray(np.atleast_1d(xi), dtype=np.float64)
     L = np.asarray(L, dtype=np.float64)
     if L.shape != xi.shape:  # (broadcasting only when needed: it costs more than the kernel for a few points)
@@ -161,7 +168,7 @@ def point_state(xi, L, A_e_W, q) -> np.ndarray:
     the element nodal values ``q (m,12)`` = ``[u_i, theta_i, u_j, theta_j]`` in W (m, rad). ``xi (m,)`` (-),
     ``L`` (m) scalar or (m,), ``A_e_W (m,3,3)`` element -> world. Equals :func:`section_state` to round-off."""
     xi, L, A = _as_points(xi, L, A_e_W)
-    q = np.ascontiguousarray(q, dtype=np.float64).reshape(xi.shape[0], 12)
+    q = np.asarray(q, dtype=np.float64).reshape(xi.shape[0], 12)
     if xi.shape[0] == 0:
         return np.zeros((0, 6))
     return _point_state_np(xi, L, A, q)
@@ -172,8 +179,8 @@ def point_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
     point forces ``f_W (m,3)`` N and moments ``n_W (m,3)`` N m at xi (arguments as :func:`point_state`); the exact
     transpose of :func:`point_state`. Equals :func:`nodal_loads` to round-off."""
     xi, L, A = _as_points(xi, L, A_e_W)
-    f = np.ascontiguousarray(f_W, dtype=np.float64).reshape(xi.shape[0], 3)
-    n = np.ascontiguousarray(n_W, dtype=np.float64).reshape(xi.shape[0], 3)
+    f = np.asarray(f_W, dtype=np.float64).reshape(xi.shape[0], 3)
+    n = np.asarray(n_W, dtype=np.float64).reshape(xi.shape[0], 3)
     if xi.shape[0] == 0:
         return np.zeros((0, 12))
     return _point_loads_np(xi, L, A, f, n)

@@ -37,6 +37,7 @@ from track_fe.loads import RailSectionState, deformed_rail
 __all__ = ["RailLoads", "TrackSimulation", "TrackCheckpoint", "vertical_lateral", "replace_window"]
 
 _Z = np.array([0.0, 0.0, 1.0])
+_C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic index shifts of the cross product
 
 
 def vertical_lateral(vec_W: np.ndarray, xi_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -243,9 +244,8 @@ class TrackSimulation:
         else:
             side, s, p, f = loads.side[act], loads.s_rail[act], loads.p_contact_W[act], loads.f_W[act]
         a = p - self.centroid(side, s)
-        # n_e = a x f (written out: np.cross costs more than the arithmetic for a few points)
-        n_e = np.stack([a[:, 1] * f[:, 2] - a[:, 2] * f[:, 1], a[:, 2] * f[:, 0] - a[:, 0] * f[:, 2],
-                        a[:, 0] * f[:, 1] - a[:, 1] * f[:, 0]], axis=1)
+        # n_e = a x f, component k = a_(k+1) f_(k+2) - a_(k+2) f_(k+1) (np.cross costs more for a few points)
+        n_e = a[:, _C1] * f[:, _C2] - a[:, _C2] * f[:, _C1]
         return sparse_rail_loads(self.model, side, s, f, n_e)
 
     def _points_range(self, loads: RailLoads) -> tuple[float, float] | None:
