@@ -38,13 +38,15 @@ zenoh query 440 us under this load, ~215 us on a quiet machine) is at or above t
 What is left of the exchange above the raw frames is the Python codec and checks (~15 numpy arrays per exchange,
 ~1 us each hot) running with cold caches after each wake-up.
 
-Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real]``
+Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--dampers]`` (``--dampers``:
+LOADS also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by default)
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import subprocess
 import sys
 import time
@@ -57,8 +59,13 @@ def _messages():
 
     m, n, k = 2, 16, 88
     rng = np.random.default_rng(0)
+    # BENCH_DAMPERS=1: LOADS also carries the optional contact dampers c_W (m,n,3,3) and v_ref_W (m,n,3), as the
+    # coupled run does with [cosim.coupling] contact_dampers (an environment variable so the served child sees it)
+    damp = {"c_W": rng.random((m, n, 3, 3)), "v_ref_W": rng.random((m, n, 3))} if os.environ.get("BENCH_DAMPERS") \
+        else {}
     loads = ContactLoads(np.array([1e-3, 1.5e-3]), np.tile([0, 0, 1, 1], 4), np.repeat(np.arange(8), 2),
-                         rng.random((m, n)), rng.random((m, n, 3)), rng.random((m, n, 3)), np.ones((m, n), bool))
+                         rng.random((m, n)), rng.random((m, n, 3)), rng.random((m, n, 3)), np.ones((m, n), bool),
+                         **damp)
     st = Stations(np.repeat([0, 1], k // 2), np.linspace(0, 10, k))
     rail = RailStates(1.5e-3, st.side, st.s_rail, *(rng.random((k, 3)) for _ in range(4)))
     return loads, st, rail
@@ -186,7 +193,10 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--no-real", action="store_true")
     ap.add_argument("--duration", type=float, default=0.05)
+    ap.add_argument("--dampers", action="store_true", help="LOADS with the optional contact dampers c_W, v_ref_W")
     args = ap.parse_args()
+    if args.dampers:
+        os.environ["BENCH_DAMPERS"] = "1"
     if args.serve:
         serve(args.serve)
         return
