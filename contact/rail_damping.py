@@ -64,11 +64,31 @@ def rail_damping_W(N, a, b, nu_x, nu_y, phi, A_contact_W, V, polach: PolachParam
     V_eff = np.maximum(np.abs(V), v_min)
     Jv = -J / V_eff[:, None, None]
     sym, skew = 0.5 * (Jv + Jv.transpose(0, 2, 1)), 0.5 * (Jv - Jv.transpose(0, 2, 1))
-    w, U = np.linalg.eigh(sym)
     # the skew part (spin coupling C23, direction of saturation) does no work: kept; the symmetric part clipped
-    Ct = (U * np.maximum(w, 0.0)[:, None, :]) @ U.transpose(0, 2, 1) + skew
+    Ct = _clip_psd2(sym) + skew
     T = A[:, :, :2]
     nn = A[:, :, 2]
     cn = float(hysteresis_factor(normal.restitution, normal.law)) * Q / normal.v_ref
     C = T @ Ct @ T.transpose(0, 2, 1) + cn[:, None, None] * nn[:, :, None] * nn[:, None, :]
     return np.where(on[:, None, None], C, 0.0)
+
+
+def _clip_psd2(S: np.ndarray) -> np.ndarray:
+    """Symmetric (n,2,2) matrices with their negative eigenvalues set to zero (closed form; most are untouched)."""
+    a, b, d = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    mean, rad = 0.5 * (a + d), np.hypot(0.5 * (a - d), b)
+    lo, hi = mean - rad, mean + rad
+    bad = lo < 0.0
+    if not bad.any():
+        return S
+    out = S.copy()
+    for i in np.flatnonzero(bad):
+        if hi[i] <= 0.0:
+            out[i] = 0.0
+            continue
+        # eigenvector of the positive eigenvalue: (b, hi - a), or the axis of the larger diagonal when b = 0
+        v = np.array([b[i], hi[i] - a[i]]) if b[i] != 0.0 else (np.array([1.0, 0.0]) if a[i] >= d[i]
+                                                                 else np.array([0.0, 1.0]))
+        v /= np.linalg.norm(v)
+        out[i] = hi[i] * np.outer(v, v)
+    return out

@@ -96,3 +96,15 @@ def test_symmetric_non_negative_and_small_in_saturation(setup):
     # no contact: no damper
     assert np.all(rail_damping_W(np.zeros(2), 1e-3, 1e-3, 0, 0, 0, np.tile(np.eye(3), (2, 1, 1)), V,
                                  setup[0].config.polach, setup[0].config.normal) == 0.0)
+
+
+def test_psd_clip_matches_the_eigendecomposition():
+    from contact.rail_damping import _clip_psd2
+
+    rng = np.random.default_rng(0)
+    S = rng.normal(size=(200, 2, 2))
+    S = S + S.transpose(0, 2, 1)
+    S[:5, 0, 1] = S[:5, 1, 0] = 0.0  # diagonal ones
+    w, U = np.linalg.eigh(S)
+    ref = (U * np.maximum(w, 0.0)[:, None, :]) @ U.transpose(0, 2, 1)
+    assert np.allclose(_clip_psd2(S), ref, rtol=0, atol=1e-12)
