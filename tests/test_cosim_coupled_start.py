@@ -33,3 +33,24 @@ def test_coupled_run_starts_in_static_equilibrium(tmp_path):
     # the remaining wobble is the car starting to run over discrete sleepers (0.6 m, 28 Hz at 60 km/h)
     assert dev.max() < 0.05, f"max |Q/Q_static - 1| = {dev.max():.3f} in the first 20 ms"
     assert np.abs(Q.mean(axis=0) / Q_static - 1.0).max() < 0.02
+
+
+def test_coupled_creep_forces_are_smooth_with_the_contact_dampers(tmp_path):
+    """In the R = 300 m curve at 0.1 ms steps the creep forces evaluated by the vehicle and applied to the light
+    rail as zero-order-hold loads drove a 3.3 kHz limit cycle (step-to-step change of the tread lateral forces
+    15-27 kN, std 10-16 kN, on rigid rails 0.3 kN); with the contact dampers (the default) the track integrates
+    their rail-velocity part implicitly and the tread forces change smoothly from step to step."""
+    doc = load_toml("scenarios/suburban-short.toml")
+    doc["vehicle"]["run"] = {"s_start": 330.0, "s_end": 585.0}  # every axle in the curve
+    doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
+    doc["cosim"]["observation_points"] = []
+    case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
+    res = run_coupled(case, tmp_path, transport="inprocess", duration=0.03, progress=False, log_process=False)
+    L = loads_history(read_log(res.files["cosim_mcap"]))
+    assert L.c_W is not None  # the dampers went over the wire and into the log
+    tread = np.flatnonzero(np.arange(L.n) % 2 == 0)  # slots: left tread, left flange, right tread, right flange
+    fy = np.where(L.active[..., None], L.f_W, 0.0)[:, tread, 1]
+    on = L.active[:, tread].all(axis=0)
+    dfy = np.abs(np.diff(fy[50:, on], axis=0))
+    assert on.sum() >= 6
+    assert np.percentile(dfy, 99) < 2e3, f"99th percentile of the step-to-step tread lateral force change {np.percentile(dfy, 99):.0f} N"
