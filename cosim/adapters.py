@@ -86,8 +86,8 @@ class FieldProvider:
     def rail_state(self, side: int, s_rail: float, t: float):
         if self.field is None:
             return None
-        u, th, du, dth = self.field.at([side], [s_rail], t)
-        return _RailSection(side, float(s_rail), u[0], th[0], du[0], dth[0])
+        u, th, du, dth = self.field.at_one(side, s_rail, t)
+        return _RailSection(side, float(s_rail), u, th, du, dth)
 
 
 def static_rail_field(track: "TrackAdapter", stations: Stations) -> RailStateField:

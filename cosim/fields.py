@@ -12,6 +12,7 @@ sample held constant or extrapolated linearly from the last two samples.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import Literal
 
 import numpy as np
@@ -37,6 +38,28 @@ class _Prepared:
             order = np.argsort(sample.s_rail[idx], kind="stable")
             idx = idx[order]
             self.sides[int(sd)] = (sample.s_rail[idx], data[:, idx])
+        # the same per side as Python lists for the one-point queries of the contact model (bisect, no numpy calls)
+        self._lists = {sd: (ss.tolist(), data) for sd, (ss, data) in self.sides.items()}
+
+    def interp_one(self, side: int, s: float, clamp: bool = False) -> np.ndarray:
+        """(4, 3) of :meth:`interp` at one point, with the same arithmetic (bitwise equal), ~10x cheaper."""
+        entry = self._lists.get(side)
+        if entry is None:
+            raise CosimError(f"rail state for side {side} requested but no station on that side was exchanged")
+        ss, data = entry
+        k = len(ss)
+        if k == 1:
+            return data[:, 0].copy()
+        lo, hi = ss[0], ss[-1]
+        if clamp:
+            s = min(max(s, lo), hi)
+        elif s < lo - 1e-12 or s > hi + 1e-12:
+            raise CosimError(f"rail state wanted at side {side}, s_rail = {s:.6f} m, outside the exchanged "
+                             f"stations [{lo:.6f}, {hi:.6f}] m: widen the station window")
+        j = min(max(bisect_right(ss, s) - 1, 0), k - 2)
+        ds = ss[j + 1] - ss[j]
+        w = (s - ss[j]) / ds if ds > 0 else 0.0
+        return data[:, j] * (1.0 - w) + data[:, j + 1] * w
 
     def interp(self, side: np.ndarray, s: np.ndarray, clamp: bool = False) -> np.ndarray:
         """(4, q, 3) values of u, theta, du, dtheta at the query points, linear in s between stations of a side.
@@ -97,6 +120,19 @@ class RailStateField:
         w = (t - t0) / (t1 - t0)
         v = a + w * (b - a)
         return v[0], v[1], v[2], v[3]
+
+    def at_one(self, side: int, s_rail: float, t: float) -> np.ndarray:
+        """(4, 3): u_W, theta_W, du_W, dtheta_W at one point (the contact model's per-point query); bitwise the
+        values of :meth:`at`."""
+        b = self._b.interp_one(int(side), float(s_rail), self.clamp)
+        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
+            return b
+        t0, t1 = self.first.t, self.second.t
+        if t1 <= t0:
+            return b
+        a = self._a.interp_one(int(side), float(s_rail), self.clamp)
+        w = (t - t0) / (t1 - t0)
+        return a + w * (b - a)
 
     def states(self, side, s_rail, t: float) -> RailStates:
         """The field sampled at the given stations as a RailStates (used as the implicit predictor)."""

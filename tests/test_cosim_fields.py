@@ -97,3 +97,23 @@ def test_aitken_converges_on_a_scalar_problem_where_plain_iteration_diverges():
     for _ in range(6):
         x = acc.update(np.array([x]), np.array([-2.0 * x + 3.0]))[0]
     assert x == pytest.approx(1.0, abs=1e-12)  # x = -2x + 3
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**16), w=st.floats(-0.2, 1.5), clamp=st.booleans(), extrap=st.sampled_from(["linear", "constant"]))
+def test_one_point_query_is_bitwise_the_vectorized_one(seed, w, clamp, extrap):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 12))
+    side = np.repeat([0, 1], k)
+    s = np.concatenate([np.sort(rng.uniform(0, 5, k)), np.sort(rng.uniform(0, 5, k))])
+    mk = lambda t: RailStates(t, side, s, *(rng.normal(size=(2 * k, 3)) for _ in range(4)))  # noqa: E731
+    fld = RailStateField(mk(0.0), mk(1e-4), extrap, clamp=clamp)
+    t = w * 1e-4
+    for sd in (0, 1):
+        lo, hi = s[side == sd].min(), s[side == sd].max()
+        for q in (lo, hi, 0.5 * (lo + hi), lo + 0.3 * (hi - lo)) + ((lo - 0.1, hi + 0.1) if clamp else ()):
+            v = np.stack(fld.at([sd], [q], t))[:, 0]
+            assert fld.at_one(sd, q, t).tobytes() == v.tobytes()
+    if not clamp:
+        with pytest.raises(CosimError, match="outside"):
+            fld.at_one(0, s[side == 0].max() + 1.0, t)
