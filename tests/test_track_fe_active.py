@@ -5,9 +5,10 @@
 Norm: e = max over time and over the rail points (both rails, under every wheel and at two observation points)
 of |u_active - u_full| (Euclidean, rail centroid translation) divided by the same max of |u_full|; plus the
 vertical (z) and horizontal (x, y: lateral + longitudinal) components against their own peaks. Goal: < 1 % and
-decreasing as the region grows. Observed with the default 60 m condensed buffers (clamped edges in brackets):
-curve, margins 5/10/20 m: e = 1.5e-4 / 5.3e-5 / 2.6e-5 (1.3e-3 / 8.6e-4 / 4.0e-4), vertical 1.5e-4 / 4e-7 / 4e-9,
-horizontal 2.5e-4 / 1.5e-4 / 7.3e-5; straight, 10 m: 1.0e-6; sharp R = 50 m curve, 10 m: 5e-4 (1.3e-2).
+decreasing as the region grows. Observed with the default 60 m condensed buffers (30 m, then clamped edges in
+brackets; 2026-12-17): curve, margins 5/10/20 m: e = 1.4e-4 / 5.3e-5 / 2.6e-5 (2.0e-4 / 1.2e-4 / 6.1e-5; 1.3e-3 /
+8.6e-4 / 4.0e-4), vertical 1.5e-4 / 4.4e-7 / 4.1e-9, horizontal 2.5e-4 / 1.5e-4 / 7.3e-5; straight, 10 m: 1.0e-6
+(9.3e-7; 2.2e-6); sharp R = 50 m curve, 10 m: 5.0e-4 (1.8e-3; 1.3e-2).
 """
 
 import dataclasses

@@ -220,3 +220,59 @@ def test_lazy_centroid_table_equals_the_whole_table_bitwise(chunk):
     s1 = np.linspace(ranges[1][0], ranges[1][1], 5)
     fresh = Small(geo, ranges)
     assert fresh(side1, s1).tobytes() == table(side1, s1).tobytes()
+
+
+@pytest.mark.parametrize("interpolation", ["linear", "hold"])
+def test_load_history_at_many_equals_at_bitwise(interpolation):
+    """The vectorized interpolation run_recorded uses equals LoadHistory.at row by row, bit for bit: slots
+    switching on and off, times at and between samples, the ends."""
+    rng = np.random.default_rng(8)
+    m, k = 7, 5
+    t = np.cumsum(rng.uniform(1e-3, 2e-3, m))
+    act = rng.uniform(size=(m, k)) > 0.3
+    act[2] = True
+    h = LoadHistory(t, rng.integers(0, 2, (m, k)), rng.normal(size=(m, k)) * 100, rng.normal(size=(m, k, 3)),
+                    rng.normal(size=(m, k, 3)) * 1e4, act)
+    times = np.sort(np.r_[t, rng.uniform(t[0], t[-1], 40), t[0] + 0.5e-9])
+    got = h.at_many(times, interpolation)
+    for i, tq in enumerate(times):
+        ref = h.at(float(tq), interpolation)
+        for arr, name in zip(got, ("side", "s_rail", "p_contact_W", "f_W", "active")):
+            assert arr[i].tobytes() == np.asarray(getattr(ref, name), dtype=arr.dtype).tobytes(), (i, name)
+    with pytest.raises(ValueError, match="outside"):
+        h.at_many([t[-1] + 1.0])
+
+
+def test_run_recorded_records_equation_10_of_its_states():
+    """run_recorded's batched recording (fixed observation rows, wheel rows of many steps at once) against the
+    straightforward reading of the final state: TrackSimulation.rail_displacement + vertical_lateral at the
+    observation points and at the force-weighted wheel positions."""
+    from track_fe.recorded import history_from_simplified, run_recorded
+    from track_fe.simplified import SimplifiedConfig
+
+    track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 100.0, "s_end": 160.0}})
+    icfg = IntegrationConfig(method="active", dt=2e-3, ahead=5.0, behind=5.0, jump=0.6)
+    sim = TrackSimulation(track, icfg)
+    hist = history_from_simplified(track, SimplifiedConfig(dt=2e-3, s_vehicle_start=128.0, s_vehicle_end=129.0),
+                                   geometry=sim.geometry, mesh=sim.mesh)
+    act = hist.active.copy()
+    act[-1, 0] = False  # one point unloaded at the end: its wheel carries no load, records NaN
+    hist = dataclasses.replace(hist, active=act)
+    obs = (119.0, 137.0)  # under the bogies (axles at 117.2, 119.8, 136.2, 138.8 m)
+    res = run_recorded(track, hist, None, observation_points=obs, progress=False, sim=sim)
+    s_rail, xi = sim._observation_setup(np.array(obs))
+    u = sim.rail_displacement(np.repeat([0, 1], 2), s_rail.ravel())[0]
+    v, lat = vertical_lateral(u, xi.reshape(-1, 3))
+    peak = np.abs(res.obs_vertical).max()
+    assert peak > 1e-5
+    np.testing.assert_allclose(res.obs_vertical[-1], v.reshape(2, 2).T, rtol=0, atol=1e-12 * peak)
+    np.testing.assert_allclose(res.obs_lateral[-1], lat.reshape(2, 2).T, rtol=0, atol=1e-12 * peak)
+    ld = sim.loads
+    assert np.isnan(res.wheel_vertical[-1, 0]) and np.isnan(res.wheel_s_rail[-1, 0])
+    np.testing.assert_array_equal(res.wheel_s_rail[-1, 1:], ld.s_rail[1:])
+    side = ld.side[1:]
+    u_w = sim.rail_displacement(side, ld.s_rail[1:])[0]
+    e = np.array([sim.model.locate(sd, s)[0] for sd, s in zip(side, ld.s_rail[1:])])
+    vw, lw = vertical_lateral(u_w, sim.mesh.rail_A_e_W[side, e][:, :, 0])
+    np.testing.assert_allclose(res.wheel_vertical[-1, 1:], vw, rtol=0, atol=1e-12 * peak)
+    np.testing.assert_allclose(res.wheel_lateral[-1, 1:], lw, rtol=0, atol=1e-12 * peak)

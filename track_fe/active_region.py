@@ -95,7 +95,8 @@ class ActiveRegionIntegrator:
 
     Args:
         model: ``TrackModel`` (M, C, K over the free DOFs in arc-length numbering, ``mesh``, ``dof_map``).
-        dt: time step (s). ahead, behind: margins (m) between the extreme loads and the region edges.
+        dt: time step (s). ahead, behind: margins (m) between the extreme loads and the region edges (defaults
+            10 m: errors against the full solution in :mod:`track_fe.integration`).
         tol: relative displacement below which leaving state may be dropped (-).
         jump: minimum forward move (m) when the region must move (rounded to whole sleepers).
         edge_dashpots: add Lysmer rail dashpots (equations 8-9 impedances) at the region edges.
@@ -103,14 +104,14 @@ class ActiveRegionIntegrator:
         cache_size: LRU size of the factorization cache. reuse_rtol: max |K_c - K_c'| / max |K_c| for reuse.
         condense: length (m) of the quasi-static buffers statically condensed onto each region edge
             (:mod:`track_fe.condensation`); 0 = outside held at rest. On the R = 50 m sharp curves with 10 m
-            margins the condensation lowers the error from 1.3 % to 0.05 % of the peak (long-range quasi-static
-            lateral/axial rail response in curves).
+            margins the condensation lowers the error from 1.3 % to 0.18 % (30 m) or 0.05 % (60 m, the default)
+            of the peak (long-range quasi-static lateral/axial rail response in curves).
         solver: :func:`track_fe.solvers.factorize` backend; "auto" prefers, for these small systems solved between
         other work, qdldl > cholmod > pardiso > splu (measured: qdldl 0.55 ms vs pardiso 0.75 ms per region
         step of 7.6k DOFs, MKL's thread wake-up latency). threads: PARDISO threads (process-wide MKL setting).
     """
 
-    def __init__(self, model, dt: float, ahead: float = 20.0, behind: float = 30.0, tol: float = 1e-3, *,
+    def __init__(self, model, dt: float, ahead: float = 10.0, behind: float = 10.0, tol: float = 1e-3, *,
                  jump: float = 3.0, edge_dashpots: bool = True, reference_frequency: float = 50.0,
                  cache_size: int = 8, reuse_rtol: float = 1e-9, solver: str = "auto", threads: int | None = None,
                  condense: float = 60.0):

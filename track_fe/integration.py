@@ -5,9 +5,36 @@ the moving active region (the default, issue 6), with the same calls for both.
 
     method = "active"      # or "full"
     dt = 1.0e-4            # s, track step (may exceed the vehicle step: multi-rate, see frequency_report)
-    ahead = 20.0           # m, region margin ahead of the first wheel
-    behind = 30.0          # m, region margin behind the last wheel
+    ahead = 10.0           # m, region margin ahead of the first wheel
+    behind = 10.0          # m, region margin behind the last wheel
+    condense = 60.0        # m, quiescent track statically condensed onto each region edge
     tol = 1.0e-3           # -, leaving state is dropped only below tol * max |u| of the region
+
+Defaults (ahead, behind, condense) = (10, 10, 60) m (until 2026-12-17: 20, 30, 60), chosen from the margin study
+of ``benchmarks/bench_recorded_run.py --margins`` (2026-12-17; car at 60 km/h, dt = 1 ms, 10 m of travel, EN
+1991-2 moving loads and a recorded-like history with +-20 % at 40 Hz and +-10 % at 70 Hz per wheel sampled at
+0.5 ms): max over time and over the rail points (two observation points, both rails, and under every wheel) of
+|active - full| relative to the peak of the full solution of the same component, vertical / lateral:
+
+=========================== ================= ================= ================= =================
+track, load                 10/10/0 (clamped) 10/10/30          10/10/60 (default) 20/30/60 (before)
+=========================== ================= ================= ================= =================
+case study straight, moving 2.2e-10 / 4.0e-08 1.2e-10 / 7.1e-09 1.2e-10 / 7.2e-09 2.9e-12 / 7.7e-10
+case study straight, rec.   6.2e-07 / 9.9e-08 4.5e-07 / 4.8e-08 4.5e-07 / 4.9e-08 1.5e-11 / 4.6e-09
+R = 300 m curve, moving     4.7e-07 / 6.0e-05 4.2e-08 / 5.4e-06 7.0e-09 / 8.6e-07 3.0e-09 / 4.1e-07
+R = 300 m curve, recorded   8.3e-07 / 5.2e-05 4.6e-07 / 5.7e-06 4.5e-07 / 2.3e-06 2.8e-09 / 5.3e-07
+R = 50 m sharp, moving      5.3e-05 / 1.6e-03 6.0e-06 / 1.9e-04 9.8e-07 / 2.9e-05 4.4e-07 / 1.3e-05
+R = 50 m sharp, recorded    3.7e-05 / 1.5e-03 4.8e-06 / 2.0e-04 1.6e-06 / 7.5e-05 4.0e-07 / 1.7e-05
+=========================== ================= ================= ================= =================
+
+(5 m margins: up to 2.2e-4 vertical, and under dynamic loads the leaving state exceeds ``tol`` so the rear edge is
+held and the region grows to the 10 m size anyway.) With the norm of tests/test_track_fe_active.py (Euclidean rail
+translation, longitudinal included, relative to its peak) the 10 m margins give 5.3e-5 on the R = 300 m curve and
+5.0e-4 on the R = 50 m sharp curves with 60 m buffers (30 m: 1.2e-4 and 1.8e-3; clamped: 8.6e-4 and 1.3e-2), all
+below the 1 % goal of issue 6. The condensed length is kept at 60 m: in the 85 m sharp-curve window of
+tests/test_track_fe_simulation.py (free rail ends 10-40 m from the region) 30 m buffers give 1.0 % (lateral
+1.6 % of its peak), 60 m 0.09 %. The default region is 45 m instead of 75 m long (4.7k instead of 7.7k DOFs on
+the case-study line): each step solves and multiplies 40 % less.
 
 :func:`make_integrator` returns a :class:`TrackIntegrator` with ``initial_state(f0)`` and ``step(state, f)``;
 loads are full (n_free,) vectors or :class:`track_fe.active_region.SparseLoad`; states work with
@@ -34,13 +61,17 @@ class IntegrationConfig:
 
     method: Literal["active", "full"] = param("active", "-", "active: moving region (fast); full: whole track")
     dt: float = param(1.0e-4, "s", "track time step (trapezoidal rule)", gt=0.0, le=0.05)
-    ahead: float = param(20.0, "m", "active region margin ahead of the first loaded wheel", gt=0.0)
-    behind: float = param(30.0, "m", "active region margin behind the last loaded wheel", gt=0.0)
+    ahead: float = param(10.0, "m", "active region margin ahead of the first loaded wheel (error vs full: "
+                         "module docstring; <= 8e-5 of the peak on the study tracks with the other defaults)",
+                         gt=0.0)
+    behind: float = param(10.0, "m", "active region margin behind the last loaded wheel (5 m: the leaving "
+                          "state exceeds tol under dynamic loads and the region grows to the 10 m size)", gt=0.0)
     tol: float = param(1.0e-3, "-", "leaving state dropped only below tol x max |u| in the region", gt=0.0, lt=1.0)
     jump: float = param(3.0, "m", "minimum forward move of the region (whole sleepers)", gt=0.0)
     edge_dashpots: bool = param(True, "-", "Lysmer rail dashpots at the region edges (equations 8-9 impedances)")
-    condense: float = param(60.0, "m", "quiescent track statically condensed onto each region edge (0: at rest)",
-                            ge=0.0)
+    condense: float = param(60.0, "m", "quiescent track statically condensed onto each region edge (0: at rest; "
+                            "R = 50 m curves, 10 m margins: lateral error 2.9e-5 of the peak with 60 m, 1.9e-4 "
+                            "with 30 m, 1.6e-3 clamped)", ge=0.0)
     solver: str = param("auto", "-", "factorization backend (track_fe.solvers: auto, pardiso, qdldl, splu ...)")
 
 

@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from track_fe.active_region import SparseLoad
 from track_fe.simulation import RailLoads, TrackSimulation, vertical_lateral
 from track_fe.strict import ConfigError
 
@@ -36,6 +37,8 @@ __all__ = ["LoadHistory", "RecordedResult", "run_recorded", "history_from_simpli
 
 #: the paper's observation points (m, centreline), section 4.2 (Figure 13)
 PAPER_OBSERVATION_POINTS = (675.3, 1055.7)
+#: track steps whose loads run_recorded forms at once (memory ~ _CHUNK x slots x 12 x 16 bytes)
+_CHUNK = 256
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,44 @@ class LoadHistory:
         return RailLoads.trusted(side, pos(self.s_rail[j], self.s_rail[j + 1]),
                                  pos(self.p_contact_W[j], self.p_contact_W[j + 1]), f, a0 | a1)
 
+    def at_many(self, times, interpolation: str = "linear") -> tuple[np.ndarray, ...]:
+        """:meth:`at` for the times ``(n,)`` s at once: ``(side (n,k), s_rail (n,k), p_contact_W (n,k,3),
+        f_W (n,k,3), active (n,k))``, row i bit for bit the arrays of ``at(times[i])`` (the same element-wise
+        arithmetic; samples exactly at the sample times)."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        tt = self.t
+        if times.size and not (tt[0] - 1e-9 <= times.min() and times.max() <= tt[-1] + 1e-9):
+            bad = times[(times < tt[0] - 1e-9) | (times > tt[-1] + 1e-9)][0]
+            raise ValueError(f"LoadHistory.at: t = {bad} s outside the history [{tt[0]}, {tt[-1]}] s")
+        if interpolation not in ("linear", "hold"):
+            raise ValueError(f"LoadHistory.at: interpolation must be 'linear' or 'hold', got {interpolation!r}")
+        if self.m == 1:
+            z = np.zeros(times.size, np.int64)
+            return self.side[z], self.s_rail[z], self.p_contact_W[z], self.f_W[z], self.active[z]
+        j = np.minimum(np.maximum(np.searchsorted(tt, times, side="right") - 1, 0), self.m - 2)
+        w = (times - tt[j]) / (tt[j + 1] - tt[j])
+        if interpolation == "hold":
+            i = np.where(w >= 1.0, j + 1, j)
+            return self.side[i], self.s_rail[i], self.p_contact_W[i], self.f_W[i], self.active[i]
+        a0, a1 = self.active[j], self.active[j + 1]
+        both = a0 & a1
+        w2, w3 = w[:, None], w[:, None, None]
+
+        def pos(x, wk, shape):
+            x0, x1 = x[j], x[j + 1]
+            return np.where(both.reshape(shape), x0 + wk * (x1 - x0), np.where(a0.reshape(shape), x0, x1))
+
+        n, k = j.size, self.k
+        f0, f1 = self.f_W[j] * a0[..., None], self.f_W[j + 1] * a1[..., None]
+        out = [np.where(a0 | ~a1, self.side[j], self.side[j + 1]), pos(self.s_rail, w2, (n, k)),
+               pos(self.p_contact_W, w3, (n, k, 1)), f0 + w3 * (f1 - f0), a0 | a1]
+        # at a sample time (w = 0 or 1) the sample itself, as at()
+        for sel, i in ((w <= 0.0, j), (w >= 1.0, j + 1)):
+            if sel.any():
+                for arr, src in zip(out, (self.side, self.s_rail, self.p_contact_W, self.f_W, self.active)):
+                    arr[sel] = src[i[sel]]
+        return tuple(out)
+
     def save(self, path: str | Path) -> Path:
         """Write the history as a compressed ``.npz`` (the field names above, SI units)."""
         path = Path(path)
@@ -247,6 +288,36 @@ class _RailReader:
         ax = mesh.rail_A_e_W[..., 0]
         lat_e = np.stack([-ax[..., 1], ax[..., 0], np.zeros(ax.shape[:-1])], axis=-1)
         self._lat_e = (lat_e / np.linalg.norm(lat_e, axis=-1, keepdims=True)).reshape(-1, 3)  # flat (2 ne, 3)
+        # a position on each rail for wheels without load (their rows are zeroed): the middle of the rail
+        self._s_dummy = 0.5 * (mesh.rail_s_i[:, 0] + mesh.rail_s_j[:, -1])
+
+    def prepare(self, side, s_rail, loaded) -> tuple[np.ndarray, np.ndarray]:
+        """Equation-10 rows of many steps at once for the wheel points ``(side (n,w), s_rail (n,w) m)``:
+        ``coef (n, q + w, 2, 12)`` (observation rows first; a wheel that is not ``loaded (n,w)`` or off the
+        meshed rail gets zero rows) and the DOFs ``(n, q + w, 12)``; per step :meth:`read` then is one gather
+        and one small product."""
+        from track_fe.region_io import _locate_flat, _rail_tables
+        from track_fe.shape import shape_matrix_W
+
+        n, w = s_rail.shape
+        s = np.where(loaded, s_rail, self._s_dummy[side]).ravel()
+        sd = np.broadcast_to(side, (n, w)).ravel()
+        fe, _, xi, on = _locate_flat(self.model, sd, s)
+        L, A, dofs = _rail_tables(self.model)
+        Nw = shape_matrix_W(xi, L[fe], A[fe])[:, :3]  # (n w, 3, 12)
+        cw = np.stack([Nw[:, 2], np.einsum("mk,mkj->mj", self._lat_e[fe], Nw)], axis=1)
+        cw *= (on & loaded.ravel())[:, None, None]
+        coef = np.concatenate([np.broadcast_to(self._obs_coef, (n,) + self._obs_coef.shape),
+                               cw.reshape(n, w, 2, 12)], axis=1)
+        d = np.concatenate([np.broadcast_to(self._obs_dofs, (n,) + self._obs_dofs.shape),
+                            dofs[fe].reshape(n, w, 12)], axis=1)
+        return coef, d
+
+    def read(self, state, coef, dofs) -> np.ndarray:
+        """(q + w, 2) vertical, lateral (m) of one step's rows from :meth:`prepare` in the state."""
+        from track_fe.region_io import gather_state
+
+        return (coef @ gather_state(state, dofs)[:, :, None])[:, :, 0]
 
     def __call__(self, state, side, s_rail):
         """``((vertical, lateral) (q,) at the observation points, (vertical, lateral) (m,) at the points
@@ -319,17 +390,24 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     reader = _RailReader(sim.model, np.repeat([0, 1], obs_arr.size), obs_srail.ravel(), obs_xi.reshape(-1, 3))
     p = obs_arr.size
 
-    def record(i: int) -> None:
-        ld = sim.loads
-        wgt = np.linalg.norm(ld.f_W, axis=1) * ld.active
-        W = np.bincount(slot_wheel, wgt, wheels.size)
+    def wheel_points(side, s_rail, f_W, active):
+        """Force-weighted mean rail position (n, w) m of each wheel's loaded points and its loaded flag (n, w)."""
+        wgt = np.linalg.norm(f_W, axis=-1) * active  # (n,k)
+        W = np.zeros(wgt.shape[:1] + (wheels.size,))
+        WS = np.zeros_like(W)
+        for iw in range(wheels.size):
+            m = slot_wheel == iw
+            W[:, iw], WS[:, iw] = wgt[:, m].sum(axis=1), (wgt * s_rail)[:, m].sum(axis=1)
         has = W > 0
-        S = np.bincount(slot_wheel, wgt * ld.s_rail, wheels.size)[has] / W[has]
+        return np.where(has, WS / np.where(has, W, 1.0), np.nan), has
+
+    def record(i: int, coef, dofs, S, has) -> None:
         # one equation-10 evaluation for the observation points and the wheels
-        (v_o, l_o), (v_w, l_w) = reader(sim.state, wheel_sides[has], S)
-        out["obs_v"][i], out["obs_l"][i] = v_o.reshape(2, p).T, l_o.reshape(2, p).T
-        out["w_s"][i, has] = S
-        out["w_v"][i, has], out["w_l"][i, has] = v_w, l_w
+        vl = reader.read(sim.state, coef, dofs)
+        out["obs_v"][i], out["obs_l"][i] = vl[: 2 * p, 0].reshape(2, p).T, vl[: 2 * p, 1].reshape(2, p).T
+        out["w_s"][i] = S
+        out["w_v"][i] = np.where(has, vl[2 * p:, 0], np.nan)
+        out["w_l"][i] = np.where(has, vl[2 * p:, 1], np.nan)
 
     def frame(k: int) -> None:
         full = sim.model.full_vector(sim.state.u)
@@ -338,7 +416,10 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
 
     t0 = float(history.t[0])
     sim.start(history.sample(0), t0=t0)
-    record(0)
+    ld0 = sim.loads
+    S0, has0 = wheel_points(ld0.side[None], ld0.s_rail[None], ld0.f_W[None], ld0.active[None])
+    coef0, dofs0 = reader.prepare(wheel_sides[None], np.nan_to_num(S0), has0)
+    record(0, coef0[0], dofs0[0], S0[0], has0[0])
     if vtk_every is not None:
         frame(0)
     bar = None
@@ -348,15 +429,39 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         bar = tqdm(total=round(n_steps * dt, 6), unit="sim s", desc="recorded loading", mininterval=0.5,
                    bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}, {rate_fmt}]")
     i_rec = 1
-    for k in range(1, n_steps + 1):
-        sim.step(history.at(t0 + k * dt, interpolation))
-        if k % every == 0:
-            record(i_rec)
-            i_rec += 1
-        if vtk_every is not None and k % vtk_every == 0:
-            frame(k)
-        if bar is not None:
-            bar.update(dt)
+    # the loads, their equation-20/22 nodal loads and the wheels' equation-10 rows of _CHUNK steps at once
+    # (element-wise arithmetic: each step's values are those TrackSimulation.step would form itself, bit for bit);
+    # per step only the integrator step and one gather remain
+    k12 = history.k * 12
+    for c0 in range(1, n_steps + 1, _CHUNK):
+        ks = np.arange(c0, min(c0 + _CHUNK, n_steps + 1))
+        side_c, s_c, p_c, f_c, act_c = history.at_many(t0 + ks * dt, interpolation)
+        d_c = np.full((ks.size, history.k, 12), -1, np.int64)
+        q_c = np.zeros((ks.size, history.k, 12))
+        if act_c.any():
+            d_a, q_a, on_a = sim.point_nodal_loads(side_c[act_c], s_c[act_c], p_c[act_c], f_c[act_c])
+            d_a[~on_a] = -1
+            d_c[act_c], q_c[act_c] = d_a, q_a
+        d_c, q_c = d_c.reshape(ks.size, k12), q_c.reshape(ks.size, k12)
+        keep_c = d_c >= 0
+        rec_c = ks % every == 0
+        if rec_c.any():
+            S_c, has_c = wheel_points(side_c[rec_c], s_c[rec_c], f_c[rec_c], act_c[rec_c])
+            coef_c, dofs_c = reader.prepare(wheel_sides[None], np.nan_to_num(S_c), has_c)
+        i_c = 0
+        for i, k in enumerate(ks):
+            keep = keep_c[i]
+            f = (SparseLoad(d_c[i], q_c[i]) if keep.all() else
+                 SparseLoad(d_c[i][keep], q_c[i][keep]))
+            sim.step(RailLoads.trusted(side_c[i], s_c[i], p_c[i], f_c[i], act_c[i]), nodal=f)
+            if rec_c[i]:
+                record(i_rec, coef_c[i_c], dofs_c[i_c], S_c[i_c], has_c[i_c])
+                i_rec += 1
+                i_c += 1
+            if vtk_every is not None and k % vtk_every == 0:
+                frame(k)
+            if bar is not None:
+                bar.update(dt)
     if bar is not None:
         bar.close()
 

@@ -141,11 +141,38 @@ def _point_state_np(xi, L, A, q):
     return (loc @ A.transpose(0, 2, 1)).reshape(m, 6)  # A [u; theta]_local
 
 
+# node i and node j side by side: value = constant + slope x (per node), for the linear and Hermite functions
+_LIN0, _LIN1 = np.array([1.0, 0.0]), np.array([-1.0, 1.0])
+_HB1, _HB2 = np.array([1.0, 0.0]), np.array([-2.0, -1.0])
+_DB1, _DB2 = np.array([-4.0, -2.0]), np.array([3.0, 3.0])
+_IDX_A = np.array([0, 1, 2, 3, 4, 1])  # components of g = [A^T f, A^T n] in the two terms of N^T g
+_IDX_B = np.array([0, 5, 4, 0, 2, 5])
+
+
 def _point_loads_np(xi, L, A, f, n):
+    # element-wise arithmetic only (products, and sums over axes of length 3; no matrix products): a point's
+    # result does not depend on the other points of the batch, so run_recorded's loads of many steps at once
+    # equal the per-step TrackSimulation.nodal_load bit for bit
     m = xi.shape[0]
-    gl = (np.concatenate([f, n], axis=1).reshape(m, 2, 3) @ A).reshape(m, 1, 6)  # A^T f, A^T n
-    loc = (gl @ _local_N(xi, L)).reshape(m, 4, 3)  # N^T g
-    return (loc @ A.transpose(0, 2, 1)).reshape(m, 12)
+    X, Lc = xi[:, None], L[:, None]
+    x2 = X * X
+    x3 = x2 * X
+    H3 = 3.0 * x2 - 2.0 * x3
+    d3 = (6.0 * X - 6.0 * x2) / Lc
+    P = _LIN0 + _LIN1 * X  # (m,2): 1 - xi, xi
+    Ha = _LIN0 + _LIN1 * H3  # H1 = 1 - H3, H3
+    Hb = Lc * ((_HB1 * X + _HB2 * x2) + x3)  # H2, H4
+    da = _LIN1 * d3  # dH1 = -dH3, dH3
+    db = (_LIN0 + _DB1 * X) + _DB2 * x2  # dH2, dH4
+    z = np.zeros_like(P)
+    g = (A[:, None, :, :] * np.stack([f, n], axis=1)[:, :, :, None]).sum(axis=2).reshape(m, 6)  # A^T f, A^T n
+    # N^T g per node (columns of shape_matrix_local): force block [P f0, Ha f1 + da n2, Ha f2 - da n1], moment
+    # block [P n0, db n1 - Hb f2, Hb f1 + db n2], as cA * g[IDX_A] + cB * g[IDX_B]
+    cA = np.stack([P, Ha, Ha, P, db, Hb], axis=2)  # (m,2,6)
+    cB = np.stack([z, da, -da, z, -Hb, db], axis=2)
+    loc = cA * g[:, None, _IDX_A] + cB * g[:, None, _IDX_B]  # (m,2 nodes,6)
+    # back to W: A times each 3-block
+    return (A[:, None, :, :] * loc.reshape(m, 4, 1, 3)).sum(axis=3).reshape(m, 12)
 
 
 def _as_points(xi, L, A_e_W):

@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from track_fe.active_region import ActiveRegionIntegrator, SparseLoad, rail_displacement, sparse_rail_loads
+from track_fe.active_region import ActiveRegionIntegrator, SparseLoad, rail_displacement
 from track_fe.loads import RailSectionState, deformed_rail
 
 __all__ = ["RailLoads", "TrackSimulation", "TrackCheckpoint", "vertical_lateral", "replace_window"]
@@ -243,10 +243,27 @@ class TrackSimulation:
             side, s, p, f = loads.side, loads.s_rail, loads.p_contact_W, loads.f_W
         else:
             side, s, p, f = loads.side[act], loads.s_rail[act], loads.p_contact_W[act], loads.f_W[act]
-        a = p - self.centroid(side, s)
+        d, q, on = self.point_nodal_loads(side, s, p, f)
+        keep = (d >= 0) & on[:, None]
+        if keep.all():
+            return SparseLoad(d.ravel(), q.ravel())
+        return SparseLoad(d[keep], q[keep])
+
+    def point_nodal_loads(self, side, s_rail, p_contact_W, f_W) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Equations 20 and 22 per contact point, for any number of points (e.g. many steps at once):
+        free DOFs ``(m,12)`` (-1 fixed) of the rail element under each point, their nodal loads ``(m,12)`` N, N m,
+        and the on-rail flag ``(m,)`` (off-rail points carry no load). Element-wise arithmetic throughout
+        (:func:`track_fe.shape.point_loads`), so each point's values do not depend on the batch:
+        :meth:`nodal_load` is this for the active points of one step, entries of on-rail points with free DOFs."""
+        from track_fe.region_io import _locate_flat, _rail_tables
+        from track_fe.shape import point_loads
+
+        a = p_contact_W - self.centroid(side, s_rail)
         # n_e = a x f, component k = a_(k+1) f_(k+2) - a_(k+2) f_(k+1) (np.cross costs more for a few points)
-        n_e = a[:, _C1] * f[:, _C2] - a[:, _C2] * f[:, _C1]
-        return sparse_rail_loads(self.model, side, s, f, n_e)
+        n_e = a[:, _C1] * f_W[:, _C2] - a[:, _C2] * f_W[:, _C1]
+        fe, _, xi, on = _locate_flat(self.model, side, s_rail)
+        L, A, dofs = _rail_tables(self.model)
+        return dofs[fe], point_loads(xi, L[fe], A[fe], f_W, n_e), on
 
     def _points_range(self, loads: RailLoads) -> tuple[float, float] | None:
         """Centreline arc-length extent (m) of the contact points on the mesh (active ones if any)."""
@@ -304,11 +321,14 @@ class TrackSimulation:
         eff = RailLoads.trusted(loads.side, loads.s_rail, loads.p_contact_W, f, loads.active)
         return eff, point_dampers(self.model, side, s, arm, loads.c_W[sel])
 
-    def step(self, loads_next: RailLoads) -> None:
-        """One step of ``dt`` under ``loads_next`` at ``t + dt`` (with its implicit contact dampers, if any)."""
+    def step(self, loads_next: RailLoads, nodal: SparseLoad | None = None) -> None:
+        """One step of ``dt`` under ``loads_next`` at ``t + dt`` (with its implicit contact dampers, if any).
+
+        ``nodal``: ``nodal_load(loads_next)`` when the caller has it already (run_recorded forms the loads of
+        many steps at once, :meth:`point_nodal_loads`); ignored when the loads carry dampers."""
         state = self.state
         loads_eff, damper = self._dampers(loads_next)
-        f = self.nodal_load(loads_eff)
+        f = self.nodal_load(loads_eff) if nodal is None or damper is not None else nodal
         impl = self.integrator.impl
         if isinstance(impl, ActiveRegionIntegrator) and not np.any(f.values != 0.0):
             # no force: let the region follow the (unloaded) contact points, else keep it
