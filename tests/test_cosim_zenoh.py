@@ -220,7 +220,9 @@ def test_replay_paces_messages_by_simulated_time(tmp_path):
         coll.close()
     assert n == len(msgs) == 20
     span = msgs[-1]["t"] - msgs[0]["t"]  # 3.8 ms simulated at 1/100 of real time = 0.38 s of wall time
-    assert span / 0.01 * 0.95 < wall < span / 0.01 + 2.0
+    # lower bound: paced, never faster than the rate; upper: no stall (the zenoh session's open/close is in the
+    # wall time and took up to ~3 s on the shared 2-core machine under load, so the slack is generous)
+    assert span / 0.01 * 0.95 < wall < span / 0.01 + 6.0
     assert [m["step"] for m in msgs] == list(range(1, 21))
 
 
