@@ -276,3 +276,17 @@ def test_run_recorded_records_equation_10_of_its_states():
     vw, lw = vertical_lateral(u_w, sim.mesh.rail_A_e_W[side, e][:, :, 0])
     np.testing.assert_allclose(res.wheel_vertical[-1, 1:], vw, rtol=0, atol=1e-12 * peak)
     np.testing.assert_allclose(res.wheel_lateral[-1, 1:], lw, rtol=0, atol=1e-12 * peak)
+
+
+def test_point_loads_do_not_depend_on_the_batch():
+    """Each point's equation-22 loads are the same bits alone, in a step's batch and in many steps' batch (what
+    lets run_recorded form many steps at once and still equal TrackSimulation.nodal_load bit for bit)."""
+    rng = np.random.default_rng(9)
+    M = 1000
+    xi, L, A = rng.uniform(0, 1, M), rng.uniform(0.2, 0.4, M), _rotations(M, rng)
+    f, n = rng.normal(size=(M, 3)) * 1e5, rng.normal(size=(M, 3)) * 1e3
+    big = point_loads(xi, L, A, f, n)
+    for i in range(0, M - 8, 111):
+        sl = slice(i, i + 8)
+        assert point_loads(xi[sl], L[sl], A[sl], f[sl], n[sl]).tobytes() == big[sl].tobytes()
+    assert point_loads(xi[3:4], L[3:4], A[3:4], f[3:4], n[3:4]).tobytes() == big[3:4].tobytes()

@@ -8,6 +8,7 @@ the moving active region (the default, issue 6), with the same calls for both.
     ahead = 10.0           # m, region margin ahead of the first wheel
     behind = 10.0          # m, region margin behind the last wheel
     condense = 60.0        # m, quiescent track statically condensed onto each region edge
+    jump = 6.0             # m, minimum forward move of the region
     tol = 1.0e-3           # -, leaving state is dropped only below tol * max |u| of the region
 
 Defaults (ahead, behind, condense) = (10, 10, 60) m (until 2026-12-17: 20, 30, 60), chosen from the margin study
@@ -33,8 +34,12 @@ translation, longitudinal included, relative to its peak) the 10 m margins give 
 5.0e-4 on the R = 50 m sharp curves with 60 m buffers (30 m: 1.2e-4 and 1.8e-3; clamped: 8.6e-4 and 1.3e-2), all
 below the 1 % goal of issue 6. The condensed length is kept at 60 m: in the 85 m sharp-curve window of
 tests/test_track_fe_simulation.py (free rail ends 10-40 m from the region) 30 m buffers give 1.0 % (lateral
-1.6 % of its peak), 60 m 0.09 %. The default region is 45 m instead of 75 m long (4.7k instead of 7.7k DOFs on
-the case-study line): each step solves and multiplies 40 % less.
+1.6 % of its peak), 60 m 0.09 %. The study ran with ``jump = 3`` m, the default until 2026-12-17; with the
+default 6 m the region moves half as often (each move rebuilds it: ~50 ms with 60 m buffers, the condensation
+most of it) and is 3 m longer, its margins never smaller than ``ahead``/``behind`` (so the errors above are upper
+bounds): measured on the case-study line 5-10 % faster at 0.5-1 ms steps. The default region is 48 m instead of
+78 m long (5.0k instead of 7.7k DOFs on the case-study line): each step solves and multiplies ~35 % less.
+(:class:`track_fe.active_region.ActiveRegionIntegrator` keeps ``jump = 3`` m as its own default.)
 
 :func:`make_integrator` returns a :class:`TrackIntegrator` with ``initial_state(f0)`` and ``step(state, f)``;
 loads are full (n_free,) vectors or :class:`track_fe.active_region.SparseLoad`; states work with
@@ -67,7 +72,9 @@ class IntegrationConfig:
     behind: float = param(10.0, "m", "active region margin behind the last loaded wheel (5 m: the leaving "
                           "state exceeds tol under dynamic loads and the region grows to the 10 m size)", gt=0.0)
     tol: float = param(1.0e-3, "-", "leaving state dropped only below tol x max |u| in the region", gt=0.0, lt=1.0)
-    jump: float = param(3.0, "m", "minimum forward move of the region (whole sleepers)", gt=0.0)
+    jump: float = param(6.0, "m", "minimum forward move of the region (whole sleepers; each move rebuilds the "
+                        "region, ~50 ms with 60 m buffers: 6 m instead of 3 m is 5-10 % faster at 0.5-1 ms steps, "
+                        "the region 3 m longer)", gt=0.0)
     edge_dashpots: bool = param(True, "-", "Lysmer rail dashpots at the region edges (equations 8-9 impedances)")
     condense: float = param(60.0, "m", "quiescent track statically condensed onto each region edge (0: at rest; "
                             "R = 50 m curves, 10 m margins: lateral error 2.9e-5 of the peak with 60 m, 1.9e-4 "

@@ -17,13 +17,16 @@ loads of a point force f and moment n at xi (equation 22) are the exact transpos
 All functions accept one point (xi scalar, A_e_W (3,3), q (6,)) or m points (xi (m,), L (m,) or scalar,
 A_e_W (m,3,3), q (m,6)); the outputs have a leading m axis in the batched case.
 
-Per-step fast path (:func:`point_state`, :func:`point_loads`, a few points per track step): the same equations
-with N built from the 10 shape-function values by two small constant matrices (cubic coefficients, signed
-scatter) and the nodal values rotated into the element frame (``A_e^T``) and back, i.e. ~10 numpy calls instead of
-~40 (the cost of a few points is per call, not per flop): 40 us for 8 points (loads and state) against 330 us for
-:func:`nodal_loads` + :func:`section_state`, equal to them to round-off (tests). A numba loop of the same was
-measured at 3-8 us but its first call costs 0.6 s per process even from numba's disk cache (plus 0.5 s to import
-numba), more than it saves in a 20 m track-only run (1200 steps), so the track keeps the pure numpy path.
+Fast paths for a few points per track step (:func:`point_state`, :func:`point_loads`): the same equations without
+the world-frame (6,12) matrix. :func:`point_state` builds N from the 10 shape-function values with two small
+constant matrices (cubic coefficients, signed scatter) and rotates the nodal values into the element frame
+(``A_e^T``) and back, ~10 numpy calls. :func:`point_loads` uses element-wise arithmetic only (products and sums
+over axes of length 3, no matrix products), so a point's loads do not depend on the other points of the batch:
+run_recorded forms the loads of many steps in one call and gets the bits TrackSimulation.nodal_load forms step by
+step. Both equal the shape-matrix forms to round-off (tests); for 8 points 40-60 us against 330 us for
+:func:`nodal_loads` + :func:`section_state`. A numba loop of the same was measured at 3-8 us, but its first call
+costs 0.6 s per process even from numba's disk cache (plus 0.5 s to import numba), more than it saves in a 20 m
+track-only run (1200 steps), so the track keeps numpy.
 """
 
 from __future__ import annotations
@@ -92,18 +95,9 @@ def nodal_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
     return out[0] if single else out
 
 
-def _shape_values(xi, L):
-    """The 10 shape-function values of equation 10 at xi (-) for element length L (m): (1 - xi), xi, H1..H4 (-, m,
-    -, m) and their x-derivatives dH1..dH4 (1/m, -, 1/m, -). Scalars or arrays of equal shape."""
-    x2 = xi * xi
-    x3 = x2 * xi
-    return (1.0 - xi, xi, 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2),
-            (6.0 * x2 - 6.0 * xi) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi)
-
-
 def _shape_tables():
-    """Constant tables of the numpy path: ``C (4,10)`` the cubic coefficients of the 10 shape-function values of
-    :func:`_shape_values` in ``[1, xi, xi^2, xi^3]``, ``E (10,)`` their power of L (m), and ``S (10,72)`` the
+    """Constant tables of :func:`point_state`: ``C (4,10)`` the cubic coefficients in ``[1, xi, xi^2, xi^3]`` of
+    the 10 shape-function values (1 - xi, xi, H1..H4, dH1..dH4: module docstring), ``E (10,)`` their power of L (m), and ``S (10,72)`` the
     signed scatter of those values into the flattened local shape matrix N (6,12) of :func:`shape_matrix_local`."""
     C = np.array([[1, 0, 1, 0, 0, 0, 0, 1, 0, 0],
                   [-1, 1, 0, 1, 0, 0, -6, -4, 6, -2],
@@ -203,8 +197,9 @@ def point_state(xi, L, A_e_W, q) -> np.ndarray:
 
 def point_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
     """Equation 22 for m points without the shape matrix: nodal ``[f_i, n_i, f_j, n_j]`` in W (m,12) (N, N m) of
-    point forces ``f_W (m,3)`` N and moments ``n_W (m,3)`` N m at xi (arguments as :func:`point_state`); the exact
-    transpose of :func:`point_state`. Equals :func:`nodal_loads` to round-off."""
+    point forces ``f_W (m,3)`` N and moments ``n_W (m,3)`` N m at xi (arguments as :func:`point_state`); the
+    transpose of :func:`point_state` (virtual work). Element-wise: each row independent of the batch, bit for bit.
+    Equals :func:`nodal_loads` to round-off."""
     xi, L, A = _as_points(xi, L, A_e_W)
     f = np.asarray(f_W, dtype=np.float64).reshape(xi.shape[0], 3)
     n = np.asarray(n_W, dtype=np.float64).reshape(xi.shape[0], 3)
