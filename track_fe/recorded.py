@@ -39,6 +39,7 @@ __all__ = ["LoadHistory", "RecordedResult", "run_recorded", "history_from_simpli
 PAPER_OBSERVATION_POINTS = (675.3, 1055.7)
 #: track steps whose loads run_recorded forms at once (memory ~ _CHUNK x slots x 12 x 16 bytes)
 _CHUNK = 256
+_EZ = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -297,15 +298,19 @@ class _RailReader:
         meshed rail gets zero rows) and the DOFs ``(n, q + w, 12)``; per step :meth:`read` then is one gather
         and one small product."""
         from track_fe.region_io import _locate_flat, _rail_tables
-        from track_fe.shape import shape_matrix_W
+        from track_fe.shape import _local_N
 
         n, w = s_rail.shape
         s = np.where(loaded, s_rail, self._s_dummy[side]).ravel()
         sd = np.broadcast_to(side, (n, w)).ravel()
         fe, _, xi, on = _locate_flat(self.model, sd, s)
         L, A, dofs = _rail_tables(self.model)
-        Nw = shape_matrix_W(xi, L[fe], A[fe])[:, :3]  # (n w, 3, 12)
-        cw = np.stack([Nw[:, 2], np.einsum("mk,mkj->mj", self._lat_e[fe], Nw)], axis=1)
+        A = A[fe]
+        # rows c^T N_W[:3] of the directions c = e_z, lat (equation 10 with N_W = diag(A, A) N diag(A x 4)^T):
+        # (A^T c)^T N_local[:3], then each 3-block rotated by A
+        c = np.stack([np.broadcast_to(_EZ, (fe.size, 3)), self._lat_e[fe]], axis=1)  # (n w, 2, 3)
+        r_loc = (c @ A) @ _local_N(xi, L[fe])[:, :3]  # (n w, 2, 12)
+        cw = (r_loc.reshape(-1, 2, 4, 3) @ A.transpose(0, 2, 1)[:, None]).reshape(-1, 2, 12)
         cw *= (on & loaded.ravel())[:, None, None]
         coef = np.concatenate([np.broadcast_to(self._obs_coef, (n,) + self._obs_coef.shape),
                                cw.reshape(n, w, 2, 12)], axis=1)
