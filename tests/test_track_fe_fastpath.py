@@ -290,3 +290,38 @@ def test_point_loads_do_not_depend_on_the_batch():
         sl = slice(i, i + 8)
         assert point_loads(xi[sl], L[sl], A[sl], f[sl], n[sl]).tobytes() == big[sl].tobytes()
     assert point_loads(xi[3:4], L[3:4], A[3:4], f[3:4], n[3:4]).tobytes() == big[3:4].tobytes()
+
+
+def test_region_matrices_multiply_like_scipy_bitwise(curve):
+    """The region's M and K (the direct CSR kernel for vectors) give scipy's csr_matrix products bit for bit."""
+    import scipy.sparse as sp
+
+    r = curve.integrator.impl._build(5, 20)
+    x = np.random.default_rng(10).normal(size=r.hi - r.lo)
+    for A in (r.M, r.K):
+        ref = sp.csr_matrix(A)
+        assert (A @ x).tobytes() == (ref @ x).tobytes()
+        X = np.stack([x, 2 * x], axis=1)
+        assert np.array_equal(A @ X, ref @ X)  # other operands: the csr_matrix path
+
+
+def test_condensation_reused_for_shifted_buffers_equals_a_fresh_one(curve):
+    """On the constant R = 300 m curve (rotated frames) a region shifted by whole sleepers reuses the cached
+    condensations (rotated into its frame); they equal track_fe.condensation.condense_side of its own buffers
+    to round-off. A buffer of another length is not taken from the cache."""
+    from track_fe.condensation import condense_side
+
+    impl = curve.integrator.impl
+    impl._cond_cache.clear()
+    impl.info.pop("condensations_reused", None)
+    K = curve.model.K
+    impl._build(20, 12)
+    r = impl._build(23, 12)
+    assert impl.info.get("condensations_reused", 0) == 2
+    for c, (o_lo, o_hi) in ((r.left, (r.left.o_lo, r.lo)), (r.right, (r.hi, r.right.o_hi))):
+        ref = condense_side(K, o_lo, o_hi, r.lo, r.hi)
+        assert np.array_equal(c.cols, ref.cols)
+        assert np.abs(c.X - ref.X).max() <= 1e-9 * np.abs(ref.X).max()
+        assert np.abs(c.S - ref.S).max() <= 1e-9 * np.abs(ref.S).max()
+    impl._build(23, 14)  # another region size: new condensations
+    assert impl.info["condensations_reused"] == 2
