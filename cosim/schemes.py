@@ -235,7 +235,8 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
                 progress: bool = False) -> int:
     """Run the track side until the vehicle sends STOP; returns the number of macro steps served.
 
-    Every RAIL_STATE reply carries ``meta["wall_track"]`` (s of track integration for that message) and, when
+    Every RAIL_STATE reply carries ``meta["wall_track"]`` (s of track work for that message: integration, rail
+    state at the stations, observations) and, when
     ``observe``, the track's :meth:`observe` arrays (prefixed ``obs.``) so the vehicle side can log them."""
     try:
         channel.handshake(scen_hash, settings.setup(), settings.connect_timeout)
@@ -248,8 +249,13 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
         wall = time.perf_counter() - c
 
         def reply(step: int, it: int, wall_s: float) -> None:
+            # the rail state at the stations (equation 10 with rates) and the observations are track work too:
+            # counted in wall_track, so that the vehicle's "exchange" is the transport and codec only
+            c = time.perf_counter()
             extra = track.observe() if observe else None
-            channel.send(rail_state_message(track.rail_state(stations), step, it, extra, {"wall_track": wall_s}))
+            rail = track.rail_state(stations)
+            wall_s += time.perf_counter() - c
+            channel.send(rail_state_message(rail, step, it, extra, {"wall_track": wall_s}))
 
         reply(0, 0, wall)
         accepted_tail: ContactLoads = loads0.sample(-1)  # last load sample of the last accepted step
