@@ -22,7 +22,8 @@ from track_fe.strict import ConfigError
 
 from .config import VehicleConfig
 
-__all__ = ["cross3", "Centreline", "F_CREEP_REF", "check_step_size", "creep_constants", "ContactLinearization"]
+__all__ = ["cross3", "Centreline", "F_CREEP_REF", "check_step_size", "creep_constants", "creep_tables",
+           "spring_terms", "spin_terms", "rail_velocities", "ContactLinearization"]
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -88,9 +89,11 @@ def check_step_size(config: VehicleConfig) -> None:
             f"Reduce solver.dt or raise the speed.")
 
 
-def creep_constants(config: VehicleConfig):
-    """Shear modulus G (Pa), C11(a, b) (Kalker, -) and the creep regularization speed (m/s) for the spin damper."""
+def creep_tables(config: VehicleConfig):
+    """Shear modulus G (Pa), the Kalker C11 table (log(a / b) nodes (61,), C11 values (61,)) and the creep
+    regularization speed (m/s) for the spin damper; C11(a, b) = interp(log(a / b), nodes, values)."""
     G, nu, v_min = 8.0e10, 0.28, 0.1
+    lg = np.linspace(-3.0, 3.0, 61)  # log(a / b); tabulated once, interpolated every step
     try:
         from .contact_setup import contact_config
 
@@ -98,15 +101,94 @@ def creep_constants(config: VehicleConfig):
         G, nu, v_min = cc.polach.G, cc.polach.nu, cc.v_min
         from contact.kalker import kalker_coefficients
 
-        lg = np.linspace(-3.0, 3.0, 61)  # log(a / b); tabulated once, interpolated every step
         tab = np.asarray(kalker_coefficients(np.exp(lg), np.ones_like(lg), nu)[0], dtype=float)
-
-        def c11(a, b):
-            return np.interp(np.log(a / b), lg, tab)
     except ImportError:  # contact package absent: Kalker C11 ~ 4.5 for round contacts (tests with the double)
-        def c11(a, b):
-            return np.full(np.shape(a), 4.5)
+        tab = np.full(lg.shape, 4.5)
+    return G, lg, tab, v_min
+
+
+def creep_constants(config: VehicleConfig):
+    """Shear modulus G (Pa), C11(a, b) (Kalker, -) and the creep regularization speed (m/s) for the spin damper."""
+    G, lg, tab, v_min = creep_tables(config)
+
+    def c11(a, b):
+        return np.interp(np.log(a / b), lg, tab)
+
     return G, c11, v_min
+
+
+def spring_terms(p, A, v, w, act, pen, fn, pw, v_rail, K_set, marker_local2, h, k_cap):
+    """The numpy reference of the contact linearization springs (:meth:`ContactLinearization.update_springs`).
+
+    Returns (K_new (8,3,3) N/m: K_set with the rows in upd replaced, upd (8,) bool: stiffness changed by > 2 %
+    (or to zero), pts (8,3) m: the springs' offsets = axle points now, F_c (4,3) N, M_c (4,3) N m: the frozen
+    bias correction per wheelset). ``v_rail`` (4,4,3) m/s rail velocity at the contact points or None (rigid)."""
+    N = np.sqrt((fn * fn).sum(axis=-1))
+    ok = act & (pen > 1e-9) & (N > 0.0)
+    k = np.zeros_like(N)
+    k[ok] = 1.5 * N[ok] / pen[ok]
+    n = fn / np.where(N > 0, N, 1.0)[..., None]
+    kn = k[..., None] * n                                             # (4, 4, 3)
+    kn8, n8 = kn.reshape(8, 2, 3), n.reshape(8, 2, 3)
+    Kw = kn8[:, 0, :, None] * n8[:, 0, None, :] + kn8[:, 1, :, None] * n8[:, 1, None, :]  # (8, 3, 3)
+    # the springs are integrated by the explicit RK: keep h omega <= 2 (RK4 limit 2.8) on a wheelset
+    tr = Kw[:, 0, 0] + Kw[:, 1, 1] + Kw[:, 2, 2]
+    scale = np.minimum(1.0, k_cap / np.maximum(tr, 1e-30))
+    Kw *= scale[:, None, None]
+    arm = (A[3:, None, :, :] @ marker_local2[None, :, :, None])[..., 0]  # (4, 2, 3) axle pts - CG
+    pts = (p[3:, None, :] + arm).reshape(8, 3)
+    K_new = np.array(K_set, dtype=float, copy=True)
+    Kf, Ks = Kw.reshape(8, 9), K_new.reshape(8, 9)
+    dK = np.abs(Kf - Ks).max(axis=1)
+    upd = (dK > 0.02 * np.maximum(np.abs(Ks).max(axis=1), 1e-30)) | ((dK > 0) & ~Kf.any(axis=1))
+    K_new[upd] = Kw[upd]
+    # frozen bias correction (ContactLinearization.update_springs)
+    v_a = v[3:, None, :] + cross3(w[3:, None, :], arm)                 # (4, 2, 3)
+    Fw = (K_new.reshape(4, 2, 3, 3) @ v_a[..., None])[..., 0]
+    v_rel = -(v[3:, None, :] + cross3(w[3:, None, :], pw - p[3:, None, :]))  # v_rail - v_wheel (rigid)
+    if v_rail is not None:
+        v_rel = v_rel + np.where(ok[..., None], v_rail, 0.0)
+    ddelta = (n * v_rel).sum(axis=-1)                                 # (4, 4)
+    kd = (kn * (ddelta * np.repeat(scale.reshape(4, 2), 2, axis=1))[..., None]).reshape(4, 2, 2, 3)
+    Fw = 0.5 * h * (Fw + kd[:, :, 0] + kd[:, :, 1])
+    return K_new, upd, pts, Fw.sum(axis=1), cross3(arm, Fw).sum(axis=1)
+
+
+def rail_velocities(batch, rail_state):
+    """Rail velocities v_W (4,4,3) m/s at the contact points the springs use (active, penetrating, loaded),
+    from the flexible-track ``rail_state(side, s_rail)`` callable; None on a rigid track (rail_state None)."""
+    if rail_state is None:
+        return None
+    act = np.asarray(batch.active, dtype=bool)
+    pen = np.asarray(batch.penetration, dtype=float)
+    fn = np.asarray(batch.f_normal_W, dtype=float)
+    N = np.sqrt((fn * fn).sum(axis=-1))
+    ok = act & (pen > 1e-9) & (N > 0.0)
+    s_r = np.asarray(batch.s_rail, dtype=float)
+    out = np.zeros(fn.shape)
+    for kk, j in zip(*np.nonzero(ok)):
+        st = rail_state(int(j // 2), float(s_r[kk, j]))
+        if st is not None:
+            out[kk, j] = np.asarray(getattr(st, "v_W", np.zeros(3)), dtype=float)
+    return out
+
+
+def spin_terms(A, v, w, act, a, b, rolling_radius, G, c11, v_min, r0, d_cap, settling):
+    """The numpy reference of the spin creep dampers: damping d (4,) N m s = sum f11 r^2 / V (capped, 0 while
+    settling) and velocity offset om_rel (4,) rad/s = the wheelset's spin relative to its bogie now."""
+    rr = np.where(act, rolling_radius, 0.0)
+    rr = np.where(rr > 0, rr, r0)
+    ok = act & (a > 0) & (b > 0)
+    f11 = np.where(ok, G * a * b * c11(np.where(ok, a, 1.0), np.where(ok, b, 1.0)), 0.0)
+    ib = np.array([1, 1, 2, 2])
+    axle = A[ib][:, :, 1]                                             # (4, 3) bogie y axes
+    om_rel = np.einsum("ki,ki->k", w[3:] - w[ib], axle)
+    if settling:
+        d = np.zeros(4)
+    else:
+        V = np.maximum(np.abs(np.einsum("ki,ki->k", v[3:], A[ib][:, :, 0])), v_min)  # bogie x
+        d = np.minimum((f11 * rr**2).sum(axis=1) / V, d_cap)  # h d / Iyy <= 1.5 (explicit RK)
+    return d, om_rel
 
 
 class ContactLinearization:
@@ -123,7 +205,10 @@ class ContactLinearization:
         self._K6 = np.zeros((6, 6))
         self._off6 = np.zeros(6)
         self._K_set = np.zeros((8, 3, 3))  # stiffness last sent to each spring (updated on > 2 % change)
-        self._G, self._c11, self._v_min = creep_constants(config)
+        self._G, self._lg, self._c11_tab, self._v_min = creep_tables(config)
+        lg, tab = self._lg, self._c11_tab
+        self._c11 = lambda a, b: np.interp(np.log(a / b), lg, tab)
+        self._d_set = [0.0] * 4  # damping last sent to each spin damper (built with 0)
         self._m_ws, self._Iyy = v.wheelset.mass, v.wheelset.Iyy
         self.set_step(dt)
 
@@ -152,72 +237,42 @@ class ContactLinearization:
         the frozen correction per wheelset, force (4,3) N and moment (4,3) N m about the CG:
         F_c = K v_a h / 2 + sum_j k_j n_j ddelta_j h / 2, ddelta_j = n_j . (v_rail - v_wheel) at the contact point
         (the true first-order change of the contact force over the step), so only the physical part remains."""
-        mbs = self.mbs
-        h = self.dt
         act = np.asarray(batch.active, dtype=bool)
-        pen = np.asarray(batch.penetration, dtype=float)
-        fn = np.asarray(batch.f_normal_W, dtype=float)
-        N = np.sqrt((fn * fn).sum(axis=-1))
-        ok = act & (pen > 1e-9) & (N > 0.0)
-        k = np.zeros_like(N)
-        k[ok] = 1.5 * N[ok] / pen[ok]
-        n = fn / np.where(N > 0, N, 1.0)[..., None]
-        kn = k[..., None] * n                                             # (4, 4, 3)
-        kn8, n8 = kn.reshape(8, 2, 3), n.reshape(8, 2, 3)
-        Kw = kn8[:, 0, :, None] * n8[:, 0, None, :] + kn8[:, 1, :, None] * n8[:, 1, None, :]  # (8, 3, 3)
-        # the springs are integrated by the explicit RK: keep h omega <= 2 (RK4 limit 2.8) on a wheelset
-        tr = Kw[:, 0, 0] + Kw[:, 1, 1] + Kw[:, 2, 2]
-        scale = np.minimum(1.0, self._k_cap / np.maximum(tr, 1e-30))
-        Kw *= scale[:, None, None]
-        arm = (A[3:, None, :, :] @ self._marker_local2[None, :, :, None])[..., 0]  # (4, 2, 3) axle pts - CG
-        pts = (p[3:, None, :] + arm).reshape(8, 3)
-        K6, off = self._K6, self._off6
-        springs = self.springs
-        Kf, Ks = Kw.reshape(8, 9), self._K_set.reshape(8, 9)
-        dK = np.abs(Kf - Ks).max(axis=1)
-        upd = (dK > 0.02 * np.maximum(np.abs(Ks).max(axis=1), 1e-30)) | ((dK > 0) & ~Kf.any(axis=1))
+        K_new, upd, pts, Fc, Tc = spring_terms(
+            p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
+            np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rail_state), self._K_set,
+            self._marker_local2, self.dt, self._k_cap)
+        self.apply_springs(upd, K_new, pts)
+        return Fc, Tc
+
+    def apply_springs(self, upd, K_new, pts) -> None:
+        """Send new stiffnesses (rows ``upd`` of K_new (8,3,3) N/m) and the offsets pts (8,3) m to exudyn.
+
+        Only changed stiffnesses are sent (a 6x6 matrix costs ~8 us per call); the offsets move every step."""
+        mbs, springs, K6, off = self.mbs, self.springs, self._K6, self._off6
         for wh in np.flatnonzero(upd):
-            K6[:3, :3] = Kw[wh]
-            self._K_set[wh] = Kw[wh]
+            K6[:3, :3] = K_new[wh]
+            self._K_set[wh] = K_new[wh]
             mbs.SetObjectParameter(springs[wh], "stiffness", K6)
         for wh in range(8):
             off[:3] = pts[wh]
             mbs.SetObjectParameter(springs[wh], "offset", off)
-        # frozen bias correction (docstring)
-        v_a = v[3:, None, :] + cross3(w[3:, None, :], arm)                 # (4, 2, 3)
-        Fw = (self._K_set.reshape(4, 2, 3, 3) @ v_a[..., None])[..., 0]
-        pw = np.asarray(batch.p_wheel_W, dtype=float)
-        v_rel = -(v[3:, None, :] + cross3(w[3:, None, :], pw - p[3:, None, :]))  # v_rail - v_wheel (rigid)
-        if rail_state is not None:
-            s_r = np.asarray(batch.s_rail, dtype=float)
-            for kk, j in zip(*np.nonzero(ok)):
-                st = rail_state(int(j // 2), float(s_r[kk, j]))
-                if st is not None:
-                    v_rel[kk, j] += np.asarray(getattr(st, "v_W", np.zeros(3)), dtype=float)
-        ddelta = (n * v_rel).sum(axis=-1)                                 # (4, 4)
-        kd = (kn * (ddelta * np.repeat(scale.reshape(4, 2), 2, axis=1))[..., None]).reshape(4, 2, 2, 3)
-        Fw = 0.5 * h * (Fw + kd[:, :, 0] + kd[:, :, 1])
-        return Fw.sum(axis=1), cross3(arm, Fw).sum(axis=1)
 
     def update_spin_dampers(self, A, v, w, batch, settling: bool) -> None:
         """d = sum f11 r^2 / V per wheelset (Kalker C11 at full adhesion), zero torque at the step start."""
-        mbs = self.mbs
-        act = np.asarray(batch.active, dtype=bool)
-        a = np.asarray(batch.a, dtype=float)
-        b = np.asarray(batch.b, dtype=float)
-        rr = np.where(act, np.asarray(batch.rolling_radius, dtype=float), 0.0)
-        rr = np.where(rr > 0, rr, self.r0)
-        ok = act & (a > 0) & (b > 0)
-        f11 = np.where(ok, self._G * a * b * self._c11(np.where(ok, a, 1.0), np.where(ok, b, 1.0)), 0.0)
-        ib = np.array([1, 1, 2, 2])
-        axle = A[ib][:, :, 1]                                             # (4, 3) bogie y axes
-        om_rel = np.einsum("ki,ki->k", w[3:] - w[ib], axle)
-        if settling:
-            d = np.zeros(4)
-        else:
-            V = np.maximum(np.abs(np.einsum("ki,ki->k", v[3:], A[ib][:, :, 0])), self._v_min)  # bogie x
-            d = np.minimum((f11 * rr**2).sum(axis=1) / V, self._d_cap)  # h d / Iyy <= 1.5 (explicit RK)
+        d, om_rel = spin_terms(A, v, w, np.asarray(batch.active, dtype=bool), np.asarray(batch.a, dtype=float),
+                               np.asarray(batch.b, dtype=float), np.asarray(batch.rolling_radius, dtype=float),
+                               self._G, self._c11, self._v_min, self.r0, self._d_cap, settling)
+        self.apply_spin_dampers(d, om_rel)
+
+    def apply_spin_dampers(self, d, om_rel) -> None:
+        """Send damping d (4,) N m s and velocity offsets om_rel (4,) rad/s to exudyn; the damping only where it
+        differs from the value last sent (it stays 0 all through settling; ~4 us per call saved)."""
+        mbs, last = self.mbs, self._d_set
         for k in range(4):
             obj = self.spin_dampers[k]
-            mbs.SetObjectParameter(obj, "damping", float(d[k]))
+            dk = float(d[k])
+            if dk != last[k]:
+                mbs.SetObjectParameter(obj, "damping", dk)
+                last[k] = dk
             mbs.SetObjectParameter(obj, "velocityOffset", float(om_rel[k]))

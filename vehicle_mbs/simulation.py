@@ -37,7 +37,9 @@ from .config import VehicleConfig, validate_against_track
 from .model import GRAVITY, build_model, nominal_layout
 from .outputs import BODY_DTYPE, Recorder, StepOutput, points_to_records, rail_loads, wheel_loads
 from .track import RigidTrack
-from .linearization import Centreline, ContactLinearization, check_step_size, cross3
+from . import _prestep_nb
+from .linearization import (Centreline, ContactLinearization, check_step_size, cross3, rail_velocities, spin_terms,
+                            spring_terms)
 from .wheelrail import Kinematics, wheelset_resultants
 
 __all__ = ["VehicleSimulation", "Derailment", "Checkpoint", "check_step_size"]
@@ -118,7 +120,29 @@ class VehicleSimulation:
         self._h_settle = max(self.dt, sp.settle_dt)
         self._h = self._h_settle
         self.lin = ContactLinearization(self.m, config, self._h)
+        # constant inputs of the per-step force kernel (vehicle_mbs._prestep_nb), built once
+        bs = v.bump_stop
+        hs = v.layout.secondary_height
+        self._bs_car = np.array([[self.x_nom[ib], 0.0, hs - self.h_nom[0]] for ib in (1, 2)])
+        self._bs_bogie = np.array([[0.0, 0.0, hs - self.h_nom[ib]] for ib in (1, 2)])
+        self._prm = np.zeros(_prestep_nb.NPRM)
+        self._prm[_prestep_nb.P_BSK] = bs.stiffness
+        self._prm[_prestep_nb.P_BSC] = bs.clearance
+        self._no_rail_v = np.zeros((4, 4, 3))
+        #: use the compiled force kernel (False: the numpy composition; both give the same loads to round-off)
+        self.fast_forces = _prestep_nb.AVAILABLE
         self._init_solver()
+        mbs = self.m.mbs
+        # node reference positions (m): GetNodeOutput(Position) of the rotation-vector nodes is reference +
+        # ODE2 coordinates, so reading the coordinate vector once per step gives the same numbers
+        self._ref_pos = np.array([np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), dtype=float)[:3]
+                                  for n in self.m.nodes])
+        self._i_pos = self.m.ode2_index[:, :3].copy()
+        self._i_rot = self.m.ode2_index[:, 3:].copy()
+        self._ode2_blocks = (mbs.systemData.ODE2Size() == 42
+                             and np.array_equal(self.m.ode2_index, np.arange(42).reshape(7, 6)))
+        self._loads_set = np.full((2, 7, 3), np.nan)  # load vectors last sent to exudyn (NaN: unknown)
+        self._wr_arrays = hasattr(self.wheel_rail, "evaluate_arrays")
 
     # ------------------------------------------------------------------ placement
     def _placement(self, s: np.ndarray):
@@ -197,7 +221,33 @@ class VehicleSimulation:
 
     # ------------------------------------------------------------------ state access
     def read_states(self):
-        """Body states now: p (7,3) m, A (7,3,3), v (7,3) m/s, omega (7,3) rad/s (all W)."""
+        """Body states now: p (7,3) m, A (7,3,3), v (7,3) m/s, omega (7,3) rad/s (all W).
+
+        The same numbers as :meth:`read_states_nodes` (per-node outputs, 28 calls) from 2 coordinate-vector
+        reads and 7 rotation matrices: for exudyn's rotation-vector nodes p = reference + q, v = q_t, and the
+        ODE2 velocities of the rotation are the body-frame angular velocity, omega_W = A omega_local, summed
+        in exudyn's order (tests/test_vehicle_fastpath.py checks bitwise equality)."""
+        mbs = self.m.mbs
+        sd = mbs.systemData
+        cur = self._exu.ConfigurationType.Current
+        q = sd.GetODE2Coordinates(configuration=cur)
+        qt = sd.GetODE2Coordinates_t(configuration=cur)
+        R = self._ov[1]
+        A = np.array([mbs.GetNodeOutput(n, R) for n in self.m.nodes]).reshape(7, 3, 3)
+        if self._ode2_blocks:  # node i owns coordinates 6 i ... 6 i + 5: views instead of gathers
+            q6, qt6 = q.reshape(7, 6), qt.reshape(7, 6)
+            p = self._ref_pos + q6[:, :3]
+            v = qt6[:, :3]
+            wl = qt6[:, 3:]
+        else:
+            p = self._ref_pos + q[self._i_pos]
+            v = qt[self._i_pos]
+            wl = qt[self._i_rot]
+        w = A[:, :, 0] * wl[:, 0, None] + A[:, :, 1] * wl[:, 1, None] + A[:, :, 2] * wl[:, 2, None]
+        return p, A, v, w
+
+    def read_states_nodes(self):
+        """:meth:`read_states` from exudyn's per-node outputs (the reference)."""
         mbs = self.m.mbs
         P, R, V, W = self._ov
         p = np.empty((7, 3))
@@ -214,7 +264,15 @@ class VehicleSimulation:
     def _update_s(self, p: np.ndarray):
         """One Newton step of the projection of the CGs on the centreline; returns r_c, A_T at the old s (the
         bodies move ~1 cm per step, the frames change by < 1e-4 rad over that)."""
-        r, A = self._cl(self.s)
+        cl = self._cl
+        if self.fast_forces:  # the same arithmetic in one compiled call (vehicle_mbs._prestep_nb)
+            n = self.s.shape[0]
+            r, A, s_new = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n)
+            _prestep_nb.centreline_update(self.s, p, cl.lo, 1.0 / cl.ds, cl.n_max, cl.r, cl.A, cl.dr, cl.dA, r, A,
+                                          s_new)
+            self.s = s_new
+            return r, A
+        r, A = cl(self.s)
         self.s = self.s + np.einsum("ni,ni->n", A[:, :, 0], p - r)
         return r, A
 
@@ -232,31 +290,24 @@ class VehicleSimulation:
         t = t_exudyn - self._h
         p, A, v, w = self.read_states()
         r_T, A_T = self._update_s(p)
-        kins = [Kinematics(p[i], A[i], v[i], w[i], float(self.s[i])) for i in range(3, 7)]
         settling = self.mode == "settle"
         # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
         # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
         # (the coupled start, settle_coupled)
         rs = self.track.rail_state_at(0.0 if settling else t - self.t_offset)
         t1 = time.perf_counter()
-        batch = self.wheel_rail.evaluate(kins, rs, t)
+        if self._wr_arrays:  # the contact package on stacked arrays (no per-wheelset objects)
+            batch = self.wheel_rail.evaluate_arrays(p[3:], A[3:], v[3:], w[3:], self.s[3:], rs, t)
+        else:
+            kins = [Kinematics(p[i], A[i], v[i], w[i], float(self.s[i])) for i in range(3, 7)]
+            batch = self.wheel_rail.evaluate(kins, rs, t)
         self.timing["contact"] += time.perf_counter() - t1
         self._last_batch = batch
-        F = np.zeros((7, 3))
-        T = np.zeros((7, 3))
-        Fw, Mw = wheelset_resultants(batch, p[3:], normal_only=settling)
-        F[3:] += Fw
-        T[3:] += Mw
-        Fc, Tc = self.lin.update_springs(p, A, v, w, batch, rs)
-        F[3:] += Fc
-        T[3:] += Tc
-        self.lin.update_spin_dampers(A, v, w, batch, settling)
-        self._bump_stops(p, A, F, T)
-        if settling:
-            F -= self._c_lin[:, None] * v
-            for i in range(7):
-                T[i] -= A[i] @ (self._c_rot[i] * (A[i].T @ w[i]))
-        else:
+        FT, upd, K_new, pts, d, om_rel = self._force_terms(p, A, v, w, batch, rs, settling, self.fast_forces)
+        F = FT[0]
+        self.lin.apply_springs(upd, K_new, pts)
+        self.lin.apply_spin_dampers(d, om_rel)
+        if not settling:
             tc = A_T[0][:, 0]
             speed = float(tc @ v[0])
             e = self.speed_ref - speed
@@ -264,10 +315,7 @@ class VehicleSimulation:
             sp = self.config.solver
             Fc = self.M_total * (sp.speed_gain * e + sp.speed_integral_gain * self.ctrl_integral + GRAVITY * tc[2])
             F[0] += Fc * tc
-        lf, lt = self.m.load_force, self.m.load_torque
-        for i in range(7):
-            mbs.SetLoadParameter(lf[i], "loadVector", F[i])
-            mbs.SetLoadParameter(lt[i], "loadVector", T[i])
+        self._set_loads(FT)
         ok = True
         if not settling:
             if self.step % self.config.solver.record_every == 0:
@@ -282,6 +330,80 @@ class VehicleSimulation:
         self.timing["prestep"] += time.perf_counter() - t0
         self.timing["steps"] += 1
         return ok
+
+    def _force_terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool):
+        """The frozen loads and linearization parameters of one step, without side effects.
+
+        Returns FT (2,7,3): forces F = FT[0] N and torques T = FT[1] N m on the bodies (W, at the CGs: contact
+        resultants, spring bias correction, bump stops, settling dashpots; the speed controller is added by the
+        caller), upd (8,) bool and K_new (8,3,3) N/m spring stiffnesses to send,
+        pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s spin dampers. ``fast``: one call of the
+        compiled kernel :func:`vehicle_mbs._prestep_nb.prestep_forces`; else the numpy composition
+        (:meth:`_forces_numpy`), the reference it is tested against."""
+        if not fast:
+            return self._forces_numpy(p, A, v, w, batch, rs, settling)
+        lin = self.lin
+        act = np.asarray(batch.active, dtype=bool)
+        v_rail = rail_velocities(batch, rs)
+        prm = self._prm
+        prm[_prestep_nb.P_H] = lin.dt
+        prm[_prestep_nb.P_KCAP] = lin._k_cap
+        prm[_prestep_nb.P_DCAP] = lin._d_cap
+        prm[_prestep_nb.P_G] = lin._G
+        prm[_prestep_nb.P_VMIN] = lin._v_min
+        prm[_prestep_nb.P_R0] = lin.r0
+        prm[_prestep_nb.P_SETTLE] = 1.0 if settling else 0.0
+        prm[_prestep_nb.P_RAILV] = 0.0 if v_rail is None else 1.0
+        K_new = lin._K_set.copy()
+        upd = np.empty(8, dtype=np.bool_)
+        pts = np.empty((8, 3))
+        d = np.empty(4)
+        om_rel = np.empty(4)
+        FT = np.empty((2, 7, 3))
+        _prestep_nb.prestep_forces(
+            p, A, v, w, act, batch.penetration, batch.f_normal_W, batch.p_wheel_W,
+            self._no_rail_v if v_rail is None else v_rail, batch.a, batch.b, batch.rolling_radius, batch.force_W,
+            batch.moment_W, lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie, self._c_lin,
+            self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
+        return FT, upd, K_new, pts, d, om_rel
+
+    def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool):
+        """:meth:`_force_terms` as the composition of the numpy functions (the reference of the kernel)."""
+        lin = self.lin
+        act = np.asarray(batch.active, dtype=bool)
+        FT = np.zeros((2, 7, 3))
+        F, T = FT[0], FT[1]
+        Fw, Mw = wheelset_resultants(batch, p[3:], normal_only=settling)
+        F[3:] += Fw
+        T[3:] += Mw
+        K_new, upd, pts, Fc, Tc = spring_terms(
+            p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
+            np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rs), lin._K_set, lin._marker_local2,
+            lin.dt, lin._k_cap)
+        F[3:] += Fc
+        T[3:] += Tc
+        d, om_rel = spin_terms(A, v, w, act, np.asarray(batch.a, dtype=float), np.asarray(batch.b, dtype=float),
+                               np.asarray(batch.rolling_radius, dtype=float), lin._G, lin._c11, lin._v_min, lin.r0,
+                               lin._d_cap, settling)
+        self._bump_stops(p, A, F, T)
+        if settling:
+            F -= self._c_lin[:, None] * v
+            for i in range(7):
+                T[i] -= A[i] @ (self._c_rot[i] * (A[i].T @ w[i]))
+        return FT, upd, K_new, pts, d, om_rel
+
+    def _set_loads(self, FT: np.ndarray) -> None:
+        """Send the loads FT (2,7,3) (forces N, torques N m) that changed since the last step (as lists: exudyn
+        converts them ~4x faster than arrays; the bogies' loads are zero while the bump stops are open)."""
+        last = self._loads_set
+        kind, body = np.nonzero((FT != last).any(axis=2))
+        if kind.size:
+            mbs = self.m.mbs
+            rows = FT.tolist()
+            handles = (self.m.load_force, self.m.load_torque)
+            for j, i in zip(kind.tolist(), body.tolist()):
+                mbs.SetLoadParameter(handles[j][i], "loadVector", rows[j][i])
+            last[:] = FT
 
     def _bump_stops(self, p, A, F, T) -> None:
         bs = self.vehicle.bump_stop
@@ -493,6 +615,7 @@ class VehicleSimulation:
         self.ctrl_integral = cp.ctrl_integral
         self.wheel_rail.set_state(copy.deepcopy(cp.wheel_rail_state))
         self._timers = cp.timers.copy()
+        self._loads_set[:] = np.nan
         self.recorder.truncate(cp.n_records)
         self.step = cp.step
         self.t_offset = cp.t_offset

@@ -146,6 +146,13 @@ class ContactWheelRail(WheelRail):
         batch, self._warm = cw.evaluate_many(self.model, self.geometry, ks, rail_state=rail_state, warm=self._warm)
         return batch
 
+    def evaluate_arrays(self, p_S, A_S, v_S, w_S, s_hint, rail_state, t):
+        """:meth:`evaluate` on stacked arrays, p_S, v_S, w_S (4,3) m, m/s, rad/s, A_S (4,3,3), s_hint (4,) m (W):
+        the same call of the contact package without building per-wheelset objects."""
+        batch, self._warm = self._cw.evaluate_arrays(self.model, self.geometry, p_S, A_S, v_S, w_S, s_hint,
+                                                     rail_state, self._warm)
+        return batch
+
     def get_state(self):
         return copy.deepcopy(self._warm)
 

@@ -1,0 +1,271 @@
+"""The vehicle's per-step force kernel, one compiled call (numba) for what the pre-step computes in Python.
+
+:func:`prestep_forces` evaluates, from the body states at the step start and the contact batch, exactly what the
+numpy composition in :mod:`vehicle_mbs.linearization` (:func:`~vehicle_mbs.linearization.spring_terms`,
+:func:`~vehicle_mbs.linearization.spin_terms`) and :meth:`vehicle_mbs.simulation.VehicleSimulation._forces_numpy`
+(wheelset resultants, bump stops, settling dashpots) evaluate: the frozen loads F, T (7, 3) (N, N m, world
+frame, at the CGs), the linearization springs' new stiffnesses and offsets, and the spin dampers' damping and
+velocity offsets. The same operations in the same order, but scalar loops instead of ~150 small numpy calls
+(~1 ms per step at the 0.1 ms step); what can differ from the numpy path is only the summation order inside a
+few 3x3 matrix-vector products (numpy may hand them to BLAS) and libm's log against numpy's, i.e. round-off
+(tests/test_vehicle_fastpath.py compares both to 1e-12).
+
+``RAILCOSIM_NUMBA=0`` (read at import, as in :mod:`contact._kernels`) or a missing numba: ``AVAILABLE`` is
+False and the simulation uses the numpy composition; the function below then still runs (interpreted, slow),
+which is what the tests use to check the kernel's arithmetic without the compiler.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+AVAILABLE = False
+if os.environ.get("RAILCOSIM_NUMBA", "1") != "0":
+    try:  # optional accelerator (extra 'fast')
+        import numba
+
+        AVAILABLE = True
+    except ImportError:  # pragma: no cover
+        AVAILABLE = False
+
+
+def _njit(f):
+    return numba.njit(cache=True, fastmath=False, nogil=True)(f) if AVAILABLE else f
+
+
+# layout of the float parameter vector ``prm``
+P_H, P_KCAP, P_DCAP, P_G, P_VMIN, P_R0, P_SETTLE, P_BSK, P_BSC, P_RAILV = range(10)
+NPRM = 10
+
+
+@_njit
+def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, moment_W, ml2, lg, tab, bc, bb,
+                   c_lin, c_rot, prm, K_set, upd, pts, d, om_rel, F, T):
+    """One step's frozen loads and linearization parameters (module doc); all arguments float64 unless stated.
+
+    In: body states p, v, w (7,3) (m, m/s, rad/s, W), A (7,3,3); contact batch act (4,4) bool, pen, a, b, rr
+    (4,4) m, fn, pw (4,4,3) N, m; vrail (4,4,3) m/s rail velocity at the points (used if prm[P_RAILV] > 0);
+    force_W, moment_W (4,3) N, N m; ml2 (2,3) m axle points of the springs; lg, tab the Kalker C11 table over
+    log(a/b); bc, bb (2,3) m bump-stop points in the car body and bogie frames; c_lin (7,) N s/m, c_rot (7,3)
+    N m s settling dashpots; prm (NPRM,) see P_*. In/out: K_set (8,3,3) N/m the springs' stiffnesses (rows with
+    upd set are replaced). Out: upd (8,) bool, pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s
+    spin dampers, F, T (7,3) loads."""
+    h = prm[P_H]
+    k_cap = prm[P_KCAP]
+    settling = prm[P_SETTLE] > 0.0
+    F[:, :] = 0.0
+    T[:, :] = 0.0
+    kn = np.empty((4, 4, 3))
+    nv = np.empty((4, 4, 3))
+    scale = np.empty(8)
+    Kw = np.empty((3, 3))
+    arm = np.empty((4, 2, 3))
+    # --- contact normal stiffness per wheel (linearization.spring_terms)
+    for k in range(4):
+        for s in range(2):
+            wh = 2 * k + s
+            for j in range(2):
+                c = 2 * s + j
+                f0, f1, f2 = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
+                N = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+                kk = 0.0
+                if act[k, c] and pen[k, c] > 1e-9 and N > 0.0:
+                    kk = 1.5 * N / pen[k, c]
+                den = N if N > 0 else 1.0
+                for i in range(3):
+                    nv[k, c, i] = fn[k, c, i] / den
+                    kn[k, c, i] = kk * nv[k, c, i]
+            c0, c1 = 2 * s, 2 * s + 1
+            for i in range(3):
+                for jj in range(3):
+                    Kw[i, jj] = kn[k, c0, i] * nv[k, c0, jj] + kn[k, c1, i] * nv[k, c1, jj]
+            tr = Kw[0, 0] + Kw[1, 1] + Kw[2, 2]
+            sc = min(1.0, k_cap / max(tr, 1e-30))
+            scale[wh] = sc
+            dK = 0.0
+            ks = 0.0
+            anyf = False
+            for i in range(3):
+                for jj in range(3):
+                    Kw[i, jj] *= sc
+                    dK = max(dK, abs(Kw[i, jj] - K_set[wh, i, jj]))
+                    ks = max(ks, abs(K_set[wh, i, jj]))
+                    if Kw[i, jj] != 0.0:
+                        anyf = True
+            u = (dK > 0.02 * max(ks, 1e-30)) or (dK > 0 and not anyf)
+            upd[wh] = u
+            if u:
+                for i in range(3):
+                    for jj in range(3):
+                        K_set[wh, i, jj] = Kw[i, jj]
+            for i in range(3):
+                arm[k, s, i] = A[3 + k, i, 0] * ml2[s, 0] + A[3 + k, i, 1] * ml2[s, 1] + A[3 + k, i, 2] * ml2[s, 2]
+                pts[wh, i] = p[3 + k, i] + arm[k, s, i]
+    # --- frozen bias correction of the springs
+    use_rail = prm[P_RAILV] > 0.0
+    Fw = np.empty(3)
+    va = np.empty(3)
+    vr = np.empty(3)
+    for k in range(4):
+        wx, wy, wz = w[3 + k, 0], w[3 + k, 1], w[3 + k, 2]
+        for s in range(2):
+            wh = 2 * k + s
+            ax, ay, az = arm[k, s, 0], arm[k, s, 1], arm[k, s, 2]
+            va[0] = v[3 + k, 0] + (wy * az - wz * ay)
+            va[1] = v[3 + k, 1] + (wz * ax - wx * az)
+            va[2] = v[3 + k, 2] + (wx * ay - wy * ax)
+            for i in range(3):
+                Fw[i] = K_set[wh, i, 0] * va[0] + K_set[wh, i, 1] * va[1] + K_set[wh, i, 2] * va[2]
+            for j in range(2):
+                c = 2 * s + j
+                rx = pw[k, c, 0] - p[3 + k, 0]
+                ry = pw[k, c, 1] - p[3 + k, 1]
+                rz = pw[k, c, 2] - p[3 + k, 2]
+                vr[0] = -(v[3 + k, 0] + (wy * rz - wz * ry))
+                vr[1] = -(v[3 + k, 1] + (wz * rx - wx * rz))
+                vr[2] = -(v[3 + k, 2] + (wx * ry - wy * rx))
+                if use_rail:
+                    for i in range(3):
+                        vr[i] += vrail[k, c, i]
+                dd = nv[k, c, 0] * vr[0] + nv[k, c, 1] * vr[1] + nv[k, c, 2] * vr[2]
+                ds = dd * scale[wh]
+                for i in range(3):
+                    Fw[i] = Fw[i] + kn[k, c, i] * ds
+            for i in range(3):
+                Fw[i] = 0.5 * h * Fw[i]
+            # F[3+k] = F_contact + (Fw_side0 + Fw_side1), the order of the numpy path; the resultant comes below
+            if s == 0:
+                F0x, F0y, F0z = Fw[0], Fw[1], Fw[2]
+                T0x = ay * Fw[2] - az * Fw[1]
+                T0y = az * Fw[0] - ax * Fw[2]
+                T0z = ax * Fw[1] - ay * Fw[0]
+            else:
+                cx = F0x + Fw[0]
+                cy = F0y + Fw[1]
+                cz = F0z + Fw[2]
+                tx = T0x + (ay * Fw[2] - az * Fw[1])
+                ty = T0y + (az * Fw[0] - ax * Fw[2])
+                tz = T0z + (ax * Fw[1] - ay * Fw[0])
+        # --- wheelset resultants (vehicle_mbs.wheelrail.wheelset_resultants), then the spring correction
+        if settling:
+            sx = 0.0
+            sy = 0.0
+            sz = 0.0
+            mx = 0.0
+            my = 0.0
+            mz = 0.0
+            for c in range(4):
+                if act[k, c]:
+                    gx, gy, gz = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
+                else:
+                    gx, gy, gz = 0.0, 0.0, 0.0
+                rx = pw[k, c, 0] - p[3 + k, 0]
+                ry = pw[k, c, 1] - p[3 + k, 1]
+                rz = pw[k, c, 2] - p[3 + k, 2]
+                if c == 0:
+                    sx, sy, sz = gx, gy, gz
+                    mx, my, mz = ry * gz - rz * gy, rz * gx - rx * gz, rx * gy - ry * gx
+                else:
+                    sx += gx
+                    sy += gy
+                    sz += gz
+                    mx += ry * gz - rz * gy
+                    my += rz * gx - rx * gz
+                    mz += rx * gy - ry * gx
+        else:
+            sx, sy, sz = force_W[k, 0], force_W[k, 1], force_W[k, 2]
+            mx, my, mz = moment_W[k, 0], moment_W[k, 1], moment_W[k, 2]
+        F[3 + k, 0] = sx + cx
+        F[3 + k, 1] = sy + cy
+        F[3 + k, 2] = sz + cz
+        T[3 + k, 0] = mx + tx
+        T[3 + k, 1] = my + ty
+        T[3 + k, 2] = mz + tz
+    # --- spin creep dampers (linearization.spin_terms)
+    G = prm[P_G]
+    for k in range(4):
+        ib = 1 + k // 2
+        om_rel[k] = ((w[3 + k, 0] - w[ib, 0]) * A[ib, 0, 1] + (w[3 + k, 1] - w[ib, 1]) * A[ib, 1, 1]
+                     + (w[3 + k, 2] - w[ib, 2]) * A[ib, 2, 1])
+        if settling:
+            d[k] = 0.0
+            continue
+        tot = 0.0
+        for c in range(4):
+            r = rr[k, c] if act[k, c] else 0.0
+            if not r > 0:
+                r = prm[P_R0]
+            f11 = 0.0
+            if act[k, c] and a[k, c] > 0 and b[k, c] > 0:
+                f11 = G * a[k, c] * b[k, c] * np.interp(math.log(a[k, c] / b[k, c]), lg, tab)
+            if c == 0:
+                tot = f11 * (r * r)
+            else:
+                tot += f11 * (r * r)
+        V = max(abs(v[3 + k, 0] * A[ib, 0, 0] + v[3 + k, 1] * A[ib, 1, 0] + v[3 + k, 2] * A[ib, 2, 0]), prm[P_VMIN])
+        d[k] = min(tot / V, prm[P_DCAP])
+    # --- lateral bump stops car body <-> bogie (VehicleSimulation._bump_stops)
+    if prm[P_BSK] > 0:
+        for jb in range(2):
+            ib = 1 + jb
+            Pc = np.empty(3)
+            Pb = np.empty(3)
+            for i in range(3):
+                Pc[i] = p[0, i] + (A[0, i, 0] * bc[jb, 0] + A[0, i, 1] * bc[jb, 1] + A[0, i, 2] * bc[jb, 2])
+                Pb[i] = p[ib, i] + (A[ib, i, 0] * bb[jb, 0] + A[ib, i, 1] * bb[jb, 1] + A[ib, i, 2] * bb[jb, 2])
+            dist = (A[0, 0, 1] * (Pb[0] - Pc[0]) + A[0, 1, 1] * (Pb[1] - Pc[1])) + A[0, 2, 1] * (Pb[2] - Pc[2])
+            if abs(dist) > prm[P_BSC]:
+                mag = -prm[P_BSK] * (abs(dist) - prm[P_BSC]) * math.copysign(1.0, dist)
+                f = np.empty(3)
+                for i in range(3):
+                    f[i] = mag * A[0, i, 1]
+                rb = np.empty(3)
+                rc = np.empty(3)
+                for i in range(3):
+                    rb[i] = Pb[i] - p[ib, i]
+                    rc[i] = Pc[i] - p[0, i]
+                for i in range(3):
+                    F[ib, i] += f[i]
+                T[ib, 0] += rb[1] * f[2] - rb[2] * f[1]
+                T[ib, 1] += rb[2] * f[0] - rb[0] * f[2]
+                T[ib, 2] += rb[0] * f[1] - rb[1] * f[0]
+                for i in range(3):
+                    F[0, i] -= f[i]
+                T[0, 0] -= rc[1] * f[2] - rc[2] * f[1]
+                T[0, 1] -= rc[2] * f[0] - rc[0] * f[2]
+                T[0, 2] -= rc[0] * f[1] - rc[1] * f[0]
+    # --- settling: world-fixed dashpots on every body
+    if settling:
+        wl = np.empty(3)
+        for ib in range(7):
+            for i in range(3):
+                F[ib, i] -= c_lin[ib] * v[ib, i]
+            for i in range(3):
+                wl[i] = c_rot[ib, i] * (A[ib, 0, i] * w[ib, 0] + A[ib, 1, i] * w[ib, 1] + A[ib, 2, i] * w[ib, 2])
+            for i in range(3):
+                T[ib, i] -= A[ib, i, 0] * wl[0] + A[ib, i, 1] * wl[1] + A[ib, i, 2] * wl[2]
+
+
+@_njit
+def centreline_update(s, p, lo, inv_ds, n_max, tr, tA, tdr, tdA, r_out, A_out, s_out):
+    """:class:`vehicle_mbs.linearization.Centreline` at the arc lengths s (n,) m and one Newton step of the
+    projection of the points p (n,3) m on the centreline: r_out (n,3) m, A_out (n,3,3) the table's position and
+    frame at s, s_out (n,) m = s + xi . (p - r). Table: tr (m,3), tA (m,3,3) and their differences tdr, tdA at
+    the nodes lo + i / inv_ds."""
+    for k in range(s.shape[0]):
+        u = (s[k] - lo) * inv_ds
+        i = int(u)  # truncation, as numpy's astype(intp)
+        if i < 0:
+            i = 0
+        elif i > n_max:
+            i = n_max
+        f = u - i
+        for a in range(3):
+            r_out[k, a] = tr[i, a] + f * tdr[i, a]
+            for b in range(3):
+                A_out[k, a, b] = tA[i, a, b] + f * tdA[i, a, b]
+        s_out[k] = s[k] + ((A_out[k, 0, 0] * (p[k, 0] - r_out[k, 0]) + A_out[k, 1, 0] * (p[k, 1] - r_out[k, 1]))
+                           + A_out[k, 2, 0] * (p[k, 2] - r_out[k, 2]))
