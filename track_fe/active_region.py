@@ -353,14 +353,19 @@ class ActiveRegionIntegrator:
 
     # --------------------------------------------------------------------------------------------- stepping
     def _load_range(self, f) -> tuple[float, float]:
-        dofs = f.dofs[f.values != 0] if isinstance(f, SparseLoad) else np.flatnonzero(np.asarray(f))
+        if isinstance(f, SparseLoad):
+            v = f.values
+            dofs = f.dofs if np.count_nonzero(v) == v.size else f.dofs[v != 0]
+        else:
+            dofs = np.flatnonzero(np.asarray(f))
         if dofs.size == 0:
             r = self.region
             if r is None:
                 raise ValueError("ActiveRegionIntegrator: the first load is zero; pass s_range=(s_min, s_max)")
             return float(self.s_dof[r.lo]) + self.behind, float(self.s_dof[r.lo]) + self.behind
-        s = self.s_dof[dofs]
-        return float(s.min()), float(s.max())
+        # s_dof is nondecreasing in the DOF index (arc-length numbering, checked in __init__): the extreme DOFs
+        # give the extreme arc lengths, without gathering them all
+        return float(self.s_dof[dofs.min()]), float(self.s_dof[dofs.max()])
 
     def _move(self, state: ActiveState | None, s_min: float, s_max: float) -> ActiveState | None:
         old = self.region
@@ -419,10 +424,15 @@ class ActiveRegionIntegrator:
     def _region_load(self, f, lo: int, hi: int) -> np.ndarray:
         if isinstance(f, SparseLoad):
             d = np.asarray(f.dofs)
-            if d.size and (d.min() < lo or d.max() >= hi):
+            # bincount adds the values in entry order onto zeros: the bits of np.add.at, without its slow path; a
+            # DOF below the region makes it raise, one beyond makes its result longer (no min/max pass needed)
+            try:
+                out = np.bincount(d - lo, f.values, hi - lo)
+            except ValueError:
+                out = None
+            if out is None or out.size != hi - lo:
                 raise ValueError("ActiveRegionIntegrator: a load lies outside the active region")
-            # bincount adds the values in entry order onto zeros: the bits of np.add.at, without its slow path
-            return np.bincount(d - lo, f.values, hi - lo)
+            return out
         return np.asarray(f, float)[lo:hi]
 
     def _solve(self, r: _Region, b: np.ndarray) -> np.ndarray:
