@@ -406,13 +406,14 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         has = W > 0
         return np.where(has, WS / np.where(has, W, 1.0), np.nan), has
 
+    VL = np.zeros((r, 2 * p + wheels.size, 2))  # per record: vertical, lateral (m) of every point
+    HAS = np.zeros((r, wheels.size), bool)
+
     def record(i: int, coef, dofs, S, has) -> None:
-        # one equation-10 evaluation for the observation points and the wheels
-        vl = reader.read(sim.state, coef, dofs)
-        out["obs_v"][i], out["obs_l"][i] = vl[: 2 * p, 0].reshape(2, p).T, vl[: 2 * p, 1].reshape(2, p).T
+        # one equation-10 evaluation for the observation points and the wheels (sorted into out after the run)
+        VL[i] = reader.read(sim.state, coef, dofs)
         out["w_s"][i] = S
-        out["w_v"][i] = np.where(has, vl[2 * p:, 0], np.nan)
-        out["w_l"][i] = np.where(has, vl[2 * p:, 1], np.nan)
+        HAS[i] = has
 
     def frame(k: int) -> None:
         full = sim.model.full_vector(sim.state.u)
@@ -470,6 +471,10 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     if bar is not None:
         bar.close()
 
+    out["obs_v"] = VL[:, : 2 * p, 0].reshape(r, 2, p).transpose(0, 2, 1).copy()
+    out["obs_l"] = VL[:, : 2 * p, 1].reshape(r, 2, p).transpose(0, 2, 1).copy()
+    out["w_v"] = np.where(HAS, VL[:, 2 * p:, 0], np.nan)
+    out["w_l"] = np.where(HAS, VL[:, 2 * p:, 1], np.nan)
     t_rec = t0 + dt * np.array(rec, dtype=float)
     summary = {
         "n_dofs": sim.model.n_dofs, "n_steps": n_steps, "dt": dt, "method": sim.integration.method,
