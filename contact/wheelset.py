@@ -361,8 +361,15 @@ def evaluate_arrays(model: WheelsetContactModel, geometry, p_S, A_S, v_S, w_S, s
     return batch, new_warm
 
 
+#: columns of the kernel output holding A_contact_W[i, j] (columns t1, t2, n): one gather instead of a stack
+_AC_COLS = np.array([[K.O_T1 + i, K.O_T2 + i, K.O_N + i] for i in range(3)])
+
+
 def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment, s_rail) -> ContactBatch:
-    A_C = np.stack([oz[:, K.O_T1:K.O_T1 + 3], oz[:, K.O_T2:K.O_T2 + 3], oz[:, K.O_N:K.O_N + 3]], axis=-1)
+    A_C = oz[:, _AC_COLS]                                  # (4m, 3, 3), the same values as stacking t1, t2, n
+    ftc = np.empty((Fx.shape[0], 2))
+    ftc[:, 0] = Fx
+    ftc[:, 1] = Fy
     return ContactBatch(
         active=act.reshape(m, 4), s_rail=s_rail.reshape(m, 4), p_wheel_W=oz[:, K.O_PW:K.O_PW + 3].reshape(m, 4, 3),
         p_rail_W=oz[:, K.O_PR:K.O_PR + 3].reshape(m, 4, 3), A_contact_W=A_C.reshape(m, 4, 3, 3),
@@ -371,7 +378,7 @@ def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment
         nu_x=nu_x.reshape(m, 4), nu_y=nu_y.reshape(m, 4), phi=phi.reshape(m, 4),
         contact_angle=oz[:, K.O_ANGLE].reshape(m, 4), rolling_radius=oz[:, K.O_RHO].reshape(m, 4),
         N=N.reshape(m, 4), f_normal_W=f_n.reshape(m, 4, 3), f_tangent_W=f_t.reshape(m, 4, 3),
-        f_tangent_C=np.stack([Fx, Fy], axis=-1).reshape(m, 4, 2), force_W=force, moment_W=moment)
+        f_tangent_C=ftc.reshape(m, 4, 2), force_W=force, moment_W=moment)
 
 
 def _evaluate_fused(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm):
