@@ -44,31 +44,33 @@ def rail_damping_W(N, a, b, nu_x, nu_y, phi, A_contact_W, V, polach: PolachParam
     n = N.shape[0]
     if n == 0:
         return np.zeros((0, 3, 3))
-    a, b, nu_x, nu_y, phi = (np.broadcast_to(np.asarray(x, float), (n,)) for x in (a, b, nu_x, nu_y, phi))
-    V = np.broadcast_to(np.asarray(V, float), (n,))
-    A = np.asarray(A_contact_W, float).reshape(n, 3, 3)
+    # four perturbed evaluations in one vectorized call: nu_x +- d, nu_y +- d (inputs laid out (4, n))
+    X = np.empty((7, 4, n))
+    for r, x in enumerate((N, a, b, nu_x, nu_y, phi, V)):
+        X[r] = x
     on = N > 0.0
-    Q = np.where(on, N, 0.0)
-    # four perturbed evaluations in one vectorized call: nu_x +- d, nu_y +- d
-    dx = np.array([d_nu, -d_nu, 0.0, 0.0])
-    dy = np.array([0.0, 0.0, d_nu, -d_nu])
-    rep = lambda x: np.tile(x, 4)  # noqa: E731
-    Fx, Fy = polach_forces(rep(Q), rep(a), rep(b), rep(nu_x) + np.repeat(dx, n), rep(nu_y) + np.repeat(dy, n),
-                           rep(phi), rep(V), polach)
+    X[0, :, ~on] = 0.0
+    X[3, 0] += d_nu
+    X[3, 1] -= d_nu
+    X[4, 2] += d_nu
+    X[4, 3] -= d_nu
+    Fx, Fy = polach_forces(*(X[r].reshape(-1) for r in range(7)), polach)
     Fx, Fy = Fx.reshape(4, n), Fy.reshape(4, n)
-    J = np.empty((n, 2, 2))
-    J[:, 0, 0] = (Fx[0] - Fx[1]) / (2 * d_nu)
-    J[:, 1, 0] = (Fy[0] - Fy[1]) / (2 * d_nu)
-    J[:, 0, 1] = (Fx[2] - Fx[3]) / (2 * d_nu)
-    J[:, 1, 1] = (Fy[2] - Fy[3]) / (2 * d_nu)
-    V_eff = np.maximum(np.abs(V), v_min)
-    Jv = -J / V_eff[:, None, None]
-    sym, skew = 0.5 * (Jv + Jv.transpose(0, 2, 1)), 0.5 * (Jv - Jv.transpose(0, 2, 1))
+    V_eff = np.maximum(np.abs(X[6, 0]), v_min)
+    # Jv = -J / V_eff, J = d(F_x, F_y) / d(nu_x, nu_y) by central differences
+    Jv = np.empty((n, 2, 2))
+    k = -1.0 / (2 * d_nu * V_eff)
+    Jv[:, 0, 0] = (Fx[0] - Fx[1]) * k
+    Jv[:, 1, 0] = (Fy[0] - Fy[1]) * k
+    Jv[:, 0, 1] = (Fx[2] - Fx[3]) * k
+    Jv[:, 1, 1] = (Fy[2] - Fy[3]) * k
+    JvT = Jv.transpose(0, 2, 1)
     # the skew part (spin coupling C23, direction of saturation) does no work: kept; the symmetric part clipped
-    Ct = _clip_psd2(sym) + skew
+    Ct = _clip_psd2(0.5 * (Jv + JvT)) + 0.5 * (Jv - JvT)
+    A = np.asarray(A_contact_W, float).reshape(n, 3, 3)
     T = A[:, :, :2]
     nn = A[:, :, 2]
-    cn = float(hysteresis_factor(normal.restitution, normal.law)) * Q / normal.v_ref
+    cn = float(hysteresis_factor(normal.restitution, normal.law)) / normal.v_ref * X[0, 0]
     C = T @ Ct @ T.transpose(0, 2, 1) + cn[:, None, None] * nn[:, :, None] * nn[:, None, :]
     return np.where(on[:, None, None], C, 0.0)
 

@@ -199,7 +199,9 @@ class VehicleAdapter:
         field = self.provider.field
         if field is not None:
             side = _SLOT_SIDE[idx]
-            u, _, du, dth = field.at(side, s[idx], t)
+            # one-point queries: for ~10 points cheaper than the vectorized one, and the contact's own arithmetic
+            st = np.stack([field.at_one(int(sd), float(q), t) for sd, q in zip(side, s[idx])])  # (k, 4, 3)
+            u, du, dth = st[:, 0], st[:, 2], st[:, 3]
             if self._centroids is None:
                 from track_fe.centroid_table import CentroidTable
 

@@ -245,3 +245,60 @@ def test_track_simulation_applies_the_dampers_of_the_loads():
         RailLoads(side, s, p, f, c_W=C * np.nan, v_ref_W=v_ref)
     with pytest.raises(ValueError, match="expected"):
         RailLoads(side, s, p, f, c_W=np.zeros((3, 3, 3)), v_ref_W=v_ref)
+
+
+@pytest.mark.skipif(not __import__("track_fe._damping_nb", fromlist=["AVAILABLE"]).AVAILABLE,
+                    reason="numba not installed")
+def test_compiled_woodbury_equals_the_numpy_path(model):
+    """The fused kernel and the numpy path solve the same system (round-off apart), and a pool too small for one
+    step's nodes grows instead of evicting a node in use."""
+    rng = np.random.default_rng(6)
+    nm = Newmark(model, DT)
+    s = np.array([330.17, 330.2, 331.02, 340.5, 341.1, 345.0])
+    d = point_dampers(model, np.array([0, 0, 1, 0, 1, 1]), s, rng.normal(0, 0.02, (6, 3)),
+                      np.array([np.diag([4e5, 5e5, 1e5])] * 6))
+    b = rng.normal(size=nm.n)
+    small = InfluenceCache(nm.factor, nm.n, size=3)
+    x_np = woodbury_solve(b, d, small, nm.c1, fused=False)
+    assert small.size >= 10  # six points on up to 12 distinct nodes
+    x_nb = woodbury_solve(b, d, small, nm.c1, fused=True)
+    assert np.max(np.abs(x_nb - x_np)) <= 1e-12 * np.max(np.abs(x_np))
+    Dc = _dense_damper(model, d)
+    x_ref = spla.spsolve((nm.K_eff + nm.c1 * Dc).tocsc(), b)
+    assert np.max(np.abs(x_nb - x_ref)) <= 1e-9 * np.max(np.abs(x_ref))
+
+
+def test_numpy_fallback_of_the_dampers_in_a_fresh_interpreter():
+    """RAILCOSIM_NUMBA=0: the module falls back to the numpy path and a damped step still equals the direct solve."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, RAILCOSIM_NUMBA="0")
+    script = (
+        "import numpy as np, dataclasses\n"
+        "from track_fe import _damping_nb; assert not _damping_nb.AVAILABLE\n"
+        "from track_fe.assembly import build_model\nfrom track_fe.config import load_track_config\n"
+        "from track_fe.mesh import build_mesh\nfrom track_fe.newmark import Newmark, NewmarkState\n"
+        "from track_fe.contact_damping import point_dampers\nimport scipy.sparse as sp, scipy.sparse.linalg as spla\n"
+        "cfg = load_track_config('scenarios/suburban-short.toml')\n"
+        "cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=340.0))\n"
+        "model = build_model(build_mesh(cfg.structure, cfg.build_geometry()))\n"
+        "nm = Newmark(model, 1e-4); rng = np.random.default_rng(0); n = nm.n\n"
+        "d = point_dampers(model, np.array([0, 1]), np.array([320.1, 320.4]), np.tile([0, 0, 0.08], (2, 1)),"
+        " np.array([np.diag([4e5, 5e5, 1e5])] * 2))\n"
+        "st = NewmarkState(0.0, rng.normal(size=n) * 1e-6, rng.normal(size=n) * 1e-3, np.zeros(n))\n"
+        "f = rng.normal(size=n); out = nm.step(st, f, damper=d)\n"
+        "rows, cols, vals = [], [], []\n"
+        "for i in range(d.c):\n"
+        "    G = d.W[i] @ d.C[i] @ d.W[i].T; ok = d.dofs[i] >= 0; dd = d.dofs[i][ok]\n"
+        "    r, c = np.meshgrid(dd, dd, indexing='ij'); rows.append(r.ravel()); cols.append(c.ravel())\n"
+        "    vals.append(G[np.ix_(ok, ok)].ravel())\n"
+        "Dc = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))\n"
+        "u = spla.spsolve((nm.K_eff + nm.c1 * Dc).tocsc(), nm.rhs(st, f) + Dc @ (nm.c1 * st.u + st.v))\n"
+        "assert np.max(np.abs(out.u - u)) <= 1e-9 * np.max(np.abs(u)), np.max(np.abs(out.u - u))\n"
+        "print('ok')\n"
+    )
+    r = subprocess.run([sys.executable, "-c", script], env=env, cwd=str(ROOT), capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr[-2000:]

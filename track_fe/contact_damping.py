@@ -104,38 +104,62 @@ def point_dampers(model, side, s_rail, arm_W, C_W) -> PointDampers:
 
 class InfluenceCache:
     """LRU cache of influence columns ``K_eff^{-1} E_k`` per rail node k (its 6 DOFs) for one factorization,
-    stored transposed as (6, n) rows (a (6,) @ (6, n) product is several times faster than (n, 6) @ (6,)).
+    stored transposed as rows in a pool ``(size, 6, n)`` (a (6,) @ (6, n) product is several times faster than
+    (n, 6) @ (6,), and the compiled kernel reads the pool in place).
 
     ``solve(b) -> x`` solves with K_eff in the caller's (local) numbering; ``offset`` is subtracted from global
     DOF indices to get local ones (the active region's first DOF; 0 for the full model); ``n`` local size.
     Columns of DOFs outside [0, n) (fixed, or outside a region) are zero and their rows of U are dropped.
     Per node rather than per element: a wheel entering the next element needs only its new node (6 solves).
+    ``size``: pool slots (default 64, fewer for large n: ~150 MB at most); it grows when one step needs more.
     """
 
-    def __init__(self, solve: Callable[[np.ndarray], np.ndarray], n: int, offset: int = 0, size: int = 64):
-        self.solve, self.n, self.offset, self.size = solve, int(n), int(offset), int(size)
-        self._cols: OrderedDict = OrderedDict()
+    def __init__(self, solve: Callable[[np.ndarray], np.ndarray], n: int, offset: int = 0, size: int | None = None):
+        self.solve, self.n, self.offset = solve, int(n), int(offset)
+        self.size = int(size) if size is not None else int(min(64, max(24, 1.5e8 // (48 * max(self.n, 1)))))
+        self.pool: np.ndarray | None = None
+        self._slot: OrderedDict = OrderedDict()  # node key -> pool slot, least recently used first
+        self._free: list[int] = []
         self.solves = 0
 
-    def node(self, key: int, dofs6: np.ndarray) -> np.ndarray:
-        """(6,n): the influence columns, as rows, of the node with global DOFs ``dofs6 (6,)``; ``key`` identifies
-        the node (its largest DOF index: unique among nodes with a free DOF)."""
-        hit = self._cols.get(key)
-        if hit is not None:
-            self._cols.move_to_end(key)
-            return hit
-        G = np.zeros((6, self.n))
-        for j, dof in enumerate(dofs6.tolist()):
-            loc = dof - self.offset
-            if dof >= 0 and 0 <= loc < self.n:
-                e = np.zeros(self.n)
-                e[loc] = 1.0
-                G[j] = self.solve(e)
-                self.solves += 1
-        self._cols[key] = G
-        while len(self._cols) > self.size:
-            self._cols.popitem(last=False)
-        return G
+    def slots(self, keys: np.ndarray, dofs6: np.ndarray) -> np.ndarray:
+        """Pool slots (k,) of the nodes ``keys (k,)`` (distinct; the largest DOF index of each node, unique among
+        nodes with a free DOF) with global DOFs ``dofs6 (k,6)``; missing ones are solved for (6 solves each)."""
+        k = keys.shape[0]
+        if self.pool is None:
+            self.size = max(self.size, k)
+            self.pool = np.zeros((self.size, 6, self.n))
+            self._free = list(range(self.size))
+        elif k > self.size:  # one step needs more nodes than the pool holds: grow it
+            grow = k - self.size
+            self.pool = np.concatenate([self.pool, np.zeros((grow, 6, self.n))])
+            self._free += list(range(self.size, k))
+            self.size = k
+        need = set(keys.tolist())
+        out = np.empty(k, np.int64)
+        for i, key in enumerate(keys.tolist()):
+            sl = self._slot.get(key)
+            if sl is not None:
+                self._slot.move_to_end(key)
+                out[i] = sl
+                continue
+            if self._free:
+                sl = self._free.pop()
+            else:  # evict the least recently used node that this step does not need
+                old = next(kk for kk in self._slot if kk not in need)
+                sl = self._slot.pop(old)
+            G = self.pool[sl]
+            G[:] = 0.0
+            for j, dof in enumerate(dofs6[i].tolist()):
+                loc = dof - self.offset
+                if dof >= 0 and 0 <= loc < self.n:
+                    e = np.zeros(self.n)
+                    e[loc] = 1.0
+                    G[j] = self.solve(e)
+                    self.solves += 1
+            self._slot[key] = sl
+            out[i] = sl
+        return out
 
     def local(self, dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(local indices clipped to [0, n), mask of valid ones) of global ``dofs``."""
@@ -153,24 +177,36 @@ def damper_matvec(d: PointDampers, cache: InfluenceCache, x: np.ndarray) -> np.n
     return np.bincount(loc[ok], g[ok], x.shape[0])
 
 
-def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: float) -> np.ndarray:
+def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: float,
+                   fused: bool | None = None) -> np.ndarray:
     """Solve ``(K_eff + c1 D_c) x = b`` (local numbering) with ``cache.solve`` for K_eff (module docstring).
 
     With the node columns G_k = K_eff^{-1} E_k: ``U^T Z`` has the blocks ``W_i^T G_k[dofs_i] W_jk`` (k the two
     nodes of point j, W_jk its 6 rows of W_j) and the correction ``Z s = sum_k G_k (sum W_jk s_j)`` is one
-    (n,6) product per distinct node."""
+    (6,) @ (6, n) product per distinct node. ``fused``: the compiled kernel (:mod:`track_fe._damping_nb`; default
+    when numba is available) or the numpy path; they agree to round-off."""
+    from track_fe import _damping_nb
+
     y = cache.solve(b)
     c = d.c
     if c == 0:
         return y
     loc, ok = cache.local(d.dofs)
-    Wm = np.where(ok[:, :, None], d.W, 0.0)  # rows of DOFs outside the system carry nothing
     nd = d.dofs.reshape(c, 2, 6)
     keys, first, inv = np.unique(nd.max(axis=2).ravel(), return_index=True, return_inverse=True)
+    slots = cache.slots(keys, nd.reshape(2 * c, 6)[first])
+    slot = slots[inv.reshape(c, 2)]
+    if fused is None:
+        fused = _damping_nb.AVAILABLE
+    if fused:
+        if not _damping_nb.AVAILABLE:
+            raise RuntimeError("woodbury_solve(fused=True) needs numba (pip install railcosim[fast])")
+        return _damping_nb.woodbury_correct(y, cache.pool, slot, loc, ok, d.W, d.C, float(c1))
+    Wm = np.where(ok[:, :, None], d.W, 0.0)  # rows of DOFs outside the system carry nothing
+    pool = cache.pool
+    # rows of every used node block at the DOFs of every point: R[k, i] = G_k[loc_i] (12,6)
+    R = np.stack([pool[sl][:, loc] for sl in slots.tolist()]).transpose(0, 2, 3, 1)  # (nb, c, 12, 6)
     idx = inv.reshape(c, 2)
-    blocks = [cache.node(int(keys[k]), nd.reshape(2 * c, 6)[first[k]]) for k in range(keys.size)]
-    # rows of every node block at the DOFs of every point: R[k, i] = G_k[loc_i] (12,6)
-    R = np.stack([G[:, loc] for G in blocks]).transpose(0, 2, 3, 1)  # (nb, c, 12, 6)
     Wj = Wm.reshape(c, 2, 6, 3)
     WmT = Wm.transpose(0, 2, 1)[None]  # (1, c_i, 3, 12)
     # UtZ[i, :, j, :] = sum_h W_i^T R[idx[j,h], i] W_j[h]
@@ -184,9 +220,9 @@ def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: fl
     Uty = np.einsum("ial,ia->il", Wm, np.where(ok, y[loc], 0.0)).ravel()
     sv = np.linalg.solve(np.eye(3 * c) + Dm @ UtZ, Dm @ Uty).reshape(c, 3)
     zc = (Wj @ sv[:, None, :, None])[..., 0]  # (c, 2, 6): W_jh s_j
-    z = np.zeros((len(blocks), 6))
+    z = np.zeros((keys.size, 6))
     np.add.at(z, idx.ravel(), zc.reshape(2 * c, 6))
     x = y.copy()
-    for k, G in enumerate(blocks):
-        x -= z[k] @ G
+    for k in range(keys.size):
+        x -= z[k] @ pool[slots[k]]
     return x
