@@ -203,7 +203,7 @@ class ContactLinearization:
         self.r0 = v.wheelset.wheel_radius
         self._marker_local2 = built.contact_marker_local[:2]  # the same two axle points on every wheelset
         self._K6 = np.zeros((6, 6))
-        self._off6 = np.zeros(6)
+        self._off8 = np.zeros((8, 6))  # the springs' 6-component offsets (translations set every step)
         self._K_set = np.zeros((8, 3, 3))  # stiffness last sent to each spring (updated on > 2 % change)
         self._G, self._lg, self._c11_tab, self._v_min = creep_tables(config)
         lg, tab = self._lg, self._c11_tab
@@ -249,14 +249,15 @@ class ContactLinearization:
         """Send new stiffnesses (rows ``upd`` of K_new (8,3,3) N/m) and the offsets pts (8,3) m to exudyn.
 
         Only changed stiffnesses are sent (a 6x6 matrix costs ~8 us per call); the offsets move every step."""
-        mbs, springs, K6, off = self.mbs, self.springs, self._K6, self._off6
-        for wh in np.flatnonzero(upd):
-            K6[:3, :3] = K_new[wh]
-            self._K_set[wh] = K_new[wh]
-            mbs.SetObjectParameter(springs[wh], "stiffness", K6)
+        mbs, springs, K6, off = self.mbs, self.springs, self._K6, self._off8
+        if upd.any():
+            for wh in np.flatnonzero(upd):
+                K6[:3, :3] = K_new[wh]
+                self._K_set[wh] = K_new[wh]
+                mbs.SetObjectParameter(springs[wh], "stiffness", K6)
+        off[:, :3] = pts  # rotations stay 0; contiguous rows go to exudyn without a copy
         for wh in range(8):
-            off[:3] = pts[wh]
-            mbs.SetObjectParameter(springs[wh], "offset", off)
+            mbs.SetObjectParameter(springs[wh], "offset", off[wh])
 
     def update_spin_dampers(self, A, v, w, batch, settling: bool) -> None:
         """d = sum f11 r^2 / V per wheelset (Kalker C11 at full adhesion), zero torque at the step start."""
