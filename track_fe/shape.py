@@ -20,8 +20,8 @@ A_e_W (m,3,3), q (m,6)); the outputs have a leading m axis in the batched case.
 Fast paths for a few points per track step (:func:`point_state`, :func:`point_loads`): the same equations without
 the world-frame (6,12) matrix. :func:`point_state` builds N from the 10 shape-function values with two small
 constant matrices (cubic coefficients, signed scatter) and rotates the nodal values into the element frame
-(``A_e^T``) and back, ~10 numpy calls. :func:`point_loads` uses element-wise arithmetic only (products and sums
-over axes of length 3, no matrix products), so a point's loads do not depend on the other points of the batch:
+(``A_e^T``) and back, ~10 numpy calls. :func:`point_loads` forms ``N^T g`` element-wise and rotates with per-point
+(3,3) products only (no matrix product across points), so a point's loads do not depend on the other points:
 run_recorded forms the loads of many steps in one call and gets the bits TrackSimulation.nodal_load forms step by
 step. Both equal the shape-matrix forms to round-off (tests); for 8 points 40-60 us against 330 us for
 :func:`nodal_loads` + :func:`section_state`. A numba loop of the same was measured at 3-8 us, but its first call
@@ -135,38 +135,45 @@ def _point_state_np(xi, L, A, q):
     return (loc @ A.transpose(0, 2, 1)).reshape(m, 6)  # A [u; theta]_local
 
 
-# node i and node j side by side: value = constant + slope x (per node), for the linear and Hermite functions
-_LIN0, _LIN1 = np.array([1.0, 0.0]), np.array([-1.0, 1.0])
-_HB1, _HB2 = np.array([1.0, 0.0]), np.array([-2.0, -1.0])
-_DB1, _DB2 = np.array([-4.0, -2.0]), np.array([3.0, 3.0])
-_IDX_A = np.array([0, 1, 2, 3, 4, 1])  # components of g = [A^T f, A^T n] in the two terms of N^T g
-_IDX_B = np.array([0, 5, 4, 0, 2, 5])
+def _load_tables():
+    """Constant tables of :func:`point_loads`: the 10 shape-function values ``V = (K0 + K1 xi + K2 xi^2 + K3 xi^3)
+    L^E`` in the order (1 - xi, xi, H1, H3, H2, H4, dH1, dH3, dH2, dH4) (node i, node j pairs), and the signed
+    gathers IA, IB (into ``[V, -V, 0]``) and GA, GB (into ``g = [A^T f, A^T n]``) with which the local nodal loads
+    ``N^T g`` of node b are ``V[IA] g[GA] + V[IB] g[GB]``: force block [P f0, Ha f1 + da n2, Ha f2 - da n1], moment
+    block [P n0, db n1 - Hb f2, Hb f1 + db n2] (P linear, Ha = H1|H3, Hb = H2|H4, da = dH1|dH3, db = dH2|dH4)."""
+    #        l0   l1  H1  H3  H2  H4  d1  d3  d2  d4
+    K0 = np.array([1, 0, 1, 0, 0, 0, 0, 0, 1, 0], float)
+    K1 = np.array([-1, 1, 0, 0, 1, 0, -6, 6, -4, -2], float)
+    K2 = np.array([0, 0, -3, 3, -2, -1, 6, -6, 3, 3], float)
+    K3 = np.array([0, 0, 2, -2, 1, 1, 0, 0, 0, 0], float)
+    E = np.array([0, 0, 0, 0, 1, 1, -1, -1, 0, 0], float)
+    P, Ha, Hb, da, db = (0, 1), (2, 3), (4, 5), (6, 7), (8, 9)
+    neg, zero = 10, 20  # offsets into [V, -V, 0]
+    IA, IB = [], []
+    for b in (0, 1):
+        IA += [P[b], Ha[b], Ha[b], P[b], db[b], Hb[b]]
+        IB += [zero, da[b], neg + da[b], zero, neg + Hb[b], db[b]]
+    GA = [0, 1, 2, 3, 4, 1] * 2
+    GB = [0, 5, 4, 0, 2, 5] * 2
+    return K0, K1, K2, K3, E, np.array(IA), np.array(IB), np.array(GA), np.array(GB)
+
+
+_K0, _K1, _K2, _K3, _EL, _IA, _IB, _GA, _GB = _load_tables()
 
 
 def _point_loads_np(xi, L, A, f, n):
-    # element-wise arithmetic only (products, and sums over axes of length 3; no matrix products): a point's
-    # result does not depend on the other points of the batch, so run_recorded's loads of many steps at once
-    # equal the per-step TrackSimulation.nodal_load bit for bit
+    # batch-independent: element-wise arithmetic for N^T g and per-point (2,3)(3,3) / (4,3)(3,3) products for the
+    # rotations (each point's product is its own call of the same kernel), no matrix product across points, so a
+    # point's loads do not depend on the batch: run_recorded's loads of many steps at once equal the per-step
+    # TrackSimulation.nodal_load bit for bit (tested)
     m = xi.shape[0]
-    X, Lc = xi[:, None], L[:, None]
+    X = xi[:, None]
     x2 = X * X
-    x3 = x2 * X
-    H3 = 3.0 * x2 - 2.0 * x3
-    d3 = (6.0 * X - 6.0 * x2) / Lc
-    P = _LIN0 + _LIN1 * X  # (m,2): 1 - xi, xi
-    Ha = _LIN0 + _LIN1 * H3  # H1 = 1 - H3, H3
-    Hb = Lc * ((_HB1 * X + _HB2 * x2) + x3)  # H2, H4
-    da = _LIN1 * d3  # dH1 = -dH3, dH3
-    db = (_LIN0 + _DB1 * X) + _DB2 * x2  # dH2, dH4
-    z = np.zeros_like(P)
-    g = (A[:, None, :, :] * np.stack([f, n], axis=1)[:, :, :, None]).sum(axis=2).reshape(m, 6)  # A^T f, A^T n
-    # N^T g per node (columns of shape_matrix_local): force block [P f0, Ha f1 + da n2, Ha f2 - da n1], moment
-    # block [P n0, db n1 - Hb f2, Hb f1 + db n2], as cA * g[IDX_A] + cB * g[IDX_B]
-    cA = np.stack([P, Ha, Ha, P, db, Hb], axis=2)  # (m,2,6)
-    cB = np.stack([z, da, -da, z, -Hb, db], axis=2)
-    loc = cA * g[:, None, _IDX_A] + cB * g[:, None, _IDX_B]  # (m,2 nodes,6)
-    # back to W: A times each 3-block
-    return (A[:, None, :, :] * loc.reshape(m, 4, 1, 3)).sum(axis=3).reshape(m, 12)
+    V = (((_K0 + _K1 * X) + _K2 * x2) + _K3 * (x2 * X)) * L[:, None] ** _EL  # (m,10)
+    VV = np.concatenate([V, -V, np.zeros((m, 1))], axis=1)
+    g = (np.concatenate([f, n], axis=1).reshape(m, 2, 3) @ A).reshape(m, 6)  # A^T f, A^T n
+    loc = VV[:, _IA] * g[:, _GA] + VV[:, _IB] * g[:, _GB]  # (m,12): N^T g, node i then j, [force, moment]
+    return (loc.reshape(m, 4, 3) @ A.transpose(0, 2, 1)).reshape(m, 12)  # A times each 3-block
 
 
 def _as_points(xi, L, A_e_W):
@@ -198,7 +205,7 @@ def point_state(xi, L, A_e_W, q) -> np.ndarray:
 def point_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
     """Equation 22 for m points without the shape matrix: nodal ``[f_i, n_i, f_j, n_j]`` in W (m,12) (N, N m) of
     point forces ``f_W (m,3)`` N and moments ``n_W (m,3)`` N m at xi (arguments as :func:`point_state`); the
-    transpose of :func:`point_state` (virtual work). Element-wise: each row independent of the batch, bit for bit.
+    transpose of :func:`point_state` (virtual work). Each row is independent of the batch, bit for bit.
     Equals :func:`nodal_loads` to round-off."""
     xi, L, A = _as_points(xi, L, A_e_W)
     f = np.asarray(f_W, dtype=np.float64).reshape(xi.shape[0], 3)
