@@ -17,6 +17,26 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
    with 0.05 ms (23 / 75 / 85 vs 24 / 74 / 79 kN; Y 25 / 28 / 42 vs 26 / 28 / 41 kN): the shipped step is
    0.1 ms.
 
+Per-step cost, measured 2026-12-17 with ``nice ... --sim-time 1 --skip-accuracy`` on the shared 2-core machine
+(other engineers' jobs running: load average 1.8-1.9 during the pair below, 3.2-3.8 during two earlier pairs),
+each line a same-run pair of the code before (commit b59f9ce) and after the pre-step rework (one compiled force
+kernel, states from the coordinate vectors, loads and damping sent only when they change, contact on stacked
+arrays; vehicle_mbs/simulation.py module doc):
+
+* dt 0.1 ms: before 1476 us per step (contact 305, other Python pre-step 924, exudyn 247), real-time factor
+  14.8, 9.6x the baseline (153 us); after 709 us (205 / 275 / 229), real-time factor 7.1, 4.3x the baseline (165 us);
+* dt 0.5 ms: before 1534 us (376 / 917 / 241), real-time factor 3.07, 10.0x; after 804 us (291 / 282 / 231), real-
+  time factor 1.61, 4.9x
+
+(the heavier-loaded pairs: 1762 -> 786 and 2918 -> 1579 us per step at 0.1 ms, other Python 1117 -> 309 and
+1798 -> 635 us). The same-run baseline is the exudyn model stepped with frozen loads and no pre-step function.
+What remains of "other Python" is mostly exudyn's Python API (per step 2 coordinate reads, 7 rotation matrices,
+8 spring offsets, 8 spin-damper values, ~9 load vectors, 2-4 us per call) plus the records every 10th step; the
+exudyn part of a full step (~230 us) is above the baseline, presumably by the pre-step callback and the parameter
+updates themselves. Real time at 0.1 ms needs <= 100 us per step in all, less than exudyn alone (150-170 us for the
+7 bodies with frozen loads) and less than the compiled contact kernels alone (~140 us for the 4 wheelsets in a
+profile): it would take the whole step (bodies, suspension, contact) in compiled code with one call per step.
+
 Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 10] [--full] [--skip-accuracy]``.
 """
 
@@ -131,10 +151,15 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="the whole case-study line (~84 s simulated)")
     ap.add_argument("--skip-accuracy", action="store_true")
     args = ap.parse_args()
-    print("Vehicle alone on the rigid case-study track (Manchester car, Iberian gauge, 60 km/h)")
+    import os
+
+    print("Vehicle alone on the rigid case-study track (Manchester car, Iberian gauge, 60 km/h); load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    per_step = {}
     for dt in (1e-4, 5e-4):
         r = speed_run(args.sim_time, args.full, dt)
         n = max(r["steps"], 1)
+        per_step[dt] = r["wall"] / n
         exu_t = r["wall"] - r["prestep"]
         print(f" dt = {dt:g} s: simulated {r['sim_time']:.2f} s in {r['wall']:.2f} s wall: real-time factor "
               f"{r['wall'] / max(r['sim_time'], 1e-9):.2f}{r['note']}")
@@ -143,8 +168,9 @@ def main() -> None:
               f"{1e6 * (r['prestep'] - r['contact']) / n:.0f} us ({100 * (r['prestep'] - r['contact']) / r['wall']:.0f} %),"
               f" exudyn {1e6 * exu_t / n:.0f} us ({100 * exu_t / r['wall']:.0f} %)")
     base = baseline_exudyn(2000, dt)
-    print(f" baseline (same run): exudyn alone with frozen loads {1e6 * base:.0f} us/step; full step (dt = {dt:g} s) / "
-          f"baseline = {r['wall'] / n / base:.1f}x")
+    print(f" baseline (same run): exudyn alone with frozen loads {1e6 * base:.0f} us/step; full step / baseline = "
+          + ", ".join(f"{per_step[h] / base:.1f}x (dt = {h:g} s)" for h in per_step)
+          + f"; load average now {os.getloadavg()[0]:.1f}")
     if not args.skip_accuracy:
         accuracy()
         accuracy((5e-5, 1e-4, 2.5e-4, 5e-4), 2.1, 300.0, "R = 300 m curve, flange contact")
