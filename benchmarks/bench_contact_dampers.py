@@ -7,10 +7,10 @@ split (vehicle, track, exchange, total per macro step) and, per wheel, the stand
 change of the lateral force (the 3.3 kHz limit cycle of the zero-order-hold creep forces shows up there), and the
 ratio of the two runs' costs.
 
-Measured 2026-12-17 (machine shared with other jobs, load average ~3): without the dampers the tread wheels' lateral
-force changes by 15-27 kN from step to step; with them by 0.03-0.4 kN. The track's cost per step rises by ~1 ms
-(the Woodbury update and its influence columns, ~1.5x a region solve), the vehicle's by ~0.3 ms (the Polach tangent
-and the rail point velocity of every contact point).
+Measured 2026-12-17 (machine shared with two other jobs, load average ~2.5-3, 0.05 s, 499 macro steps): without
+the dampers the wheels' lateral force changes from step to step with a std of 17-27 kN; with them 0.03-0.06 kN.
+Per macro step: vehicle 7.87 -> 8.49 ms, track 7.53 -> 10.80 ms (the Woodbury update, its influence columns and
+the point operators), loop total 22.5 -> 26.8 ms: ratio on/off 1.08 (vehicle), 1.43 (track), 1.19 (total).
 
 Run: ``nice .venv/bin/python benchmarks/bench_contact_dampers.py [--duration 0.05]``.
 """
