@@ -45,6 +45,7 @@ from track_fe.region_io import (  # noqa: F401 (re-exported: the public names of
     SparseLoad,
     interpolate_rail,
     multirate_report,
+    outside_field,
     rail_displacement,
     sparse_rail_loads,
 )
@@ -377,7 +378,7 @@ class ActiveRegionIntegrator:
             drop = state.u_r[: new.lo - old.lo]
             if new.left is not None and new.left.o_hi - new.left.o_lo >= drop.size:
                 # only the part not represented by the new quasi-static rear buffer is dropped
-                drop = drop - new.left.outside(u_new)[new.left.X.shape[0] - drop.size:]
+                drop = drop - outside_field(new.left, u_new)[new.left.X.shape[0] - drop.size:]
             peak = np.abs(state.u_r).max()
             rel = np.abs(drop).max() / peak if peak > 0 and drop.size else 0.0
             if rel > self.tol:
@@ -410,7 +411,7 @@ class ActiveRegionIntegrator:
                     continue
                 a0, a1 = max(cond.o_lo, new.lo), min(cond.o_hi, new.hi)
                 if a1 > a0:
-                    dst[a0 - new.lo : a1 - new.lo] = cond.outside(src)[a0 - cond.o_lo : a1 - cond.o_lo]
+                    dst[a0 - new.lo : a1 - new.lo] = outside_field(cond, src)[a0 - cond.o_lo : a1 - cond.o_lo]
             a0, a1 = max(state.lo, new.lo), min(state.hi, new.hi)
             if a1 > a0:
                 dst[a0 - new.lo : a1 - new.lo] = src[a0 - state.lo : a1 - state.lo]

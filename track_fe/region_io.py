@@ -16,7 +16,7 @@ from track_fe.newmark import frequency_error
 from track_fe.shape import point_loads, point_state
 
 __all__ = ["SparseLoad", "ActiveState", "sparse_rail_loads", "rail_displacement", "interpolate_rail",
-           "multirate_report", "locate_points", "gather_state"]
+           "multirate_report", "locate_points", "gather_state", "outside_field"]
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,7 @@ class ActiveState:
         out = np.zeros(self.n)
         x = self._x(which)
         for b in self.buffers:
-            out[b.o_lo : b.o_hi] = b.outside(x)
+            out[b.o_lo : b.o_hi] = outside_field(b, x)
         out[self.lo : self.hi] = x
         return out
 
@@ -92,8 +92,17 @@ class ActiveState:
         for b in self.buffers:
             sel = (d >= b.o_lo) & (d < b.o_hi)
             if sel.any() and b.cols.size:
-                out[sel] = -(b.X[d[sel] - b.o_lo] @ x[b.cols])
+                out[sel] = -np.einsum("ij,j->i", b.X[d[sel] - b.o_lo], x[b.cols])
         return out
+
+
+def outside_field(cond, x_region: np.ndarray) -> np.ndarray:
+    """:meth:`track_fe.condensation.Condensed.outside` (``u_o = -X u_b``, (n_o,)) without BLAS: its (n_o, nb)
+    matrix-vector product wakes OpenBLAS's threads, which then spin for ~0.1 s on the shared 2-core machine and
+    slowed every following step of a region by 25 %; einsum's C loop gives the same sums to round-off."""
+    if cond.cols.size == 0:
+        return np.zeros(cond.o_hi - cond.o_lo)
+    return -np.einsum("ij,j->i", cond.X, x_region[cond.cols])
 
 
 def gather_state(state, dofs: np.ndarray, which: str = "u") -> np.ndarray:

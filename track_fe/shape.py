@@ -97,8 +97,9 @@ def nodal_loads(xi, L, A_e_W, f_W, n_W) -> np.ndarray:
 
 def _shape_tables():
     """Constant tables of :func:`point_state`: ``C (4,10)`` the cubic coefficients in ``[1, xi, xi^2, xi^3]`` of
-    the 10 shape-function values (1 - xi, xi, H1..H4, dH1..dH4: module docstring), ``E (10,)`` their power of L (m), and ``S (10,72)`` the
-    signed scatter of those values into the flattened local shape matrix N (6,12) of :func:`shape_matrix_local`."""
+    the 10 shape-function values (1 - xi, xi, H1..H4, dH1..dH4: module docstring), ``E (10,)`` their power of
+    L (m), and ``S (10,72)`` the signed scatter of those values into the flattened local shape matrix N (6,12) of
+    :func:`shape_matrix_local`."""
     C = np.array([[1, 0, 1, 0, 0, 0, 0, 1, 0, 0],
                   [-1, 1, 0, 1, 0, 0, -6, -4, 6, -2],
                   [0, 0, -3, -2, 3, -1, 6, 3, -6, 3],
@@ -123,9 +124,11 @@ _P4 = np.arange(4.0)
 
 
 def _local_N(xi, L):
-    # few numpy calls for a few points (the cost is per call, not per point): N = ((X C) * L^E) S
+    # few numpy calls for a few points (the cost is per call, not per point): N = ((X C) * L^E) S; einsum, not
+    # matmul: for many points (run_recorded's batches) the 2-D BLAS products wake OpenBLAS's threads, which spin
+    # for ~0.1 s afterwards and slowed the following track steps by 25 % on the shared 2-core machine
     X = xi[:, None] ** _P4
-    return (((X @ _C) * L[:, None] ** _E) @ _S).reshape(-1, 6, 12)
+    return np.einsum("mk,kj->mj", np.einsum("mk,kj->mj", X, _C) * L[:, None] ** _E, _S).reshape(-1, 6, 12)
 
 
 def _point_state_np(xi, L, A, q):
