@@ -7,8 +7,8 @@
   dampers d = sum f11 r^2 / V, bump stops, settling dashpots), on random states that reach every branch
   (inactive slots, the cap, the 2 % update rule, open and closed bump stops, flexible rail velocities);
 * with RAILCOSIM_NUMBA=0 the kernel runs interpreted and gives the same numbers (subprocess);
-* whole runs: fast path and numpy path agree; sending loads and damping only when they change leaves the run
-  bit for bit unchanged.
+* whole runs: fast path and numpy path agree to round-off; sending loads and damping only when they change, and
+  the array entry of the contact, leave the run bit for bit unchanged.
 """
 
 import math
@@ -282,9 +282,12 @@ def test_states_from_coordinates_equal_node_outputs_bitwise(sim):
     assert len(seen) == 200 and all(seen)
 
 
-def _run(geo, t_end, *, fast, no_cache=False, s_start=310.0):
+def _run(geo, t_end, *, fast, no_cache=False, s_start=310.0, plain=False):
     s = VehicleSimulation(_config(s_start), geo)
     s.fast_forces = fast
+    if plain:  # states from the per-node outputs, the contact through per-wheelset kinematics objects
+        s.read_states = s.read_states_nodes
+        s._wr_arrays = False
     if no_cache:  # resend every load and damping every step (what the code did before the caches)
         set_loads, apply_sd = s._set_loads, s.lin.apply_spin_dampers
 
@@ -319,3 +322,13 @@ def test_fast_and_numpy_paths_give_the_same_run(geo):
     np.testing.assert_allclose(a["wheels"]["Q"], b["wheels"]["Q"], rtol=0, atol=1e-9 * Q0)
     np.testing.assert_allclose(a["wheels"]["Y"], b["wheels"]["Y"], rtol=0, atol=1e-9 * Q0)
     np.testing.assert_allclose(a["bodies"]["p_W"], b["bodies"]["p_W"], rtol=0, atol=1e-12 * 400)
+
+
+def test_numpy_path_is_the_plain_evaluation_bitwise(geo):
+    """fast_forces = False with the coordinate-vector states, the array entry of the contact and the caches gives
+    bit for bit the run of the plain evaluation (per-node states, Kinematics objects, every value resent)."""
+    a = _run(geo, 0.03, fast=False)
+    b = _run(geo, 0.03, fast=False, no_cache=True, plain=True)
+    for k in ("bodies", "wheels", "points"):
+        for name in a[k].dtype.names:
+            np.testing.assert_array_equal(a[k][name], b[k][name], err_msg=f"{k}.{name}")
