@@ -16,27 +16,28 @@ Measured 2026-12-13 (load average ~5), whole line 146088 DOFs, dt 1 ms, 20 m of 
 4.3 ms/step, full 28.9 ms/step, ratio 6.8; active error 2.9e-10 of the peak.
 
 Measured 2026-12-17 with ``--travel 20`` on the shared 2-core machine while other engineers ran tests and
-benchmarks (load average 2.3-3.8 throughout, i.e. both cores busy besides this run):
+benchmarks (load average 1.6-3.8 over the day, i.e. at least one core busy besides this run):
 
-* before the changes of that day (same load, same run): active 4.2-5.4 ms/step, full 22-25 ms/step, ratio 4.6-5.6;
-  error 2.6e-10 / 2.9e-10 of the peak (observation point / under the wheels).
-* after (defaults ahead/behind/condense/jump = 10/10/60/6 m, region 4.9k DOFs instead of 7.7k): five runs gave
-  ratios 18.1, 17.0, 17.3, 16.7 and 17.3 (active medians 1.14-1.55 ms/step, single active runs 0.92-2.9; full
-  19.7-26.4 ms/step; CPU-time ratios 16.1-17.5); error 1.2e-9 / 3.5e-9 of the peak. Runs while the machine was
-  less busy reached 18.5 and single active runs 21-22x. The 20x goal is therefore NOT reliably met on this
-  loaded machine at the default settings.
+* before the changes of that day: active 4.2-5.4 ms/step, full 22-25 ms/step, ratio 4.6-5.6 at load ~1.3-2; the
+  morning's code (a git archive taken before this work's first commit) at 11:16 next to the run below, load ~1:
+  active 4.71, full 16.9 ms/step,
+  ratio 3.6; error 2.6e-10 / 2.9e-10 of the peak (observation point / under the wheels).
+* after, at the default settings (ahead/behind/condense/jump = 10/10/60/6 m, region 4.9k DOFs instead of 7.7k):
+  ratio 25.1 at load ~1.2 (active median 0.687 ms/step, the four runs 0.65-0.69; full 17.2 ms/step; 25.1 in CPU
+  time), 25.5 and 26.9 at load 1.6-1.8 (active 0.71 and 0.67, single runs 0.55-0.87; full 18.0 and 18.1);
+  error 1.2e-9 / 3.5e-9 of the peak. With ``--dt 5e-4`` (the case-study realistic step, 2400 steps): 24.6
+  (active 0.74, full 18.3 ms/step). The 20x goal is met at the default settings. Before the last fix (BLAS
+  threads, below) the ratio was 16.7-18.1 at load 2.3-3.8; under such load single active runs vary by 2x.
 
-What limits it (CPU time per step of the active run, 1.1-1.2 ms at that load): the integrator step itself
-(ActiveRegionIntegrator.step, whose arithmetic this work left alone: the qdldl solve of the 4.9k-DOF region
-0.40-0.50 ms, its two CSR products 0.25-0.35 ms, the vector updates ~0.08 ms) is ~0.7 ms including the region
-moves (3 moves + the start in 1200 steps: region rebuilds ~30 ms each, the two 60 m condensations reused from the
-previous move on this straight, the static start's factorization ~40 ms); run_recorded's own per-step work (the
-loads, their equation-20/22 nodal loads and the wheels' equation-10 rows formed 256 steps at once, then per step
-one SparseLoad, one gather and a small product) ~0.2 ms; the start and the first region ~0.1 ms per step of this
-20 m run. The full run's 20 ms of CPU per step (146k-DOF qdldl solve and two products) bounds the ratio at ~28
-even with zero overhead; the measured 17x are ~60 % of that bound. Further gains would need a cheaper region
-solve (e.g. ahead = 5 m: 10 % fewer DOFs for errors up to 2.1e-4 of the peak, margin study) or a longer run over
-which the start is amortized (at dt = 0.5 ms, the case-study realistic step, the moves and the start weigh half).
+What the active run costs (0.55-0.85 ms/step): the integrator step itself (ActiveRegionIntegrator.step, whose
+arithmetic this work left alone: the qdldl solve of the 4.9k-DOF region ~0.25 ms, its two CSR products ~0.12 ms,
+the vector updates ~0.05 ms), the region moves (3 moves + the start in 1200 steps; a rebuild ~30 ms with the two
+60 m condensations reused from the previous move on this straight, ~65 ms without; the static start's
+factorization ~40 ms) and run_recorded's own work (the loads, their equation-20/22 nodal loads and the wheels'
+equation-10 rows formed 256 steps at once; per step one SparseLoad, one gather and a small product), 0.1-0.15 ms
+per step each. The largest single fix: no BLAS matrix products on the path (the buffers' -X u_b, the batched shape
+matrices, the condensation's Schur product): each woke OpenBLAS's threads, which then spin ~0.1 s and slowed every
+following step by 25 % (a dense (24 x 6000) (6000 x 24) product took 200 ms under load instead of 0.5 ms).
 """
 
 from __future__ import annotations
@@ -111,7 +112,8 @@ def margin_study(steps: int = 600, dt: float = 1e-3) -> None:
                 ms = 1e3 * (time.perf_counter() - t0) / (ra.t.size - 1)
                 ev, el = _errors(ra, rf)
                 r = sim_a.integrator.impl.region
-                print(f"{name} | {load} | {ahead:g}/{behind:g}/{condense:g}/{jump:g} | {ev:.1e} | {el:.1e} | {ms:.2f} | "
+                print(f"{name} | {load} | {ahead:g}/{behind:g}/{condense:g}/{jump:g} | {ev:.1e} | {el:.1e} | "
+                      f"{ms:.2f} | "
                       f"{r.hi - r.lo}", flush=True)
 
 
