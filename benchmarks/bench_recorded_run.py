@@ -20,8 +20,8 @@ benchmarks (load average 1.6-3.8 over the day, i.e. at least one core busy besid
 
 * before the changes of that day: active 4.2-5.4 ms/step, full 22-25 ms/step, ratio 4.6-5.6 at load ~1.3-2; the
   morning's code (a git archive taken before this work's first commit) at 11:16 next to the run below, load ~1:
-  active 4.71, full 16.9 ms/step,
-  ratio 3.6; error 2.6e-10 / 2.9e-10 of the peak (observation point / under the wheels).
+  active 4.71, full 16.9 ms/step, ratio 3.6; error 2.6e-10 / 2.9e-10 of the peak (observation point / under the
+  wheels).
 * after, at the default settings (ahead/behind/condense/jump = 10/10/60/6 m, region 4.9k DOFs instead of 7.7k):
   ratio 25.1 at load ~1.2 (active median 0.687 ms/step, the four runs 0.65-0.69; full 17.2 ms/step; 25.1 in CPU
   time), 25.5 and 26.9 at load 1.6-1.8 (active 0.71 and 0.67, single runs 0.55-0.87; full 18.0 and 18.1);
