@@ -18,24 +18,27 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
    0.1 ms.
 
 Per-step cost, measured 2026-12-17 with ``nice ... --sim-time 1 --skip-accuracy`` on the shared 2-core machine
-(other engineers' jobs running: load average 1.8-1.9 during the pair below, 3.2-3.8 during two earlier pairs),
-each line a same-run pair of the code before (commit b59f9ce) and after the pre-step rework (one compiled force
-kernel, states from the coordinate vectors, loads and damping sent only when they change, contact on stacked
-arrays; vehicle_mbs/simulation.py module doc):
+(other engineers' jobs running), same-run pairs of the code before (commit b59f9ce) and after the pre-step
+rework (one compiled force kernel, states from the coordinate vectors, loads and damping sent only when they
+change, contact on stacked arrays; vehicle_mbs/simulation.py module doc). At load average 0.7-1.2:
 
-* dt 0.1 ms: before 1476 us per step (contact 305, other Python pre-step 924, exudyn 247), real-time factor
-  14.8, 9.6x the baseline (153 us); after 709 us (205 / 275 / 229), real-time factor 7.1, 4.3x the baseline (165 us);
-* dt 0.5 ms: before 1534 us (376 / 917 / 241), real-time factor 3.07, 10.0x; after 804 us (291 / 282 / 231), real-
-  time factor 1.61, 4.9x
+* dt 0.1 ms: before 1115 us per step (contact 218, other Python pre-step 700, exudyn 196), real-time factor
+  11.2, 10.2x the baseline (109 us); after 505 us (145 / 190 / 170), real-time factor 5.05, 5.1x the baseline
+  (100 us);
+* dt 0.5 ms: before 920 us (219 / 537 / 164), real-time factor 1.84, 8.5x; after 522 us (179 / 179 / 164),
+  real-time factor 1.04, 5.2x.
 
-(the heavier-loaded pairs: 1762 -> 786 and 2918 -> 1579 us per step at 0.1 ms, other Python 1117 -> 309 and
+At load average 1.8-1.9 the same pair gave 1476 -> 709 us at 0.1 ms (other Python 924 -> 275 us, real-time factor
+14.8 -> 7.1; 0.5 ms: 3.07 -> 1.61), at 3.2-3.8 1762 -> 786 and 2918 -> 1579 us (other Python 1117 -> 309,
 1798 -> 635 us). The same-run baseline is the exudyn model stepped with frozen loads and no pre-step function.
-What remains of "other Python" is mostly exudyn's Python API (per step 2 coordinate reads, 7 rotation matrices,
-8 spring offsets, 8 spin-damper values, ~9 load vectors, 2-4 us per call) plus the records every 10th step; the
-exudyn part of a full step (~230 us) is above the baseline, presumably by the pre-step callback and the parameter
-updates themselves. Real time at 0.1 ms needs <= 100 us per step in all, less than exudyn alone (150-170 us for the
-7 bodies with frozen loads) and less than the compiled contact kernels alone (~140 us for the 4 wheelsets in a
-profile): it would take the whole step (bodies, suspension, contact) in compiled code with one call per step.
+What remains of "other Python" (~190 us quiet) is mostly exudyn's Python API: per step 2 coordinate reads and 7
+rotation matrices (~35 us), 8 spring offsets, 4 + 4 spin-damper values and ~9 load vectors (1.3-1.7 us per call in
+the baseline model, more inside the run), the kernel call (~15 us) and the records every 10th step (~15 us per
+step). The exudyn part of a full step (~170 us quiet) is above the baseline (100 us): an empty pre-step callback
+alone costs ~9 us per step; the rest presumably cache effects of the Python work in between. Real time at 0.1 ms
+needs <= 100 us per step in all: about what exudyn alone takes for the 7 bodies with frozen loads (100 us quiet,
+150-170 us under load), and less than the contact evaluation alone (145 us quiet). It would take the whole step
+(bodies, suspension, contact) in compiled code with one call per step.
 
 Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 10] [--full] [--skip-accuracy]``.
 """

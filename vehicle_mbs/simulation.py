@@ -16,6 +16,13 @@ the accuracy study in benchmarks/bench_vehicle.py (transition and curve) justifi
 Speed: a PI controller pushes the car body along the track tangent at its arc length,
 F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (feed-forward for the grade).
 
+Per-step work in Python (issue 4 "Performance"): the body states come from two coordinate-vector reads and seven
+rotation matrices (:meth:`VehicleSimulation.read_states`, bit for bit the per-node outputs), the contact package
+is called on stacked arrays, and every frozen load and linearization parameter comes from one compiled call
+(:mod:`vehicle_mbs._prestep_nb`; with ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition,
+which is bit for bit the arithmetic of the earlier per-op code; the kernel agrees with it to round-off); exudyn
+gets only the loads and damping values that changed. tests/test_vehicle_fastpath.py checks all of this.
+
 Start from static equilibrium (:meth:`VehicleSimulation.settle`): the car is placed in its nominal layout on
 the track at ``run.s_start`` (suspension preloaded for that layout), then integrated at zero speed with normal
 contact forces only (creep forces are undefined at rest), the wheelsets held in track-frame x, y and yaw at
@@ -129,7 +136,8 @@ class VehicleSimulation:
         self._prm[_prestep_nb.P_BSK] = bs.stiffness
         self._prm[_prestep_nb.P_BSC] = bs.clearance
         self._no_rail_v = np.zeros((4, 4, 3))
-        #: use the compiled force kernel (False: the numpy composition; both give the same loads to round-off)
+        #: use the compiled force kernel and centreline lookup (False: the numpy composition, the reference; the
+        #: two agree to round-off, tested to 1e-12 relative per evaluation)
         self.fast_forces = _prestep_nb.AVAILABLE
         self._init_solver()
         mbs = self.m.mbs
@@ -230,10 +238,10 @@ class VehicleSimulation:
         mbs = self.m.mbs
         sd = mbs.systemData
         cur = self._exu.ConfigurationType.Current
-        q = sd.GetODE2Coordinates(configuration=cur)
-        qt = sd.GetODE2Coordinates_t(configuration=cur)
+        q = sd.GetODE2Coordinates(cur)  # positional: pybind's keyword matching costs ~2 us per call
+        qt = sd.GetODE2Coordinates_t(cur)
         R = self._ov[1]
-        A = np.array([mbs.GetNodeOutput(n, R) for n in self.m.nodes]).reshape(7, 3, 3)
+        A = np.concatenate([mbs.GetNodeOutput(n, R) for n in self.m.nodes]).reshape(7, 3, 3)
         if self._ode2_blocks:  # node i owns coordinates 6 i ... 6 i + 5: views instead of gathers
             q6, qt6 = q.reshape(7, 6), qt.reshape(7, 6)
             p = self._ref_pos + q6[:, :3]
@@ -360,11 +368,13 @@ class VehicleSimulation:
         d = np.empty(4)
         om_rel = np.empty(4)
         FT = np.empty((2, 7, 3))
+        f8 = np.float64  # any PointBatch-like (lists, float32) -> what the kernel is compiled for; no copy if so
         _prestep_nb.prestep_forces(
-            p, A, v, w, act, batch.penetration, batch.f_normal_W, batch.p_wheel_W,
-            self._no_rail_v if v_rail is None else v_rail, batch.a, batch.b, batch.rolling_radius, batch.force_W,
-            batch.moment_W, lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie, self._c_lin,
-            self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
+            p, A, v, w, act, np.asarray(batch.penetration, f8), np.asarray(batch.f_normal_W, f8),
+            np.asarray(batch.p_wheel_W, f8), self._no_rail_v if v_rail is None else v_rail, np.asarray(batch.a, f8),
+            np.asarray(batch.b, f8), np.asarray(batch.rolling_radius, f8), np.asarray(batch.force_W, f8),
+            np.asarray(batch.moment_W, f8), lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie,
+            self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
         return FT, upd, K_new, pts, d, om_rel
 
     def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool):
