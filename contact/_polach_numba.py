@@ -11,25 +11,14 @@ the numpy functions. The equations are documented in contact/hertz.py, normal.py
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
 from . import hertz as _hertz
 from .kalker import _TABLE as _KALKER
 
-AVAILABLE = False
-if os.environ.get("RAILCOSIM_NUMBA", "1") != "0":
-    try:  # optional accelerator (extra 'fast')
-        import numba
-
-        AVAILABLE = True
-    except ImportError:  # pragma: no cover
-        AVAILABLE = False
-
-
-def _njit(f):
-    return numba.njit(cache=True, fastmath=False, nogil=True)(f) if AVAILABLE else f
+from track_fe.numba_opt import AVAILABLE
+from track_fe.numba_opt import njit as _njit
 
 
 _HERTZ_T = _hertz._TABLE

@@ -7,18 +7,10 @@ uses the numpy path. Both are tested to agree (tests/test_track_fe_contact_dampi
 
 from __future__ import annotations
 
-import os
 
 import numpy as np
 
-AVAILABLE = False
-if os.environ.get("RAILCOSIM_NUMBA", "1") != "0":
-    try:  # optional accelerator (extra 'fast')
-        import numba
-
-        AVAILABLE = True
-    except ImportError:  # pragma: no cover
-        AVAILABLE = False
+from track_fe.numba_opt import AVAILABLE, njit
 
 __all__ = ["AVAILABLE", "woodbury_correct"]
 
@@ -93,7 +85,4 @@ def _woodbury_correct(y, pool, slot, loc, ok, W, C, c1):  # pragma: no cover - c
     return x
 
 
-if AVAILABLE:
-    woodbury_correct = numba.njit(cache=True)(_woodbury_correct)
-else:  # pragma: no cover
-    woodbury_correct = None
+woodbury_correct = njit(_woodbury_correct) if AVAILABLE else None

@@ -18,22 +18,11 @@ which is what the tests use to check the kernel's arithmetic without the compile
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-AVAILABLE = False
-if os.environ.get("RAILCOSIM_NUMBA", "1") != "0":
-    try:  # optional accelerator (extra 'fast')
-        import numba
-
-        AVAILABLE = True
-    except ImportError:  # pragma: no cover
-        AVAILABLE = False
-
-
-def _njit(f):
-    return numba.njit(cache=True, fastmath=False, nogil=True)(f) if AVAILABLE else f
+from track_fe.numba_opt import AVAILABLE
+from track_fe.numba_opt import njit as _njit
 
 
 # layout of the float parameter vector ``prm``
