@@ -146,14 +146,20 @@ def encode(msg: Message, seq: int) -> bytes:
     return b"".join(parts)
 
 
+def _json_section(text: bytes, what: str, kind: type, kind_name: str):
+    """A JSON section of a frame, which must decode to ``kind``; ProtocolError naming ``what`` otherwise."""
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise ProtocolError(f"malformed {what} (not JSON): {exc}") from None
+    if not isinstance(value, kind):
+        raise ProtocolError(f"malformed {what}: expected {kind_name}, got {type(value).__name__}")
+    return value
+
+
 def _parse_descriptor(text: bytes) -> tuple:
     """((name, dtype code, dtype, shape, offset in the payload, nbytes), ...) and the payload size they need."""
-    try:
-        descr = json.loads(text)
-    except ValueError as exc:
-        raise ProtocolError(f"malformed array descriptor (not JSON): {exc}") from None
-    if not isinstance(descr, list):
-        raise ProtocolError(f"malformed array descriptor: expected a list, got {type(descr).__name__}")
+    descr = _json_section(text, "array descriptor", list, "a list")
     layout, seen, off = [], set(), 0
     for entry in descr:
         try:
@@ -223,12 +229,7 @@ def decode(frame: bytes | bytearray | memoryview) -> Message:
     if mtext in _EMPTY_META:
         meta = {}
     else:
-        try:
-            meta = json.loads(mtext)
-        except ValueError as exc:
-            raise ProtocolError(f"malformed message meta (not JSON): {exc}") from None
-        if not isinstance(meta, dict):
-            raise ProtocolError(f"malformed message meta: expected a JSON object, got {type(meta).__name__}")
+        meta = _json_section(mtext, "message meta", dict, "a JSON object")
     ndarray = np.ndarray
     arrays = {name: ndarray(shape, dt, frame, base + off) for name, _, dt, shape, off, _ in layout}
     return Message(kind, t, step, it, meta, arrays, seq)
