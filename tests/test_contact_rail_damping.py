@@ -7,20 +7,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from contact.geometry_table import straight_track
 from contact.normal import hysteresis_factor
 from contact.rail_damping import rail_damping_W
-from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, evaluate_wheelset
+from contact.wheelset import WheelsetKinematics, evaluate_wheelset
+from test_contact_wheelset import setup  # noqa: F401 (the fixture: S1002 on UIC60, 1435 mm straight track)
 
 V = 20.0
 
 
-@pytest.fixture(scope="module")
-def setup():
-    model = WheelsetContactModel.from_config(ContactConfig())
-    geo = straight_track(model, 1.435, "1/40", length=60.0)
-    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
-    return model, geo, zc
 
 
 def _kin(setup, yaw=0.0, v_lat=0.0, slip=1.0):
