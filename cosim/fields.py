@@ -158,23 +158,30 @@ class LoadField:
     def __init__(self, history: ContactLoads, extrapolation: Extrapolation = "linear"):
         self.h, self.extrapolation = history, extrapolation
 
-    def arrays_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(s_rail (n,), p_contact_W (n,3), f_W (n,3), active (n,)) at time t (s); exact sample values (bitwise)
-        where t equals a sample time, linear in between, constant before the first sample."""
+    def _locate(self, t: float) -> tuple[int, float | None]:
+        """(i, None): sample i is used exactly (t equals a sample time, precedes the first, or lies beyond the last
+        with constant extrapolation); (i, w): the blend of samples i - 1 and i with weight w (s)."""
         h = self.h
         ts = h.t
         i = int(np.searchsorted(ts, t, side="left"))
         if i < h.m and ts[i] == t:
-            return h.s_rail[i], h.p_contact_W[i], h.f_W[i], h.active[i]
+            return i, None
         if i == 0:
-            return h.s_rail[0], h.p_contact_W[0], h.f_W[0], h.active[0]
+            return 0, None
         if i >= h.m:
             if h.m == 1 or self.extrapolation == "constant":
-                j = h.m - 1
-                return h.s_rail[j], h.p_contact_W[j], h.f_W[j], h.active[j]
+                return h.m - 1, None
             i = h.m - 1
-        w = (t - ts[i - 1]) / (ts[i] - ts[i - 1])
-        return _lerp(h, i - 1, i, float(w))
+        return i, float((t - ts[i - 1]) / (ts[i] - ts[i - 1]))
+
+    def arrays_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(s_rail (n,), p_contact_W (n,3), f_W (n,3), active (n,)) at time t (s); exact sample values (bitwise)
+        where t equals a sample time, linear in between, constant before the first sample."""
+        h = self.h
+        i, w = self._locate(t)
+        if w is None:
+            return h.s_rail[i], h.p_contact_W[i], h.f_W[i], h.active[i]
+        return _lerp(h, i - 1, i, w)
 
     def dampers_at(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(c_W (n,3,3) N s/m, v_ref_W (n,3) m/s) of the implicit contact dampers at time t (s) by the rule of
@@ -183,17 +190,9 @@ class LoadField:
         h = self.h
         if h.c_W is None:
             return None
-        ts = h.t
-        i = int(np.searchsorted(ts, t, side="left"))
-        if i < h.m and ts[i] == t:
+        i, w = self._locate(t)
+        if w is None:
             return h.c_W[i], h.v_ref_W[i]
-        if i == 0:
-            return h.c_W[0], h.v_ref_W[0]
-        if i >= h.m:
-            if h.m == 1 or self.extrapolation == "constant":
-                return h.c_W[h.m - 1], h.v_ref_W[h.m - 1]
-            i = h.m - 1
-        w = float((t - ts[i - 1]) / (ts[i] - ts[i - 1]))
         a, b = i - 1, i
         act_a, act_b = h.active[a], h.active[b]
         ca, cb = h.c_W[a] * act_a[:, None, None], h.c_W[b] * act_b[:, None, None]
