@@ -17,14 +17,28 @@ take the GIL for every frame and then wake the caller through a ``queue.Queue`` 
 hand-offs instead of one (measured on loopback, 3.8 kB -> 10 kB round trip, same run: callback + queue 425-460 us,
 FIFO channel 300-340 us). zenoh's ``recv`` has no timeout, so the two events that must end a wait are delivered
 into the same channel as session-local samples (``Locality.SESSION_LOCAL``, never sent on the network) that carry
-an attachment, which the peer's frames never do: "lost" from the liveliness callback when the peer's token goes,
-queued behind every frame the peer sent before it died; "tick" from a watchdog thread when the current
-:meth:`recv` has waited past its timeout (resolution :data:`TIMEOUT_RESOLUTION`).
+an attachment, which the peer's frames never do (except the chunks of a split frame, see below): "lost" from the
+liveliness callback when the peer's token goes, queued behind every frame the peer sent before it died; "tick" from
+a watchdog thread when the current :meth:`recv` has waited past its timeout (resolution :data:`TIMEOUT_RESOLUTION`).
 
-Not used, measured: ``transport/unicast/lowlatency`` (with QoS off) cut the round trip by another ~25 % but lost a
-reliable 60 kB message in a loopback test with eclipse-zenoh 1.10.2 (the lowlatency transport does not fragment);
-a querier/queryable round trip instead of two publications was not faster (450-510 us vs 300-340 us); publisher
-priority REAL_TIME made no measurable difference.
+Transport tuning (``lowlatency``, ``shared_memory``; measured on loopback with 3.8 kB -> 10 kB frames, several
+session pairs in the same two processes, rounds interleaved, load average 0.5, eclipse-zenoh 1.10.2): the default
+transport 262-281 us median per round trip; ``transport/unicast/lowlatency`` (which needs QoS off) 219-234 us;
+with zenoh's shared-memory transport also off 201-214 us (-24 %). The low-latency transport does not fragment: a
+reliable message above ~49 kB was lost and the link dropped (zenoh reconnects the peers, the message is gone; with
+shared memory on, which carries payloads above 3 kB itself, a first 60 kB message was lost too). So with
+``lowlatency`` :meth:`ZenohTransport.send` splits a frame longer than :data:`FRAME_CHUNK` into chunks, all but the
+last carrying the attachment :data:`_MORE_MARK`, and :meth:`ZenohTransport.recv` joins them. The low-latency
+transport is used only when both ends ask for it; a peer or router without it negotiates zenoh's default transport
+(slower, still correct: the chunks are then only smaller messages). Only the exchange uses it: :func:`zenoh_config`
+applies it for ``exchange=True``, so tools that publish whole log messages (replay) keep the fragmenting default.
+
+Not used, measured: polling the channel (``try_recv`` spinning 20-200 us, with or without ``os.sched_yield``,
+before blocking) was slower on the 2-core machine (+15-40 us at 20 us, +180 us at 200 us without yielding: the
+spinning thread takes the core that zenoh's own receive threads need); a querier/queryable round trip instead of two
+publications was not faster (450-510 us vs 300-340 us); publisher priority REAL_TIME, congestion control DROP,
+``transport/link/tx/queue/batching`` off (frames are express anyway) and a ``unixsock-stream`` endpoint instead of
+TCP loopback made no difference beyond noise (0-15 us).
 """
 
 from __future__ import annotations
@@ -48,7 +62,11 @@ DEFAULT_PORT = 17447
 TIMEOUT_RESOLUTION = 0.05
 _LOST_MARK = b"railcosim:peer-lost"
 _TICK_MARK = b"railcosim:timeout-tick"
-_FIFO_CAPACITY = 1024  # frames in flight; the lock-step exchange has at most a few
+_MORE_MARK = b"railcosim:more"  # attachment of every chunk of a split frame but the last
+_FIFO_CAPACITY = 1024  # frames (chunks) in flight; the lock-step exchange has at most a few
+
+#: bytes per chunk of a frame sent through the low-latency transport (which loses messages above ~49 kB)
+FRAME_CHUNK = 32768
 
 
 
@@ -65,6 +83,12 @@ class ZenohSettings:
                         "to it in client mode")
     key_prefix: str = param("railcosim", "-", "first segment of every zenoh key")
     multicast_scouting: bool = param(False, "-", "announce/discover peers by UDP multicast (off: explicit endpoints)")
+    lowlatency: bool = param(True, "-", "zenoh's low-latency unicast transport for the exchange "
+                             "(transport/unicast/lowlatency, QoS off; ~15-20 % faster round trip on loopback); "
+                             "frames above FRAME_CHUNK bytes are then sent in chunks. Used only when both sides "
+                             "(or the side and its router) have it; otherwise zenoh's default transport")
+    shared_memory: bool = param(False, "-", "zenoh's shared-memory transport for payloads above 3 kB between "
+                                "processes on one host (off: the exchange's 4-10 kB frames go faster over TCP)")
 
     def endpoints(self, role: str) -> tuple[list[str], list[str], str]:
         """(listen, connect, mode) of ``role``."""
@@ -81,14 +105,20 @@ class ZenohSettings:
         return list(self.vehicle_listen), list(self.vehicle_connect) or list(self.track_listen) or default, "peer"
 
 
-def zenoh_config(settings: ZenohSettings, role: str):
-    """A ``zenoh.Config`` for ``role`` following ``settings`` (see the module docstring)."""
+def zenoh_config(settings: ZenohSettings, role: str, *, exchange: bool = False):
+    """A ``zenoh.Config`` for ``role`` following ``settings`` (see the module docstring). ``exchange``: the session
+    of a :class:`ZenohTransport`, which alone splits frames for the low-latency transport (``settings.lowlatency``
+    applies only then)."""
     import zenoh
 
     listen, connect, mode = settings.endpoints(role)
     conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(settings.multicast_scouting)))
+    conf.insert_json5("transport/shared_memory/enabled", json.dumps(bool(settings.shared_memory)))
+    if exchange and settings.lowlatency:
+        conf.insert_json5("transport/unicast/lowlatency", "true")
+        conf.insert_json5("transport/unicast/qos/enabled", "false")  # zenoh refuses lowlatency with QoS
     if mode == "peer":
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("connect/endpoints", json.dumps(connect))
@@ -114,7 +144,9 @@ class ZenohTransport(Transport):
         self._deadline: float | None = None  # monotonic deadline of the recv in progress
         self._put_kind = zenoh.SampleKind.PUT  # before any callback can fire
         self._local = zenoh.Locality.SESSION_LOCAL
-        self._session = zenoh.open(zenoh_config(self.settings, role))
+        self._chunk = FRAME_CHUNK if self.settings.lowlatency else 0  # 0: frames are sent whole
+        self._parts: list[bytes] = []  # chunks of the frame being received (kept across a recv timeout)
+        self._session = zenoh.open(zenoh_config(self.settings, role, exchange=True))
         peer = self.peer
         self._rx_key = f"{prefix}/{peer}/msg"
         self._sub = self._session.declare_subscriber(self._rx_key, zenoh.handlers.FifoChannel(_FIFO_CAPACITY))
@@ -165,6 +197,13 @@ class ZenohTransport(Transport):
     def send(self, frame: bytes) -> None:
         if self._peer_lost.is_set():
             raise PeerLostError(f"{self.role}: the {self.peer} process is gone (zenoh liveliness token dropped)")
+        n = self._chunk
+        if n and len(frame) > n:
+            last = (len(frame) - 1) // n * n
+            more = _MORE_MARK
+            for i in range(0, last, n):
+                self._pub.put(frame[i:i + n], attachment=more)
+            frame = frame[last:]
         self._pub.put(frame)
 
     def _lost(self) -> PeerLostError:
@@ -192,22 +231,32 @@ class ZenohTransport(Transport):
                     self._deadline = None
             mark = sample.attachment
             if mark is None:
+                if self._parts:
+                    return self._joined(sample)
                 return sample.payload.to_bytes()
             mark = mark.to_bytes()
-            if mark == _LOST_MARK:
+            if mark == _MORE_MARK:  # a chunk of a split frame: wait for the rest (same deadline)
+                self._parts.append(sample.payload.to_bytes())
+            elif mark == _LOST_MARK:
                 self._lost_delivered = True
                 raise self._lost()
-            if mark == _TICK_MARK:  # a tick may also be stale (from an earlier recv): check our own deadline
+            elif mark == _TICK_MARK:  # a tick may also be stale (from an earlier recv): check our own deadline
                 if deadline is not None and time.monotonic() >= deadline:
                     raise CosimTimeout(f"{self.role}: no message from the {self.peer} within {timeout:g} s")
             else:
                 return sample.payload.to_bytes()  # not one of ours: let the protocol judge the frame
             sample = None
 
+    def _joined(self, last) -> bytes:
+        self._parts.append(last.payload.to_bytes())
+        frame = b"".join(self._parts)
+        self._parts = []
+        return frame
+
     def close(self, linger: float = 0.2) -> None:
-        """Undeclare everything and close the session. zenoh sends declarations at a higher priority than data,
-        so the liveliness token is dropped only after ``linger`` seconds, letting our last frames (STOP) arrive
-        before the peer learns that we are gone."""
+        """Undeclare everything and close the session. zenoh may send declarations at a higher priority than data
+        (with QoS on, i.e. without ``lowlatency``), so the liveliness token is dropped only after ``linger`` seconds,
+        letting our last frames (STOP) arrive before the peer learns that we are gone."""
         if self._closed:
             return
         self._closed = True
