@@ -38,8 +38,34 @@ zenoh query 440 us under this load, ~215 us on a quiet machine) is at or above t
 What is left of the exchange above the raw frames is the Python codec and checks (~15 numpy arrays per exchange,
 ~1 us each hot) running with cold caches after each wake-up.
 
-Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--dampers]`` (``--dampers``:
-LOADS also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by default)
+zenoh transport settings (``[cosim.zenoh] lowlatency = true``, ``shared_memory = false``, the defaults since
+commit 4fba912), measured 2026-12-17 ~13:18 UTC, same machine, other engineers' jobs keeping the load average at
+2.1-2.9, ``--n 2000 --no-real``, medians, three back-to-back pairs (defaults, then ``--zenoh lowlatency=false
+--zenoh shared_memory=true``, i.e. zenoh's default transport as before, repeated three times):
+
+==========================  =====================  =====================
+                            zenoh default          lowlatency, no shm
+==========================  =====================  =====================
+exchange                    693-747 us             559-652 us
+bare zenoh query            453-510 us             386-415 us
+raw frames                  331-363 us             239-244 us
+exchange / bare query       1.46-1.53              1.45-1.57
+==========================  =====================  =====================
+
+(``--dampers``, one pair at load 2.5-2.6: exchange 726 -> 621 us, raw frames 317 -> 261 us.) The bare query runs
+on the same session, so it gains too. The transport's floor drops by a quarter to a third; the exchange by
+90-140 us; the 200 us goal is still NOT met: the raw frames alone take ~240 us under this load (~190-200 us at load
+0.5 in the standalone two-process test of cosim/transport_zenoh.py's docstring; a bare Python TCP socket echo of
+the same sizes took ~50 us at load 1.2, so zenoh's own receive and hand-off threads cost ~150 us per round trip), and
+the codec and checks running with cold caches after each wake-up add ~300-400 us on top. Tried and not adopted
+(same docstring): polling ``try_recv`` before blocking (slower on 2 cores), query/reply, priority REAL_TIME,
+congestion control DROP, batching off, a unix-socket endpoint; and one receive thread instead of zenoh's two
+(``ZENOH_RUNTIME='(rx: (worker_threads: 1))'``, process-wide, not a session setting): three back-to-back pairs
+at load ~2, exchange 554-603 vs 598-633 us, raw frames 223-244 vs 245-267 us, within the noise.
+
+Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--dampers] [--zenoh KEY=VALUE]``
+(``--dampers``: LOADS also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by
+default; ``--zenoh``: a ``[cosim.zenoh]`` setting for both processes, repeatable, e.g. ``--zenoh lowlatency=false``)
 """
 
 from __future__ import annotations
@@ -71,13 +97,34 @@ def _messages():
     return loads, st, rail
 
 
-def serve(port: int) -> None:
+def zenoh_settings(port: int, overrides: list[str]):
+    """ZenohSettings on loopback ``port`` with ``--zenoh KEY=VALUE`` overrides (VALUE parsed as JSON if it can be,
+    e.g. ``lowlatency=false``), checked like a ``[cosim.zenoh]`` table."""
+    import json
+
+    from track_fe.strict import from_mapping
+
+    from cosim.transport_zenoh import ZenohSettings
+
+    table = {"port": port}
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--zenoh {item!r}: expected KEY=VALUE, e.g. lowlatency=false")
+        try:
+            table[key] = json.loads(value)
+        except json.JSONDecodeError:
+            table[key] = value
+    return from_mapping(ZenohSettings, table, "cosim.zenoh")
+
+
+def serve(port: int, overrides: list[str]) -> None:
     from cosim.protocol import Kind, parse_loads, rail_state_message
     from cosim.transport import Channel
-    from cosim.transport_zenoh import ZenohSettings, ZenohTransport
+    from cosim.transport_zenoh import ZenohTransport
 
     _, _, rail = _messages()
-    tr = ZenohTransport("track", ZenohSettings(port=port), "bench")
+    tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench")
     q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b"", express=True))
     ch = Channel(tr, 30.0)
     ch.handshake("bench", {})
@@ -100,7 +147,7 @@ def serve(port: int) -> None:
     tr.close()
 
 
-def exchange_benchmark(n: int, warmup: int = 100) -> dict:
+def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> dict:
     """Medians/p90/p99 (us) of the exchange, a raw frame echo of the same sizes and a bare zenoh query.
 
     The three are interleaved round by round (exchange, raw, bare, exchange, ...), so a change of the machine's
@@ -108,12 +155,14 @@ def exchange_benchmark(n: int, warmup: int = 100) -> dict:
     from cosim.protocol import Kind, encode, loads_message, parse_rail_state, rail_state_message
     from cosim.runner import free_port
     from cosim.transport import Channel
-    from cosim.transport_zenoh import ZenohSettings, ZenohTransport
+    from cosim.transport_zenoh import ZenohTransport
 
     port = free_port()
-    child = subprocess.Popen([sys.executable, __file__, "--serve", str(port)])
+    zs = zenoh_settings(port, list(overrides))
+    child = subprocess.Popen([sys.executable, __file__, "--serve", str(port)]
+                             + [f"--zenoh={o}" for o in overrides])
     try:
-        tr = ZenohTransport("vehicle", ZenohSettings(port=port), "bench")
+        tr = ZenohTransport("vehicle", zs, "bench")
         ch = Channel(tr, 30.0)
         ch.handshake("bench", {})
         loads, st, _ = _messages()
@@ -194,15 +243,19 @@ def main() -> None:
     ap.add_argument("--no-real", action="store_true")
     ap.add_argument("--duration", type=float, default=0.05)
     ap.add_argument("--dampers", action="store_true", help="LOADS with the optional contact dampers c_W, v_ref_W")
+    ap.add_argument("--zenoh", action="append", default=[], metavar="KEY=VALUE",
+                    help="a [cosim.zenoh] setting for both processes, e.g. lowlatency=false (repeatable)")
     args = ap.parse_args()
     if args.dampers:
         os.environ["BENCH_DAMPERS"] = "1"
     if args.serve:
-        serve(args.serve)
+        serve(args.serve, args.zenoh)
         return
-    r = exchange_benchmark(args.n)
+    zenoh_settings(1, args.zenoh)  # bad overrides fail here, before the child starts
+    r = exchange_benchmark(args.n, overrides=args.zenoh)
     e, b = r["exchange_us"], r["bare_query_us"]
-    print(f"macro-step exchange (LOADS {r['bytes'][0]:.0f} B -> RAIL_STATE {r['bytes'][1]:.0f} B), {args.n} round trips")
+    print(f"macro-step exchange (LOADS {r['bytes'][0]:.0f} B -> RAIL_STATE {r['bytes'][1]:.0f} B), {args.n} round trips"
+          f"{', zenoh ' + ' '.join(args.zenoh) if args.zenoh else ''}, load average {os.getloadavg()[0]:.2f}")
     print(f"  exchange    median {e[0]:7.1f} us   p90 {e[1]:7.1f} us   p99 {e[2]:7.1f} us   (goal <= 200 us)")
     print(f"  bare query  median {b[0]:7.1f} us   p90 {b[1]:7.1f} us   p99 {b[2]:7.1f} us")
     w = r["raw_us"]

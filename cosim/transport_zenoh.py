@@ -37,8 +37,9 @@ Not used, measured: polling the channel (``try_recv`` spinning 20-200 us, with o
 before blocking) was slower on the 2-core machine (+15-40 us at 20 us, +180 us at 200 us without yielding: the
 spinning thread takes the core that zenoh's own receive threads need); a querier/queryable round trip instead of two
 publications was not faster (450-510 us vs 300-340 us); publisher priority REAL_TIME, congestion control DROP,
-``transport/link/tx/queue/batching`` off (frames are express anyway) and a ``unixsock-stream`` endpoint instead of
-TCP loopback made no difference beyond noise (0-15 us).
+``transport/link/tx/queue/batching`` off (frames are express anyway), a ``unixsock-stream`` endpoint instead of
+TCP loopback and one zenoh receive thread instead of two (the process-wide ``ZENOH_RUNTIME='(rx: (worker_threads:
+1))'``) made no difference beyond noise (0-40 us; see benchmarks/bench_cosim_exchange.py).
 """
 
 from __future__ import annotations
