@@ -12,10 +12,30 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
    peak differences of the time histories resampled on a common time base, relative to the static wheel load);
    (b) in the R = 300 m curve with sustained flange contact on the outer wheel (s = 300 ... 335 m) for
    dt = 1e-4, 2.5e-4, 5e-4 s against 5e-5 s: the same differences and the 1 / 50 / 99 % percentiles of Q and Y of
-   the outer wheel. Measured 2026-12-17 (b): at 0.5 ms the flange contact oscillates (~180 Hz wheelset roll,
-   Q 19 / 59 / 154 kN, Y 3 / 13 / 104 kN), at 0.25 ms less (32 / 61 / 120, 11 / 26 / 60), at 0.1 ms it agrees
-   with 0.05 ms (23 / 75 / 85 vs 24 / 74 / 79 kN; Y 25 / 28 / 42 vs 26 / 28 / 41 kN): the shipped step is
-   0.1 ms.
+   the outer wheel. ``--sampling start`` runs it with the loads sampled at the step start (the scheme before
+   mid-step sampling, ``solver.contact_sampling``).
+
+Accuracy, measured 2026-12-17 (afternoon), outer wheel of the leading wheelset in the R = 300 m curve, percentiles
+1 / 50 / 99 % after 0.6 s, kN (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
+mid-step sampling at 5e-5 s Q 24 / 70 / 75, Y 27 / 29 / 41):
+
+===========  ==============================  ==============================
+dt           start of the step: Q | Y        middle of the step: Q | Y
+===========  ==============================  ==============================
+0.1 ms       23 / 75 / 85 | 25 / 28 / 42     24 / 71 / 76 | 27 / 29 / 41
+0.25 ms      32 / 61 / 120 | 11 / 26 / 60    24 / 72 / 80 | 27 / 28 / 41
+0.5 ms       24 / 60 / 133 | 4 / 13 / 102    21 / 75 / 99 | 23 / 28 / 46
+===========  ==============================  ==============================
+
+Sampled at the step start the frozen loads lag the motion by h/2, which drives a ~180 Hz roll oscillation of the
+flanging wheelset at 0.25 and 0.5 ms and still shows at 0.1 ms (Q rms 14.6 kN in 100-300 Hz against 5.0
+converged); mid-step sampling removes it (7.5 kN at 0.1 ms). What remains at 0.25-0.5 ms is the single-point
+flange contact's root/flank switching, which the larger step turns from a fast small chatter (~440 Hz) into a
+slower 30-40 Hz one (Q rms 0-100 Hz: 3.9 kN converged, 5.6 at 0.1 ms, 12 at 0.25 ms, 18 at 0.5 ms). In the first
+transition (tread contact) mid-step sampling at 0.5 ms is within 0.4 % (RMS, 20 Hz low-pass) of the static load,
+at 1 ms 2.7 %. tests/test_vehicle_midpoint.py checks the 0.25 ms flange statistics against a 0.1 ms run for both
+schemes. The shipped step stays 0.1 ms (flange peaks within 1-2 % of the converged ones); 0.25 ms with mid-step
+sampling keeps the percentiles within 5 % at half the cost.
 
 Per-step cost, measured 2026-12-17 with ``nice ... --sim-time 1 --skip-accuracy`` on the shared 2-core machine
 (other engineers' jobs running), same-run pairs of the code before (commit b59f9ce) and after the pre-step
@@ -40,7 +60,8 @@ needs <= 100 us per step in all: about what exudyn alone takes for the 7 bodies 
 150-170 us under load), and less than the contact evaluation alone (145 us quiet). It would take the whole step
 (bodies, suspension, contact) in compiled code with one call per step.
 
-Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 10] [--full] [--skip-accuracy]``.
+Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 10] [--full] [--skip-accuracy]
+[--sampling midpoint|start]``.
 """
 
 from __future__ import annotations
@@ -51,20 +72,21 @@ import time
 import numpy as np
 
 
-def _setup(s_start: float, dt: float, settle: float = 1.0):
+def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midpoint"):
     from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
 
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
     cfg = load_vehicle_config("manchester_passenger_iberian", {"run": {"s_start": s_start},
-                                                               "solver": {"dt": dt, "settle_time": settle}})
+                                                               "solver": {"dt": dt, "settle_time": settle,
+                                                                          "contact_sampling": sampling}})
     return cfg, geo
 
 
-def speed_run(sim_time: float, full: bool, dt: float) -> dict:
+def speed_run(sim_time: float, full: bool, dt: float, sampling: str = "midpoint") -> dict:
     from vehicle_mbs.simulation import Derailment, VehicleSimulation
 
-    cfg, geo = _setup(30.0, dt)
+    cfg, geo = _setup(30.0, dt, sampling=sampling)
     if full:
         from vehicle_mbs.config import track_end_for_car
 
@@ -109,12 +131,12 @@ def baseline_exudyn(n_steps: int, dt: float) -> float:
 
 
 def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: float = 190.0,
-             label: str = "first transition") -> None:
+             label: str = "first transition", sampling: str = "midpoint") -> None:
     from vehicle_mbs.simulation import Derailment, VehicleSimulation
 
     hist = {}
     for dt in dts:
-        cfg, geo = _setup(s_start, dt)
+        cfg, geo = _setup(s_start, dt, sampling=sampling)
         sim = VehicleSimulation(cfg, geo)
         sim.settle()
         t0 = time.perf_counter()
@@ -153,6 +175,8 @@ def main() -> None:
     ap.add_argument("--sim-time", type=float, default=10.0, help="simulated seconds of the speed run")
     ap.add_argument("--full", action="store_true", help="the whole case-study line (~84 s simulated)")
     ap.add_argument("--skip-accuracy", action="store_true")
+    ap.add_argument("--sampling", choices=("midpoint", "start"), default="midpoint",
+                    help="solver.contact_sampling of the runs (default: midpoint, the shipped default)")
     args = ap.parse_args()
     import os
 
@@ -160,7 +184,7 @@ def main() -> None:
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     per_step = {}
     for dt in (1e-4, 5e-4):
-        r = speed_run(args.sim_time, args.full, dt)
+        r = speed_run(args.sim_time, args.full, dt, args.sampling)
         n = max(r["steps"], 1)
         per_step[dt] = r["wall"] / n
         exu_t = r["wall"] - r["prestep"]
@@ -175,8 +199,8 @@ def main() -> None:
           + ", ".join(f"{per_step[h] / base:.1f}x (dt = {h:g} s)" for h in per_step)
           + f"; load average now {os.getloadavg()[0]:.1f}")
     if not args.skip_accuracy:
-        accuracy()
-        accuracy((5e-5, 1e-4, 2.5e-4, 5e-4), 2.1, 300.0, "R = 300 m curve, flange contact")
+        accuracy(sampling=args.sampling)
+        accuracy((5e-5, 1e-4, 2.5e-4, 5e-4), 2.1, 300.0, "R = 300 m curve, flange contact", args.sampling)
 
 
 if __name__ == "__main__":

@@ -4,8 +4,9 @@
   the rail state it reads comes from the current :class:`~cosim.fields.RailStateField` (None = rigid rails, used
   by the extraction mode). Its 16 contact slots (4 wheelsets x left tread, left flange, right tread, right flange;
   ``wheel = 2 * wheelset + side``) are the contact points of :class:`~cosim.signals.ContactLoads`; the vehicle
-  evaluates contact once per step at the step start (zero-order hold), so the load samples of a macro step
-  [t_k, t_k+1] sit at t_k, t_k + dt, ..., t_k+1 - dt.
+  evaluates contact once per step (at the pose predicted for the step's middle, ``solver.contact_sampling``) and
+  holds it over the step (zero-order hold); a sample is labelled with its step's start, so the load samples of a
+  macro step [t_k, t_k+1] sit at t_k, t_k + dt, ..., t_k+1 - dt.
 * :class:`TrackAdapter` wraps ``track_fe.simulation.TrackSimulation`` (equations 20 and 22 per contact point,
   trapezoidal steps of the track step, equation 10 at the stations).
 * :class:`RealCase` is the picklable scenario handed to both processes; :func:`make_vehicle` / :func:`make_track`

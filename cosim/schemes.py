@@ -8,7 +8,7 @@ Step k -> k+1 (R = rail state at the vehicle's stations, L = contact loads):
 
 * ``gauss-seidel`` (vehicle then track): vehicle advances with R extrapolated from R_{k-1}, R_k; sends L_{k+1}
   (all vehicle-step samples); track advances with L interpolated between L_k and L_{k+1} (held constant after
-  the last sample: the vehicle evaluates contact at its step starts and holds it over the step); sends R_{k+1}.
+  the last sample: the vehicle evaluates contact once per step and holds it over the step); sends R_{k+1}.
 * ``jacobi`` (both at once, one process each = both cores busy): vehicle advances with R extrapolated from
   R_{k-1}, R_k while the track advances with L extrapolated from L_{k-1}, L_k; then they swap L_{k+1}, R_{k+1}.
 * ``implicit``: both checkpoint; iterate i = 0, 1, ...: vehicle restores, advances with R interpolated between R_k

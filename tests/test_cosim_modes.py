@@ -128,7 +128,10 @@ def test_coupled_run_on_a_very_stiff_track_matches_the_rigid_track(extracted, tm
     coupled = loads_from_messages(log.topic("/cosim/loads"))
     assert coupled.m == rigid.loads.m
     scale = np.abs(rigid.loads.f_W).max()
-    assert np.abs(coupled.f_W - rigid.loads.f_W).max() < 2e-3 * scale
+    # the stiff track still vibrates a little (|u| ~ 5e-8 m at ~1 kHz, rail velocities ~3e-4 m/s): creepages of
+    # ~2e-5, i.e. ~100-200 N of creep force at f22 ~ 1e7 N (measured 140 N, with the loads sampled at the step
+    # start or at mid-step alike); a coupling that broke anything would differ by kN
+    assert np.abs(coupled.f_W - rigid.loads.f_W).max() < 3e-3 * scale
     assert np.array_equal(coupled.active, rigid.loads.active)
     u = np.array([m["u_W"] for m in log.topic("/cosim/rail_state")])
     assert 0 < np.abs(u).max() < 1e-6  # the stiff track barely moves

@@ -96,10 +96,11 @@ def test_steady_curve_lateral_force_balances_unbalanced_centrifugal_force():
                     {"kind": "transition", "start": 20.0, "length": 30.0},
                     {"kind": "curve", "start": 50.0, "length": 600.0, "radius": R, "direction": "left",
                      "cant": h}])
-    # dt = 0.5 ms (tread contact only, R = 1200 m): the per-step contact linearization leaves an O(h^2..h^3) bias
-    # in the lateral force that is 12 % at 1 ms but 1 % at 0.5 ms here (benchmarks/bench_vehicle.py accuracy study)
+    # dt = 0.25 ms (tread contact only, R = 1200 m): the frozen per-step loads leave an O(h^3) bias in the net
+    # lateral force (a small difference of the wheels' large ones). With the default mid-step sampling it is
+    # 0.3 % at 0.25 ms and 9 % at 0.5 ms here; sampled at the step start 1 % at 0.5 ms, 12 % at 1 ms
     cfg = load_vehicle_config("manchester_passenger", {"run": {"s_start": 80.0, "speed": V},
-                                                       "solver": {"dt": 5e-4, "settle_time": 1.5}})
+                                                       "solver": {"dt": 2.5e-4, "settle_time": 1.5}})
     sim = VehicleSimulation(cfg, geo)
     sim.settle()
     sim.advance(5.0)

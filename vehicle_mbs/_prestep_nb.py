@@ -258,3 +258,33 @@ def centreline_update(s, p, lo, inv_ds, n_max, tr, tA, tdr, tdA, r_out, A_out, s
                 A_out[k, a, b] = tA[i, a, b] + f * tdA[i, a, b]
         s_out[k] = s[k] + ((A_out[k, 0, 0] * (p[k, 0] - r_out[k, 0]) + A_out[k, 1, 0] * (p[k, 1] - r_out[k, 1]))
                            + A_out[k, 2, 0] * (p[k, 2] - r_out[k, 2]))
+
+
+@_njit
+def advance_pose(p, A, v, w, A_T, s, tau, p_out, A_out, s_out):
+    """:func:`vehicle_mbs.simulation.advance_pose` in one call: p_out (n,3) m = p + tau v, A_out (n,3,3) =
+    exp(tau [w]x) A (Rodrigues), s_out (n,) m = s + tau xi_T . v, for p, v (n,3) m, m/s, w (n,3) rad/s (W), A,
+    A_T (n,3,3), s (n,) m and tau (s)."""
+    R = np.empty((3, 3))
+    for k in range(p.shape[0]):
+        t0, t1, t2 = w[k, 0] * tau, w[k, 1] * tau, w[k, 2] * tau
+        ang = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        den = ang if ang > 0 else 1.0
+        k0, k1, k2 = t0 / den, t1 / den, t2 / den
+        sn, c1 = math.sin(ang), 1.0 - math.cos(ang)
+        # R = I + sin K + (1 - cos) K K, K = [k]x
+        R[0, 0] = 1.0 - c1 * (k1 * k1 + k2 * k2)
+        R[1, 1] = 1.0 - c1 * (k0 * k0 + k2 * k2)
+        R[2, 2] = 1.0 - c1 * (k0 * k0 + k1 * k1)
+        R[0, 1] = -sn * k2 + c1 * k0 * k1
+        R[1, 0] = sn * k2 + c1 * k0 * k1
+        R[0, 2] = sn * k1 + c1 * k0 * k2
+        R[2, 0] = -sn * k1 + c1 * k0 * k2
+        R[1, 2] = -sn * k0 + c1 * k1 * k2
+        R[2, 1] = sn * k0 + c1 * k1 * k2
+        for a in range(3):
+            p_out[k, a] = p[k, a] + tau * v[k, a]
+            for b in range(3):
+                A_out[k, a, b] = R[a, 0] * A[k, 0, b] + R[a, 1] * A[k, 1, b] + R[a, 2] * A[k, 2, b]
+        s_out[k] = s[k] + tau * (A_T[k, 0, 0] * v[k, 0] + A_T[k, 1, 0] * v[k, 1] + A_T[k, 2, 0] * v[k, 2])
+

@@ -182,6 +182,10 @@ class SolverParams:
     dt: float = param(1.0e-4, "s", "time step of the vehicle integrator (contact forces frozen over a step; "
                       "sustained flange contact needs 1e-4, benchmarks/bench_vehicle.py)",
                       gt=0.0, le=5.0e-3)
+    contact_sampling: Literal["midpoint", "start"] = param(
+        "midpoint", "-", "where the loads frozen over a step are evaluated: \"midpoint\" at the pose predicted "
+        "for the middle of the step (p + v h/2, rotation by omega h/2; no h/2 lag), \"start\" at the step start "
+        "(the scheme before 2026-12-17; its lag drives a flange-contact roll oscillation, benchmarks/bench_vehicle.py)")
     integrator: Literal["RK44", "ExplicitMidpoint", "ExplicitEuler"] = param(
         "RK44", "-", "exudyn explicit Lie-group integrator for the bodies")
     settle_time: float = param(2.0, "s", "duration of the damped static settling phase", ge=0.0)

@@ -4,7 +4,9 @@ The contact forces are evaluated once per step and frozen (zero-order hold). Two
 unstable and are linearized inside the step, where exudyn's explicit RK integrates them with the bodies:
 
 * normal contact: per wheel a ground spring with the tangent Hertz stiffness K_c = sum 1.5 N / delta n n^T,
-  reset to zero force at every step start, plus a frozen correction of its O(h) ground-damper bias;
+  reset to zero force at every step start, plus a frozen correction of its O(h) ground-damper bias (with mid-step
+  sampling, VehicleSimulation's default, the spring is centred at the predicted mid-step point instead and the
+  correction is left out: its mean over the step is then zero by construction);
 * spin creep: per wheelset a bogie -> wheelset torsional damper d = sum f11 r^2 / V about the axle, with a
   velocity offset equal to the spin rate at the step start.
 

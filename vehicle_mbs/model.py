@@ -16,8 +16,9 @@ Contact stiffness under a frozen (zero-order hold) force is unstable: for x'' = 
 determinant 1 + (h w)^2 / 2 > 1. The Hertz contact (~1e9 N/m per wheel, ~180 Hz wheelset bounce and roll, flange
 contact laterally) is therefore linearized every step: per wheel a ``RigidBodySpringDamper`` from the ground to
 the wheel's axle point with the tangent stiffness K_c = sum_i (1.5 N_i / delta_i) n_i n_i^T (world frame) and an
-offset equal to the point's position at the step start, so it adds -K_c (x - x_n) inside the step and nothing at
-its start; the frozen part that remains is only the (small) change of K_c over the step.
+offset equal to the point's position where the frozen forces were evaluated (the step start, or with the
+default ``solver.contact_sampling = "midpoint"`` the position predicted for the middle of the step), so it adds
+-K_c (x - x_ref) inside the step; the frozen part that remains is only the (small) change of K_c over the step.
 Likewise the longitudinal creep on the wheel spin (relaxation rate 2 f11 r0^2 / (V Iyy) ~ 2000 1/s at 60 km/h)
 gets a torsional damper bogie -> wheelset about the axle with d = sum f11 r^2 / V (f11 = G a b C11, Kalker at
 full adhesion, an upper bound of the tangent, which keeps the remainder stable) and a velocity offset equal to

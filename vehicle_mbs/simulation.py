@@ -2,16 +2,23 @@
 
 Time stepping: exudyn explicit Lie-group Runge-Kutta (``solver.integrator``, default RK44) with a fixed step
 ``dt``. Wheel-rail contact, bump stops, the speed controller and the settling dashpots are evaluated once per
-step in the pre-step user function from the state at the start of the step and held constant over the step
-(zero-order hold). Stability of that explicit coupling: the stiffest contact modes are the Hertz vertical mode
-of a wheelset (~180 Hz, h omega < 2 needs h < 1.7 ms) and the longitudinal creep relaxation of the wheel spin,
+step in the pre-step user function and held constant over the step (zero-order hold); the stiff parts are
+linearized inside the step (:mod:`vehicle_mbs.linearization`). Where the loads are evaluated
+(``solver.contact_sampling``): by default ("midpoint") at the pose predicted for the middle of the step from the
+step-start velocities, p + v h/2 and the rotation by omega h/2 (:func:`advance_pose`), with the linearization
+springs centred there; sampled at the step start ("start", the earlier scheme) the frozen loads lag the motion by
+h/2. Stability of that explicit coupling: the stiffest contact modes are the Hertz vertical mode of a wheelset
+(~180 Hz, h omega < 2 needs h < 1.7 ms) and the longitudinal creep relaxation of the wheel spin,
 lambda = (2 f11 / V) (r0^2 / Iyy + 1 / m_ws) ~ 2500 1/s at 60 km/h (h lambda < 2 needs h < 0.8 ms). Accuracy is
-stricter where the flange is in contact: the frozen contact normal lags the fast change of the contact angle at
-the conformal flange root, and at 0.5 ms (or 0.25 ms) that lag drives a ~180 Hz roll oscillation of the leading
-wheelset in the R = 300 m curves (outer-wheel Q between 0.35 and 2.8 x static, mean flange force half the
-converged one); at 0.1 ms the flange contact agrees with 0.05 ms (what remains there, the jump of the single
-flange point between root and flank every few ms, is the contact model's, not the step's). The default dt = 0.1 ms is what
-the accuracy study in benchmarks/bench_vehicle.py (transition and curve) justifies.
+stricter where the flange is in contact: at the conformal S1002/UIC60 flange root the contact angle changes fast
+with the wheelset's motion, and an h/2 lag of the contact normal acts as a negative damping of order
+k_geo h / 2 there. With start sampling, 0.5 ms (or 0.25 ms) drives a ~180 Hz roll oscillation of the leading
+wheelset in the R = 300 m curves (outer-wheel Q 1/50/99 % percentiles 24/60/133 kN at 0.5 ms against 24/72/76
+converged), and even 0.1 ms overshoots the peaks (23/75/85). Midpoint sampling removes the lag: 0.1 ms gives
+24/71/76, 0.25 ms 24/72/80, 0.5 ms 21/75/99 (mean lateral force within 0.5 % at every step; the remaining
+difference at 0.5 ms is the single-point flange contact's root/flank switching, which the step changes from a
+fast small chatter to a slower 30-40 Hz one). The default dt = 0.1 ms is what the accuracy study in
+benchmarks/bench_vehicle.py (transition and curve) justifies for flange contact.
 
 Speed: a PI controller pushes the car body along the track tangent at its arc length,
 F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (feed-forward for the grade).
@@ -50,6 +57,24 @@ from .linearization import (Centreline, ContactLinearization, check_step_size, c
 from .wheelrail import Kinematics, wheelset_resultants
 
 __all__ = ["VehicleSimulation", "Derailment", "Checkpoint", "check_step_size"]
+
+
+def advance_pose(p, A, v, w, A_T, s, tau):
+    """Poses predicted tau (s) ahead at constant velocities (the numpy reference of
+    :func:`vehicle_mbs._prestep_nb.advance_pose`).
+
+    p (n,3) m, A (n,3,3) body -> W, v (n,3) m/s, w (n,3) rad/s (W), A_T (n,3,3) track frames at the arc lengths
+    s (n,) m. Returns p + tau v, exp(tau [w]x) A (Rodrigues: the exact rotation at constant omega_W) and
+    s + tau xi_T . v (the arc length, to first order)."""
+    th = w * tau
+    ang = np.sqrt((th * th).sum(axis=1))
+    k = th / np.where(ang > 0, ang, 1.0)[:, None]
+    K = np.zeros((len(p), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    sn, cs = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
+    R = np.eye(3) + sn * K + (1 - cs) * (K @ K)
+    return p + tau * v, R @ A, s + tau * (A_T[:, :, 0] * v).sum(axis=1)
 
 
 class Derailment(RuntimeError):
@@ -151,6 +176,8 @@ class VehicleSimulation:
                              and np.array_equal(self.m.ode2_index, np.arange(42).reshape(7, 6)))
         self._loads_set = np.full((2, 7, 3), np.nan)  # load vectors last sent to exudyn (NaN: unknown)
         self._wr_arrays = hasattr(self.wheel_rail, "evaluate_arrays")
+        #: evaluate the frozen loads at the predicted mid-step pose (solver.contact_sampling = "midpoint")
+        self.midpoint = sp.contact_sampling == "midpoint"
 
     # ------------------------------------------------------------------ placement
     def _placement(self, s: np.ndarray):
@@ -284,6 +311,18 @@ class VehicleSimulation:
         self.s = self.s + np.einsum("ni,ni->n", A[:, :, 0], p - r)
         return r, A
 
+    def _advance_pose(self, p, A, v, w, A_T, tau):
+        """:func:`advance_pose` of the bodies by tau (s), compiled if ``fast_forces``; returns p, A, v, w, s (the
+        velocities are the step-start ones: turning them with the track frame made the steady-curving bias of the
+        net lateral force larger, 10.9 % instead of 9.3 % at 0.5 ms in test_vehicle_dynamics' R = 1200 m curve)."""
+        if not self.fast_forces:
+            p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau)
+            return p_c, A_c, v, w, s_c
+        n = p.shape[0]
+        p_c, A_c, s_c = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n)
+        _prestep_nb.advance_pose(p, A, v, w, A_T, self.s, tau, p_c, A_c, s_c)
+        return p_c, A_c, v, w, s_c
+
     @property
     def t(self) -> float:
         """Run time (s) since the end of settling (negative during settling)."""
@@ -302,16 +341,23 @@ class VehicleSimulation:
         # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
         # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
         # (the coupled start, settle_coupled)
-        rs = self.track.rail_state_at(0.0 if settling else t - self.t_offset)
+        # the loads frozen over the step [t, t + h] are evaluated at the pose predicted for its middle (solver.
+        # contact_sampling = "midpoint"): sampled at the step start they lag the motion by h / 2, which acts as
+        # a negative damping of the stiff flange-contact geometry (module docstring)
+        mid = self.midpoint and not settling
+        tau = 0.5 * self._h if mid else 0.0
+        p_c, A_c, v_c, w_c, s_c = (self._advance_pose(p, A, v, w, A_T, tau) if mid else (p, A, v, w, self.s))
+        rs = self.track.rail_state_at(0.0 if settling else t - self.t_offset + tau)
         t1 = time.perf_counter()
         if self._wr_arrays:  # the contact package on stacked arrays (no per-wheelset objects)
-            batch = self.wheel_rail.evaluate_arrays(p[3:], A[3:], v[3:], w[3:], self.s[3:], rs, t)
+            batch = self.wheel_rail.evaluate_arrays(p_c[3:], A_c[3:], v_c[3:], w_c[3:], s_c[3:], rs, t + tau)
         else:
-            kins = [Kinematics(p[i], A[i], v[i], w[i], float(self.s[i])) for i in range(3, 7)]
-            batch = self.wheel_rail.evaluate(kins, rs, t)
+            kins = [Kinematics(p_c[i], A_c[i], v_c[i], w_c[i], float(s_c[i])) for i in range(3, 7)]
+            batch = self.wheel_rail.evaluate(kins, rs, t + tau)
         self.timing["contact"] += time.perf_counter() - t1
         self._last_batch = batch
-        FT, upd, K_new, pts, d, om_rel = self._force_terms(p, A, v, w, batch, rs, settling, self.fast_forces)
+        FT, upd, K_new, pts, d, om_rel = self._force_terms(p_c, A_c, v_c, w_c, batch, rs, settling, self.fast_forces,
+                                                           h_bias=0.0 if mid else None)
         F = FT[0]
         self.lin.apply_springs(upd, K_new, pts)
         self.lin.apply_spin_dampers(d, om_rel)
@@ -339,7 +385,7 @@ class VehicleSimulation:
         self.timing["steps"] += 1
         return ok
 
-    def _force_terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool):
+    def _force_terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None):
         """The frozen loads and linearization parameters of one step, without side effects.
 
         Returns FT (2,7,3): forces F = FT[0] N and torques T = FT[1] N m on the bodies (W, at the CGs: contact
@@ -348,13 +394,14 @@ class VehicleSimulation:
         pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s spin dampers. ``fast``: one call of the
         compiled kernel :func:`vehicle_mbs._prestep_nb.prestep_forces`; else the numpy composition
         (:meth:`_forces_numpy`), the reference it is tested against."""
+        hb = self.lin.dt if h_bias is None else h_bias
         if not fast:
-            return self._forces_numpy(p, A, v, w, batch, rs, settling)
+            return self._forces_numpy(p, A, v, w, batch, rs, settling, hb)
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
         v_rail = rail_velocities(batch, rs)
         prm = self._prm
-        prm[_prestep_nb.P_H] = lin.dt
+        prm[_prestep_nb.P_H] = hb
         prm[_prestep_nb.P_KCAP] = lin._k_cap
         prm[_prestep_nb.P_DCAP] = lin._d_cap
         prm[_prestep_nb.P_G] = lin._G
@@ -377,7 +424,7 @@ class VehicleSimulation:
             self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
         return FT, upd, K_new, pts, d, om_rel
 
-    def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool):
+    def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float | None = None):
         """:meth:`_force_terms` as the composition of the numpy functions (the reference of the kernel)."""
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
@@ -389,7 +436,7 @@ class VehicleSimulation:
         K_new, upd, pts, Fc, Tc = spring_terms(
             p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
             np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rs), lin._K_set, lin._marker_local2,
-            lin.dt, lin._k_cap)
+            lin.dt if h_bias is None else h_bias, lin._k_cap)
         F[3:] += Fc
         T[3:] += Tc
         d, om_rel = spin_terms(A, v, w, act, np.asarray(batch.a, dtype=float), np.asarray(batch.b, dtype=float),
