@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from track_fe.numba_opt import AVAILABLE as _NB_AVAILABLE
+from track_fe.numba_opt import njit as _njit
 from track_fe.strict import ConfigError
 
 from .profiles import RailProfile, WheelProfile
@@ -123,14 +125,6 @@ class RailExpansion:
     w_theta: np.ndarray
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    S = np.zeros(w.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -w[..., 2], w[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = w[..., 2], -w[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -w[..., 1], w[..., 0]
-    return S
-
-
 def rail_expansion(geometry, side: int, s0: np.ndarray, rail_state=None, h: float = STENCIL_H) -> RailExpansion:
     """Rail ``side`` expanded about sections s0 (n,) (m) with one vectorized ``geometry.rail`` call, then the
     elastic section motion applied (:func:`apply_rail_state`)."""
@@ -160,27 +154,78 @@ def apply_rail_state(e: RailExpansion, side: int, rail_state=None, s_rail_eval=N
     if rail_state is None:
         return e
     n = len(e.s0)
-    u = np.zeros((n, 3))
-    th = np.zeros((n, 3))
-    v_u = np.zeros((n, 3))
-    w_th = np.zeros((n, 3))
     s_eval = e.s_rail if s_rail_eval is None else np.asarray(s_rail_eval, float)
-    for k in range(n):
-        st = rail_state(side, float(s_eval[k]))
-        if st is None:
-            continue
-        u[k], th[k] = np.ravel(st.u_W), np.ravel(st.theta_W)
-        v_u[k] = np.ravel(getattr(st, "v_W", 0.0))
-        w_th[k] = np.ravel(getattr(st, "omega_W", 0.0))
+    many = getattr(rail_state, "many", None)
+    if many is not None:  # all sections in one call (vehicle_mbs.track.RailStateQuery)
+        u, th, v_u, w_th = many(side, s_eval)
+    else:
+        u = np.zeros((n, 3))
+        th = np.zeros((n, 3))
+        v_u = np.zeros((n, 3))
+        w_th = np.zeros((n, 3))
+        for k in range(n):
+            st = rail_state(side, float(s_eval[k]))
+            if st is None:
+                continue
+            u[k], th[k] = np.ravel(st.u_W), np.ravel(st.theta_W)
+            v_u[k] = np.ravel(getattr(st, "v_W", 0.0))
+            w_th[k] = np.ravel(getattr(st, "omega_W", 0.0))
     R, AA, cen = e.R, e.A, e.centroid
-    if np.any(u) or np.any(th):
-        R = R.copy()
-        R[0] = R[0] + u + np.cross(th, R[0] - cen)
-        R[1] = R[1] + np.cross(th, R[1])
-        R[2] = R[2] + np.cross(th, R[2])
-        AA = np.einsum("nij,knjl->knil", np.eye(3)[None] + _skew(th), AA)
-        cen = cen + u
+    if u.any() or th.any():
+        R, AA, cen = section_motion(R, AA, cen, u, th)
     return RailExpansion(e.s0, R, AA, cen, e.s_rail, v_u, w_th)
+
+
+def section_motion(R: np.ndarray, AA: np.ndarray, cen: np.ndarray, u: np.ndarray, th: np.ndarray,
+                   fast: bool | None = None):
+    """The expansion R (3,n,3) m, AA (3,n,3,3), centroids cen (n,3) m moved by the section displacement u (n,3)
+    m and small rotation th (n,3) rad about the centroid (equation 11): R0 + u + th x (R0 - cen), the s-derivatives
+    R1, R2 and every column of A and its derivatives turned by (I + [th]x), cen + u. ``fast`` (default: numba
+    available): one compiled call (:func:`_section_motion_nb`, the same operations in the same order) instead of
+    the numpy composition."""
+    if fast is None:
+        fast = _NB_AVAILABLE
+    if fast:
+        R_o, AA_o, cen_o = np.empty_like(R), np.empty_like(AA), np.empty_like(cen)
+        _section_motion_nb(R, AA, cen, u, th, R_o, AA_o, cen_o)
+        return R_o, AA_o, cen_o
+    R_o = np.stack([R[0] + u + _cross(th, R[0] - cen), R[1] + _cross(th, R[1]), R[2] + _cross(th, R[2])])
+    # (I + [theta]x) A for the pose and its two s-derivatives: A + theta x (each column of A)
+    AA_o = AA + _cross(th[None, :, None, :], np.swapaxes(AA, -1, -2)).swapaxes(-1, -2)
+    return R_o, AA_o, cen + u
+
+
+@_njit
+def _section_motion_nb(R, AA, cen, u, th, R_o, AA_o, cen_o):
+    """:func:`section_motion`'s numpy composition as scalar loops (bitwise the same arithmetic)."""
+    n = R.shape[1]
+    for k in range(n):
+        t0, t1, t2 = th[k, 0], th[k, 1], th[k, 2]
+        for d in range(3):
+            if d == 0:
+                b0, b1, b2 = R[0, k, 0] - cen[k, 0], R[0, k, 1] - cen[k, 1], R[0, k, 2] - cen[k, 2]
+                R_o[0, k, 0] = R[0, k, 0] + u[k, 0] + (t1 * b2 - t2 * b1)
+                R_o[0, k, 1] = R[0, k, 1] + u[k, 1] + (t2 * b0 - t0 * b2)
+                R_o[0, k, 2] = R[0, k, 2] + u[k, 2] + (t0 * b1 - t1 * b0)
+            else:
+                b0, b1, b2 = R[d, k, 0], R[d, k, 1], R[d, k, 2]
+                R_o[d, k, 0] = b0 + (t1 * b2 - t2 * b1)
+                R_o[d, k, 1] = b1 + (t2 * b0 - t0 * b2)
+                R_o[d, k, 2] = b2 + (t0 * b1 - t1 * b0)
+            for j in range(3):
+                b0, b1, b2 = AA[d, k, 0, j], AA[d, k, 1, j], AA[d, k, 2, j]
+                AA_o[d, k, 0, j] = b0 + (t1 * b2 - t2 * b1)
+                AA_o[d, k, 1, j] = b1 + (t2 * b0 - t0 * b2)
+                AA_o[d, k, 2, j] = b2 + (t0 * b1 - t1 * b0)
+        for i in range(3):
+            cen_o[k, i] = cen[k, i] + u[k, i]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (broadcasting; np.cross costs ~10x more on these small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def wheel_point(p_S_W: np.ndarray, A_S_W: np.ndarray, side: int, L: float, r0: float, sp: ProfileSpline,

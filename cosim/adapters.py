@@ -90,6 +90,16 @@ class FieldProvider:
         u, th, du, dth = self.field.at_one(side, s_rail, t)
         return _RailSection(side, float(s_rail), u, th, du, dth)
 
+    def rail_states(self, side: int, s_rail: np.ndarray, t: float):
+        """(u_W, theta_W, du_W, dtheta_W), each (n,3), at the n points ``s_rail`` of rail ``side``: bitwise the
+        values of :meth:`rail_state` (RailStateField.at_side), without an object per point (zeros if no field)."""
+        field = self.field
+        if field is None:
+            z = np.zeros((s_rail.shape[0], 3))
+            return z, z, z, z
+        out = field.at_side(int(side), s_rail, t)
+        return out[0], out[1], out[2], out[3]
+
 
 def static_rail_field(track: "TrackAdapter", stations: Stations) -> RailStateField:
     """The started ``track``'s static state (the rail deflection under the loads given to ``start``, velocities
@@ -200,8 +210,12 @@ class VehicleAdapter:
         field = self.provider.field
         if field is not None:
             side = _SLOT_SIDE[idx]
-            # one-point queries: for ~10 points cheaper than the vectorized one, and the contact's own arithmetic
-            st = np.stack([field.at_one(int(sd), float(q), t) for sd, q in zip(side, s[idx])])  # (k, 4, 3)
+            s_i = np.asarray(s, dtype=float)[idx]
+            st = np.empty((idx.size, 4, 3))  # per rail one query (RailStateField.at_side: bitwise at_one's values)
+            for sd in (0, 1):
+                m = side == sd
+                if m.any():
+                    st[m] = field.at_side(sd, s_i[m], t).transpose(1, 0, 2)
             u, du, dth = st[:, 0], st[:, 2], st[:, 3]
             if self._centroids is None:
                 from track_fe.centroid_table import CentroidTable

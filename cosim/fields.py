@@ -17,6 +17,9 @@ from typing import Literal
 
 import numpy as np
 
+from track_fe.numba_opt import AVAILABLE as _NB_AVAILABLE
+from track_fe.numba_opt import njit as _njit
+
 from .errors import CosimError
 from .signals import ContactLoads, RailStates
 
@@ -24,6 +27,49 @@ __all__ = ["RailStateField", "LoadField", "Extrapolation"]
 
 Extrapolation = Literal["constant", "linear"]
 _FIELDS = ("u_W", "theta_W", "du_W", "dtheta_W")
+
+
+@_njit
+def _segment(ss, x):
+    """Segment j of the sorted stations ss (k >= 2,) for x and its weight: bisect_right, clipped to the ends."""
+    k = ss.shape[0]
+    lo, hi = 0, k
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < ss[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    j = min(max(lo - 1, 0), k - 2)
+    ds = ss[j + 1] - ss[j]
+    return j, ((x - ss[j]) / ds if ds > 0 else 0.0)
+
+
+@_njit
+def _at_side_nb(ssb, datab, ssa, dataa, s, wt, blend, out):
+    """:meth:`RailStateField.at_side` in one loop: out (4,q,3) = b, or a + wt (b - a) if ``blend``, with a, b
+    linear in s between the stations (ssa, dataa), (ssb, datab) of the two samples (data (4,k,3), k >= 2): the
+    arithmetic of :meth:`_Prepared.interp_one` and :meth:`RailStateField.at_one`. Returns the index of the first
+    query outside a sample's station span (1e-12 m tolerance), or -1."""
+    for i in range(s.shape[0]):
+        x = s[i]
+        if x < ssb[0] - 1e-12 or x > ssb[ssb.shape[0] - 1] + 1e-12:
+            return i
+        if blend and (x < ssa[0] - 1e-12 or x > ssa[ssa.shape[0] - 1] + 1e-12):
+            return i
+        j, w = _segment(ssb, x)
+        if blend:
+            ja, wa = _segment(ssa, x)
+            for f in range(4):
+                for c in range(3):
+                    b = datab[f, j, c] * (1.0 - w) + datab[f, j + 1, c] * w
+                    a = dataa[f, ja, c] * (1.0 - wa) + dataa[f, ja + 1, c] * wa
+                    out[f, i, c] = a + wt * (b - a)
+        else:
+            for f in range(4):
+                for c in range(3):
+                    out[f, i, c] = datab[f, j, c] * (1.0 - w) + datab[f, j + 1, c] * w
+    return -1
 
 
 class _Prepared:
@@ -38,6 +84,8 @@ class _Prepared:
             order = np.argsort(sample.s_rail[idx], kind="stable")
             idx = idx[order]
             self.sides[int(sd)] = (sample.s_rail[idx], data[:, idx])
+        #: :meth:`RailStateField.at_side` through the compiled loop (numba available, RAILCOSIM_NUMBA not 0)
+        self.fast = _NB_AVAILABLE
         # the same per side as Python lists for the one-point queries of the contact model (bisect, no numpy calls)
         self._lists = {sd: (ss.tolist(), data) for sd, (ss, data) in self.sides.items()}
 
@@ -60,6 +108,26 @@ class _Prepared:
         ds = ss[j + 1] - ss[j]
         w = (s - ss[j]) / ds if ds > 0 else 0.0
         return data[:, j] * (1.0 - w) + data[:, j + 1] * w
+
+    def interp_side(self, side: int, s: np.ndarray, clamp: bool = False) -> np.ndarray:
+        """(4, q, 3) of :meth:`interp` at q points of one side, with the same arithmetic (bitwise equal)."""
+        entry = self.sides.get(side)
+        if entry is None:
+            raise CosimError(f"rail state for side {side} requested but no station on that side was exchanged")
+        ss, data = entry
+        if ss.shape[0] == 1:
+            return np.repeat(data[:, :1], s.shape[0], axis=1)
+        lo, hi = ss[0], ss[-1]
+        if clamp:
+            s = np.clip(s, lo, hi)
+        elif s.size and (s.min() < lo - 1e-12 or s.max() > hi + 1e-12):
+            bad = s[(s < lo - 1e-12) | (s > hi + 1e-12)][0]
+            raise CosimError(f"rail state wanted at side {side}, s_rail = {bad:.6f} m, outside the exchanged "
+                             f"stations [{lo:.6f}, {hi:.6f}] m: widen the station window")
+        j = np.clip(np.searchsorted(ss, s, side="right") - 1, 0, ss.shape[0] - 2)
+        ds = ss[j + 1] - ss[j]
+        w = np.where(ds > 0, (s - ss[j]) / np.where(ds > 0, ds, 1.0), 0.0)
+        return data[:, j] * (1.0 - w)[None, :, None] + data[:, j + 1] * w[None, :, None]
 
     def interp(self, side: np.ndarray, s: np.ndarray, clamp: bool = False) -> np.ndarray:
         """(4, q, 3) values of u, theta, du, dtheta at the query points, linear in s between stations of a side.
@@ -131,6 +199,33 @@ class RailStateField:
         if t1 <= t0:
             return b
         a = self._a.interp_one(int(side), float(s_rail), self.clamp)
+        w = (t - t0) / (t1 - t0)
+        return a + w * (b - a)
+
+    def at_side(self, side: int, s_rail: np.ndarray, t: float) -> np.ndarray:
+        """(4, q, 3): u_W, theta_W, du_W, dtheta_W at q points ``s_rail`` (m) of one side (the vehicle's
+        per-rail query); bitwise the values of :meth:`at` and :meth:`at_one` (compiled: one call of
+        :func:`_at_side_nb` when numba is available and neither sample has a single station or clamps)."""
+        t0, t1 = (self.first.t, self.second.t) if self.first is not None else (0.0, 0.0)
+        blend = not (self.first is None or (t >= t1 and self.extrapolation == "constant") or t1 <= t0)
+        if self._b.fast and not self.clamp:
+            eb = self._b.sides.get(side)
+            ea = self._a.sides.get(side) if blend else eb
+            if eb is not None and ea is not None and eb[0].shape[0] > 1 and ea[0].shape[0] > 1:
+                s = np.ascontiguousarray(s_rail, dtype=np.float64)
+                out = np.empty((4, s.shape[0], 3))
+                bad = _at_side_nb(eb[0], eb[1], ea[0], ea[1], s, (t - t0) / (t1 - t0) if blend else 0.0, blend,
+                                  out)
+                if bad < 0:
+                    return out
+                # an out-of-span query: the numpy path below raises the error that names it
+        b = self._b.interp_side(side, s_rail, self.clamp)
+        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
+            return b
+        t0, t1 = self.first.t, self.second.t
+        if t1 <= t0:
+            return b
+        a = self._a.interp_side(side, s_rail, self.clamp)
         w = (t - t0) / (t1 - t0)
         return a + w * (b - a)
 

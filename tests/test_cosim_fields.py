@@ -117,3 +117,27 @@ def test_one_point_query_is_bitwise_the_vectorized_one(seed, w, clamp, extrap):
     if not clamp:
         with pytest.raises(CosimError, match="outside"):
             fld.at_one(0, s[side == 0].max() + 1.0, t)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**16), w=st.floats(-0.2, 1.5), clamp=st.booleans(),
+       extrap=st.sampled_from(["linear", "constant"]), single=st.booleans(), fast=st.booleans())
+def test_per_rail_query_is_bitwise_the_one_point_one(seed, w, clamp, extrap, single, fast):
+    """RailStateField.at_side (the vehicle's per-rail query; compiled loop or numpy) = at_one point by point."""
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 12))
+    side = np.repeat([0, 1], k)
+    s = np.concatenate([np.sort(rng.uniform(0, 5, k)), np.sort(rng.uniform(0, 5, k))])
+    mk = lambda t: RailStates(t, side, s, *(rng.normal(size=(2 * k, 3)) for _ in range(4)))  # noqa: E731
+    fld = RailStateField(None if single else mk(0.0), mk(1e-4), extrap, clamp=clamp)
+    fld._b.fast = fast
+    t = w * 1e-4
+    for sd in (0, 1):
+        lo, hi = s[side == sd].min(), s[side == sd].max()
+        q = np.concatenate([[lo, hi], rng.uniform(lo, hi, 5)] + ([[lo - 0.1, hi + 0.1]] if clamp else []))
+        v = fld.at_side(sd, q, t)
+        ref = np.stack([fld.at_one(sd, x, t) for x in q], axis=1)
+        assert v.tobytes() == ref.tobytes()
+    if not clamp:
+        with pytest.raises(CosimError, match="outside"):
+            fld.at_side(0, np.array([lo, s[side == 0].max() + 1.0]), t)

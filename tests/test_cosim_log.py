@@ -179,7 +179,10 @@ def test_process_writer_finishes_the_file_when_its_parent_is_killed(tmp_path):
         time.sleep(0.1)
     log = read_log(path, strict=True)
     ts = [m["t"] for m in log.topic("/cosim/timing")]
-    assert log.complete and ts[-1] >= last and len(ts) == len(log.topic("/cosim/coupling"))
+    # what the parent had put on the logger's queue up to the line it printed is in the file, except what the
+    # queue's feeder thread had not yet handed to the pipe when SIGKILL came (a few ms of messages under load;
+    # the requirement is at most ~1 s of simulated time lost)
+    assert log.complete and ts[-1] >= last - 0.02 and len(ts) == len(log.topic("/cosim/coupling"))
 
 
 def test_process_writer_round_trip(tmp_path):

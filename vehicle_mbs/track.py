@@ -13,6 +13,12 @@ the rail centroid's displacement ``u_W`` (m), small rotation ``theta_W`` (rad) a
   The loads the vehicle puts on the rail come back as ``RailLoad`` records from the simulation's outputs.
 
 :class:`PrescribedRailMotion` is a provider from a Python function (tests, what-if studies).
+
+The callable a :class:`FlexibleTrack` hands out is a :class:`RailStateQuery`: besides the one-point call it has
+``many(side, s_rail (n,)) -> (u_W, theta_W, v_W, omega_W)`` (each (n,3), zeros where undeformed), which the
+contact model and the linearization use for all their points at once. A provider with a vectorized
+``rail_states(side, s_rail (n,), t)`` (the co-simulation's) answers it without a Python object per point;
+otherwise ``many`` asks ``rail_state`` point by point. Both give the same numbers (tests/test_vehicle_flexible_track.py).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 __all__ = ["RailState", "as_rail_state", "RailStateProvider", "TrackMode", "RigidTrack", "FlexibleTrack",
-           "PrescribedRailMotion"]
+           "RailStateQuery", "PrescribedRailMotion"]
 
 
 @dataclass(frozen=True)
@@ -103,13 +109,34 @@ class FlexibleTrack:
     geometry: Any
     provider: RailStateProvider
 
-    def rail_state_at(self, t: float):
-        provider = self.provider
+    def rail_state_at(self, t: float) -> "RailStateQuery":
+        return RailStateQuery(self.provider, t)
 
-        def rail_state(side: int, s_rail: float):
-            return as_rail_state(provider.rail_state(side, s_rail, t), side, s_rail)
 
-        return rail_state
+class RailStateQuery:
+    """The rail state at run time ``t`` (s): ``query(side, s_rail)`` -> :class:`RailState` or None (one point),
+    ``query.many(side, s_rail (n,))`` -> (u_W, theta_W, v_W, omega_W), each (n,3) in m, rad, m/s, rad/s (W)."""
+
+    __slots__ = ("provider", "t", "_many")
+
+    def __init__(self, provider: RailStateProvider, t: float):
+        self.provider, self.t = provider, float(t)
+        self._many = getattr(provider, "rail_states", None)
+
+    def __call__(self, side: int, s_rail: float) -> RailState | None:
+        return as_rail_state(self.provider.rail_state(side, s_rail, self.t), side, s_rail)
+
+    def many(self, side: int, s_rail: np.ndarray):
+        s_rail = np.asarray(s_rail, dtype=float)
+        if self._many is not None:
+            return self._many(int(side), s_rail, self.t)
+        n = s_rail.shape[0]
+        out = np.zeros((4, n, 3))
+        for k in range(n):
+            st = self(side, float(s_rail[k]))
+            if st is not None:
+                out[0, k], out[1, k], out[2, k], out[3, k] = st.u_W, st.theta_W, st.v_W, st.omega_W
+        return out[0], out[1], out[2], out[3]
 
 
 @dataclass
