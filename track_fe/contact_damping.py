@@ -72,15 +72,36 @@ class PointDampers:
         return d[keep], vals[keep]
 
 
-def point_dampers(model, side, s_rail, arm_W, C_W) -> PointDampers:
+def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None) -> PointDampers:
     """:class:`PointDampers` of points on rail ``side (c,)`` at rail arc lengths ``s_rail (c,)`` m with lever arms
     ``arm_W = p - r_c (c,3)`` m (contact point minus the section centroid, equation 20) and dampers ``C_W (c,3,3)``
-    N s/m. Points off the meshed rail must be removed by the caller."""
+    N s/m. Points off the meshed rail must be removed by the caller.
+
+    ``fast``: both rails in one pass and W by the compiled equation-22 kernel :func:`track_fe._shape_nb.damper_W`
+    (default when numba is available), or the numpy path (world shape matrices per rail); they agree to round-off
+    (tests/test_rail_states.py). Measured 2026-12-17 in one process (benchmarks/bench_rail_states.py, 8 wheels,
+    alternating blocks): numpy 295 us, compiled 50 us; in the coupled run's profile 0.87 -> 0.25 ms per step."""
+    from track_fe import _shape_nb
+
     side = np.atleast_1d(np.asarray(side, np.int64))
     s = np.atleast_1d(np.asarray(s_rail, float))
     a = np.asarray(arm_W, float).reshape(-1, 3)
     C = np.asarray(C_W, float).reshape(-1, 3, 3)
     c = s.shape[0]
+    if fast is None:
+        fast = _shape_nb.AVAILABLE
+    if fast:
+        if not _shape_nb.AVAILABLE:
+            raise RuntimeError("point_dampers(fast=True) needs numba (pip install railcosim[fast])")
+        if np.any((side != 0) & (side != 1)):
+            raise ValueError(f"point_dampers: side must be 0 or 1, got {np.unique(side)}")
+        from track_fe.region_io import _locate_flat, _rail_tables
+
+        fe, e, xi, _ = _locate_flat(model, side, s)  # the elements and xi of model.locate, both rails at once
+        Lt, At, Dt = _rail_tables(model)
+        W = np.empty((c, 12, 3))
+        _shape_nb.damper_W(fe, xi, Lt, At, np.ascontiguousarray(a), W)
+        return PointDampers(side * (1 << 32) + e, Dt[fe], W, C)
     mesh = model.mesh
     W = np.zeros((c, 12, 3))
     dofs = np.full((c, 12), -1, np.int64)

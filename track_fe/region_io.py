@@ -15,7 +15,7 @@ import numpy as np
 from track_fe.newmark import frequency_error
 from track_fe.shape import point_loads, point_state
 
-__all__ = ["SparseLoad", "ActiveState", "sparse_rail_loads", "rail_displacement", "interpolate_rail",
+__all__ = ["SparseLoad", "ActiveState", "sparse_rail_loads", "rail_displacement", "rail_states", "interpolate_rail",
            "multirate_report", "locate_points", "gather_state", "outside_field"]
 
 
@@ -183,6 +183,65 @@ def rail_displacement(model, side: int, s_rail, state, which: str = "u") -> tupl
     mesh = model.mesh
     st = point_state(xi, mesh.rail_L[side, e], mesh.rail_A_e_W[side, e], q)
     return st[:, :3], st[:, 3:]
+
+
+def _state_vector(state, which: str):
+    """(x, lo): the vector of ``u``/``v``/``a`` and the global DOF index of its first entry (a region's own array,
+    or a full state's array at 0)."""
+    if isinstance(state, ActiveState):
+        return state._x(which), state.lo
+    if which not in ("u", "v", "a"):
+        raise ValueError(f"rail state: which must be 'u', 'v' or 'a', got {which!r}")
+    return np.asarray(getattr(state, which), dtype=np.float64), 0
+
+
+def rail_states(model, side, s_rail, state, which: tuple[str, ...] = ("u",), fast: bool | None = None) -> np.ndarray:
+    """Equation 10 at points on both rails in one pass: ``(len(which), m, 6)`` = ``[u_W, theta_W]`` (m, rad; or
+    their rates) of the rail centroid for each of ``which`` (1 or 2 of "u", "v", "a") at rail ``side`` (int or
+    (m,) int, 0 or 1) and rail arc lengths ``s_rail (m,)`` m; zero off the meshed rail (the track beyond the model
+    is rigid). Works with :class:`ActiveState` (DOFs outside the region read the buffers' field, as
+    :func:`gather_state`) and full states.
+
+    Replaces one :func:`rail_displacement` call per side and state vector (the reply of a coupled track step made
+    6, ~140 us each in numpy small-array overhead). ``fast``: the compiled kernel of :mod:`track_fe._shape_nb`
+    (default when numba is available; gathers, rotates and applies the shape functions for all points and vectors
+    in one call) or the numpy path (:func:`track_fe.shape.point_state` on the gathered values, one call per
+    vector); they agree to round-off (tests/test_rail_states.py).
+
+    Measured 2026-12-17, benchmarks/bench_rail_states.py (alternating blocks in one process, shared 2-core machine
+    at load ~3.4; rail_state at 88 stations with u and v plus observe at 2 x 2 points): per-side calls 736 us,
+    this numpy path 351 us (0.48), compiled 78 us (0.11). In the coupled run (suburban-short, 0.05 s, 500 macro
+    steps, cProfile of the track thread, HEAD and this change run alternately) the reply's readers (_by_side)
+    went from 2.3 to 0.4 ms per macro step."""
+    from track_fe import _shape_nb
+
+    if len(which) not in (1, 2):
+        raise ValueError(f"rail_states: 1 or 2 state vectors, got {which!r}")
+    fe, _, xi, on = _locate_flat(model, side, s_rail)
+    k, m = len(which), fe.shape[0]
+    out = np.empty((k, m, 6))
+    if m == 0:
+        return out
+    Lt, At, Dt = _rail_tables(model)
+    if fast is None:
+        fast = _shape_nb.AVAILABLE
+    if fast and not _shape_nb.AVAILABLE:
+        raise RuntimeError("rail_states(fast=True) needs numba (pip install railcosim[fast])")
+    xs = [_state_vector(state, w) for w in which]
+    if fast:
+        (x0, lo), x1 = xs[0], xs[-1][0]
+        if not _shape_nb.rail_states_gather(fe, xi, Lt, At, Dt, lo, x0, x1, k, out):  # points outside the region: the buffers' quasi-static field
+            d = Dt[fe]
+            q = np.stack([gather_state(state, d, w) for w in which])
+            _shape_nb.rail_states_q(fe, xi, Lt, At, q, out)
+    else:
+        d = Dt[fe]
+        L, A = Lt[fe], At[fe]
+        for i, w in enumerate(which):
+            out[i] = point_state(xi, L, A, gather_state(state, d, w))
+    if not on.all():
+        out[:, ~on] = 0.0
+    return out
 
 
 def interpolate_rail(model, side: int, s_rail, state0, state1, t: float):

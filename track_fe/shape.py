@@ -26,7 +26,10 @@ run_recorded forms the loads of many steps in one call and gets the bits TrackSi
 step. Both equal the shape-matrix forms to round-off (tests); for 8 points 40-60 us against 330 us for
 :func:`nodal_loads` + :func:`section_state`. A numba loop of the same was measured at 3-8 us, but its first call
 costs 0.6 s per process even from numba's disk cache (plus 0.5 s to import numba), more than it saves in a 20 m
-track-only run (1200 steps), so the track keeps numpy.
+track-only run (1200 steps), so these functions stay numpy. The coupled track participant, which loads numba for
+the contact dampers anyway and reads ~90 stations per macro step, uses the compiled kernels of
+:mod:`track_fe._shape_nb` through :func:`track_fe.region_io.rail_states` and
+:func:`track_fe.contact_damping.point_dampers` (numpy fallbacks: :func:`point_state` and the shape matrices).
 """
 
 from __future__ import annotations

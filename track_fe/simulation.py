@@ -31,7 +31,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from track_fe.active_region import ActiveRegionIntegrator, SparseLoad, rail_displacement
+from track_fe.active_region import ActiveRegionIntegrator, SparseLoad
+from track_fe.region_io import rail_states
 from track_fe.loads import RailSectionState, deformed_rail
 from track_fe.rail_loads import RailLoads
 
@@ -106,6 +107,8 @@ class TrackSimulation:
         self._centroids = None  # CentroidTable, built on first use
         self.observation_points = np.asarray(observation_points, dtype=float).reshape(-1)
         self._obs_cache: dict[tuple, tuple] = {}
+        self._obs_side_cache: dict[int, np.ndarray] = {}
+        self._obs_lat: dict[int, np.ndarray] = {}  # by id of the cached xi array (kept alive by _obs_cache)
         if self.observation_points.size:
             self._observation_setup(self.observation_points)
         self._t0 = 0.0
@@ -303,19 +306,14 @@ class TrackSimulation:
 
     # ----------------------------------------------------------------------------------------------- readers
     def _by_side(self, side, s_rail, which: tuple[str, ...]):
+        # both rails and all requested state vectors in one pass (region_io.rail_states: one compiled call, or the
+        # numpy path); it was one region_io.rail_displacement call per side and vector (6 per coupled reply)
         s = np.atleast_1d(np.asarray(s_rail, dtype=float))
         sd = np.broadcast_to(np.asarray(side), s.shape)
         if np.any((sd != 0) & (sd != 1)):
             raise ValueError(f"rail state: side must be 0 or 1, got {np.unique(sd)}")
-        state = self.state
-        out = np.zeros((2 * len(which), s.size, 3))
-        for k in (0, 1):
-            m = (sd == k) & self.model.on_rail(k, s)
-            if not m.any():
-                continue
-            sel = np.flatnonzero(m) if not m.all() else slice(None)
-            for i, w in enumerate(which):
-                out[2 * i, sel], out[2 * i + 1, sel] = rail_displacement(self.model, k, s[sel], state, w)
+        st = rail_states(self.model, sd, s, self.state, which)  # (k, m, 6), zero off the rail
+        out = st.reshape(st.shape[0], s.size, 2, 3).transpose(0, 2, 1, 3).reshape(2 * st.shape[0], s.size, 3)
         return s, sd, out
 
     def rail_displacement(self, side, s_rail) -> tuple[np.ndarray, np.ndarray]:
@@ -356,6 +354,12 @@ class TrackSimulation:
         self._obs_cache[key] = (s_rail, xi)
         return s_rail, xi
 
+    def _obs_sides(self, p: int) -> np.ndarray:
+        sides = self._obs_side_cache.get(p)
+        if sides is None:
+            sides = self._obs_side_cache[p] = np.repeat([0, 1], p)
+        return sides
+
     def observe(self, points: Sequence[float] | None = None) -> dict[str, np.ndarray]:
         """Rail displacements at centreline arc lengths ``points`` (m; default the constructor's
         ``observation_points``): ``{"t": () s, "s": (p,) m, "s_rail": (p,2) m, "u_W": (p,2,3) m,
@@ -363,8 +367,12 @@ class TrackSimulation:
         lateral = z x xi_r (section 4.2)."""
         pts = self.observation_points if points is None else np.asarray(points, dtype=float).reshape(-1)
         s_rail, xi = self._observation_setup(pts)
-        u = self.rail_displacement(np.repeat([0, 1], pts.size), s_rail.ravel())[0].reshape(2, pts.size, 3)
-        vert, lat = vertical_lateral(u, xi)
+        lat_W = self._obs_lat.get(id(xi))
+        if lat_W is None:  # the lateral directions of vertical_lateral, computed once per point set
+            lat_W = np.cross(_Z, xi)
+            lat_W = self._obs_lat[id(xi)] = lat_W / np.linalg.norm(lat_W, axis=-1, keepdims=True)
+        u = self.rail_displacement(self._obs_sides(pts.size), s_rail.ravel())[0].reshape(2, pts.size, 3)
+        vert, lat = u[..., 2], np.sum(u * lat_W, axis=-1)  # vertical_lateral(u, xi) with the cached directions
         return {"t": np.array(self.t), "s": pts.copy(), "s_rail": s_rail.T.copy(), "u_W": u.transpose(1, 0, 2),
                 "vertical": vert.T, "lateral": lat.T}
 
