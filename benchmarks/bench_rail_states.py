@@ -10,7 +10,8 @@ reply of each variant and the ratios to the baseline measured in the same run.
 
 Measured 2026-12-17 (shared 2-core machine, load average ~3.4), medians of 12 alternating blocks:
 readers baseline 736 us, one-pass numpy 351 us (0.48), compiled 78 us (0.11); point_dampers numpy 295 us,
-compiled 50 us (0.17).
+compiled 50 us (0.17). In the coupled run (suburban-short, 0.1 s, in-process, alternating runs of the previous
+commit and this one, load ~1) the track participant went from 5.1-5.8 to 3.95-3.99 ms per macro step.
 
 Run: ``nice .venv/bin/python benchmarks/bench_rail_states.py [--blocks 12 --reps 200]``.
 """

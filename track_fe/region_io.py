@@ -212,7 +212,9 @@ def rail_states(model, side, s_rail, state, which: tuple[str, ...] = ("u",), fas
     at load ~3.4; rail_state at 88 stations with u and v plus observe at 2 x 2 points): per-side calls 736 us,
     this numpy path 351 us (0.48), compiled 78 us (0.11). In the coupled run (suburban-short, 0.05 s, 500 macro
     steps, cProfile of the track thread, HEAD and this change run alternately) the reply's readers (_by_side)
-    went from 2.3 to 0.4 ms per macro step."""
+    went from 2.3 to 0.4 ms per macro step; without the profiler (0.1 s, 1000 macro steps, in-process, three
+    alternating pairs, load ~1) the track participant went from 5.1-5.8 to 3.95-3.99 ms per macro step (this and
+    the compiled contact-damper W of contact_damping.point_dampers)."""
     from track_fe import _shape_nb
 
     if len(which) not in (1, 2):
