@@ -312,16 +312,15 @@ class VehicleSimulation:
         return r, A
 
     def _advance_pose(self, p, A, v, w, A_T, tau):
-        """:func:`advance_pose` of the bodies by tau (s), compiled if ``fast_forces``; returns p, A, v, w, s (the
-        velocities are the step-start ones: turning them with the track frame made the steady-curving bias of the
-        net lateral force larger, 10.9 % instead of 9.3 % at 0.5 ms in test_vehicle_dynamics' R = 1200 m curve)."""
+        """:func:`advance_pose` of the bodies by tau (s), compiled if ``fast_forces``; returns p, A, s. The contact
+        keeps the step-start velocities: turning them with the track frame made the steady-curving bias of the
+        net lateral force larger (10.9 % instead of 9.3 % at 0.5 ms in test_vehicle_dynamics' R = 1200 m curve)."""
         if not self.fast_forces:
-            p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau)
-            return p_c, A_c, v, w, s_c
+            return advance_pose(p, A, v, w, A_T, self.s, tau)
         n = p.shape[0]
         p_c, A_c, s_c = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n)
         _prestep_nb.advance_pose(p, A, v, w, A_T, self.s, tau, p_c, A_c, s_c)
-        return p_c, A_c, v, w, s_c
+        return p_c, A_c, s_c
 
     @property
     def t(self) -> float:
@@ -346,17 +345,17 @@ class VehicleSimulation:
         # a negative damping of the stiff flange-contact geometry (module docstring)
         mid = self.midpoint and not settling
         tau = 0.5 * self._h if mid else 0.0
-        p_c, A_c, v_c, w_c, s_c = (self._advance_pose(p, A, v, w, A_T, tau) if mid else (p, A, v, w, self.s))
+        p_c, A_c, s_c = self._advance_pose(p, A, v, w, A_T, tau) if mid else (p, A, self.s)
         rs = self.track.rail_state_at(0.0 if settling else t - self.t_offset + tau)
         t1 = time.perf_counter()
         if self._wr_arrays:  # the contact package on stacked arrays (no per-wheelset objects)
-            batch = self.wheel_rail.evaluate_arrays(p_c[3:], A_c[3:], v_c[3:], w_c[3:], s_c[3:], rs, t + tau)
+            batch = self.wheel_rail.evaluate_arrays(p_c[3:], A_c[3:], v[3:], w[3:], s_c[3:], rs, t + tau)
         else:
-            kins = [Kinematics(p_c[i], A_c[i], v_c[i], w_c[i], float(s_c[i])) for i in range(3, 7)]
+            kins = [Kinematics(p_c[i], A_c[i], v[i], w[i], float(s_c[i])) for i in range(3, 7)]
             batch = self.wheel_rail.evaluate(kins, rs, t + tau)
         self.timing["contact"] += time.perf_counter() - t1
         self._last_batch = batch
-        FT, upd, K_new, pts, d, om_rel = self._force_terms(p_c, A_c, v_c, w_c, batch, rs, settling, self.fast_forces,
+        FT, upd, K_new, pts, d, om_rel = self._force_terms(p_c, A_c, v, w, batch, rs, settling, self.fast_forces,
                                                            h_bias=0.0 if mid else None)
         F = FT[0]
         self.lin.apply_springs(upd, K_new, pts)
@@ -393,7 +392,8 @@ class VehicleSimulation:
         caller), upd (8,) bool and K_new (8,3,3) N/m spring stiffnesses to send,
         pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s spin dampers. ``fast``: one call of the
         compiled kernel :func:`vehicle_mbs._prestep_nb.prestep_forces`; else the numpy composition
-        (:meth:`_forces_numpy`), the reference it is tested against."""
+        (:meth:`_forces_numpy`), the reference it is tested against. ``h_bias`` (s): the step of the springs' bias
+        correction (default the integrator's; 0 with mid-step sampling, whose springs are centred mid-step)."""
         hb = self.lin.dt if h_bias is None else h_bias
         if not fast:
             return self._forces_numpy(p, A, v, w, batch, rs, settling, hb)
@@ -424,7 +424,7 @@ class VehicleSimulation:
             self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
         return FT, upd, K_new, pts, d, om_rel
 
-    def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float | None = None):
+    def _forces_numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float):
         """:meth:`_force_terms` as the composition of the numpy functions (the reference of the kernel)."""
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
@@ -436,7 +436,7 @@ class VehicleSimulation:
         K_new, upd, pts, Fc, Tc = spring_terms(
             p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
             np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rs), lin._K_set, lin._marker_local2,
-            lin.dt if h_bias is None else h_bias, lin._k_cap)
+            h_bias, lin._k_cap)
         F[3:] += Fc
         T[3:] += Tc
         d, om_rel = spin_terms(A, v, w, act, np.asarray(batch.a, dtype=float), np.asarray(batch.b, dtype=float),
