@@ -153,27 +153,31 @@ def apply_rail_state(e: RailExpansion, side: int, rail_state=None, s_rail_eval=N
     pipeline passes the wheels' current sections when it reuses an expansion)."""
     if rail_state is None:
         return e
-    n = len(e.s0)
     s_eval = e.s_rail if s_rail_eval is None else np.asarray(s_rail_eval, float)
-    many = getattr(rail_state, "many", None)
-    if many is not None:  # all sections in one call (vehicle_mbs.track.RailStateQuery)
-        u, th, v_u, w_th = many(side, s_eval)
-    else:
-        u = np.zeros((n, 3))
-        th = np.zeros((n, 3))
-        v_u = np.zeros((n, 3))
-        w_th = np.zeros((n, 3))
-        for k in range(n):
-            st = rail_state(side, float(s_eval[k]))
-            if st is None:
-                continue
-            u[k], th[k] = np.ravel(st.u_W), np.ravel(st.theta_W)
-            v_u[k] = np.ravel(getattr(st, "v_W", 0.0))
-            w_th[k] = np.ravel(getattr(st, "omega_W", 0.0))
+    u, th, v_u, w_th = section_states(rail_state, side, s_eval)
     R, AA, cen = e.R, e.A, e.centroid
     if u.any() or th.any():
         R, AA, cen = section_motion(R, AA, cen, u, th)
     return RailExpansion(e.s0, R, AA, cen, e.s_rail, v_u, w_th)
+
+
+def section_states(rail_state, side: int, s_rail: np.ndarray):
+    """(u_W, theta_W, v_W, omega_W), each (n,3) (m, rad, m/s, rad/s; zeros where the callable gives None or
+    leaves a field out) of rail ``side`` at the n arc lengths ``s_rail`` (m) from the ``rail_state(side, s)``
+    callable: in one call of its ``many(side, s_rail)`` if it has one (vehicle_mbs.track.RailStateQuery), else
+    point by point."""
+    many = getattr(rail_state, "many", None)
+    if many is not None:
+        return many(side, s_rail)
+    n = len(s_rail)
+    out = np.zeros((4, n, 3))
+    for k in range(n):
+        st = rail_state(side, float(s_rail[k]))
+        if st is None:
+            continue
+        for i, name in enumerate(("u_W", "theta_W", "v_W", "omega_W")):
+            out[i, k] = np.ravel(getattr(st, name, 0.0))
+    return out[0], out[1], out[2], out[3]
 
 
 def section_motion(R: np.ndarray, AA: np.ndarray, cen: np.ndarray, u: np.ndarray, th: np.ndarray,

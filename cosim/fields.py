@@ -136,26 +136,8 @@ class _Prepared:
         CosimError (the vehicle chose its stations too narrow)."""
         out = np.empty((4, s.shape[0], 3))
         for sd in (np.unique(side) if side.shape[0] > 1 else side):
-            entry = self.sides.get(int(sd))
-            if entry is None:
-                raise CosimError(f"rail state for side {sd} requested but no station on that side was exchanged")
-            ss, data = entry
             q = side == sd
-            sq = s[q]
-            if ss.shape[0] == 1:
-                out[:, q] = data[:, 0][:, None, :]
-                continue
-            lo, hi = ss[0], ss[-1]
-            if clamp:
-                sq = np.clip(sq, lo, hi)
-            elif np.any(sq < lo - 1e-12) or np.any(sq > hi + 1e-12):
-                bad = sq[(sq < lo) | (sq > hi)][0]
-                raise CosimError(f"rail state wanted at side {sd}, s_rail = {bad:.6f} m, outside the exchanged "
-                                 f"stations [{lo:.6f}, {hi:.6f}] m: widen the station window")
-            j = np.clip(np.searchsorted(ss, sq, side="right") - 1, 0, ss.shape[0] - 2)
-            ds = ss[j + 1] - ss[j]
-            w = np.where(ds > 0, (sq - ss[j]) / np.where(ds > 0, ds, 1.0), 0.0)
-            out[:, q] = data[:, j] * (1.0 - w)[None, :, None] + data[:, j + 1] * w[None, :, None]
+            out[:, q] = self.interp_side(int(sd), s[q], clamp)
         return out
 
 
@@ -174,18 +156,25 @@ class RailStateField:
         self._a = None if first is None else _Prepared(first)
         self._b = _Prepared(second)
 
+    def _blend(self, t: float) -> float | None:
+        """Weight w of the time blend a + w (b - a) of the two samples at t (s), or None where the later sample is
+        used as it is (a single sample, t beyond it with constant extrapolation, or coincident sample times)."""
+        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
+            return None
+        t0, t1 = self.first.t, self.second.t
+        if t1 <= t0:
+            return None
+        return (t - t0) / (t1 - t0)
+
     def at(self, side, s_rail, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(u_W, theta_W, du_W, dtheta_W), each (q,3), at sides ``side (q,)``, ``s_rail (q,)`` m and time t (s)."""
         side = np.atleast_1d(np.asarray(side, dtype=np.int64))
         s = np.atleast_1d(np.asarray(s_rail, dtype=np.float64))
         b = self._b.interp(side, s, self.clamp)
-        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
-            return b[0], b[1], b[2], b[3]
-        t0, t1 = self.first.t, self.second.t
-        if t1 <= t0:
+        w = self._blend(t)
+        if w is None:
             return b[0], b[1], b[2], b[3]
         a = self._a.interp(side, s, self.clamp)
-        w = (t - t0) / (t1 - t0)
         v = a + w * (b - a)
         return v[0], v[1], v[2], v[3]
 
@@ -193,40 +182,30 @@ class RailStateField:
         """(4, 3): u_W, theta_W, du_W, dtheta_W at one point (the contact model's per-point query); bitwise the
         values of :meth:`at`."""
         b = self._b.interp_one(int(side), float(s_rail), self.clamp)
-        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
-            return b
-        t0, t1 = self.first.t, self.second.t
-        if t1 <= t0:
+        w = self._blend(t)
+        if w is None:
             return b
         a = self._a.interp_one(int(side), float(s_rail), self.clamp)
-        w = (t - t0) / (t1 - t0)
         return a + w * (b - a)
 
     def at_side(self, side: int, s_rail: np.ndarray, t: float) -> np.ndarray:
         """(4, q, 3): u_W, theta_W, du_W, dtheta_W at q points ``s_rail`` (m) of one side (the vehicle's
         per-rail query); bitwise the values of :meth:`at` and :meth:`at_one` (compiled: one call of
         :func:`_at_side_nb` when numba is available and neither sample has a single station or clamps)."""
-        t0, t1 = (self.first.t, self.second.t) if self.first is not None else (0.0, 0.0)
-        blend = not (self.first is None or (t >= t1 and self.extrapolation == "constant") or t1 <= t0)
+        w = self._blend(t)
         if self._b.fast and not self.clamp:
             eb = self._b.sides.get(side)
-            ea = self._a.sides.get(side) if blend else eb
+            ea = self._a.sides.get(side) if w is not None else eb
             if eb is not None and ea is not None and eb[0].shape[0] > 1 and ea[0].shape[0] > 1:
                 s = np.ascontiguousarray(s_rail, dtype=np.float64)
                 out = np.empty((4, s.shape[0], 3))
-                bad = _at_side_nb(eb[0], eb[1], ea[0], ea[1], s, (t - t0) / (t1 - t0) if blend else 0.0, blend,
-                                  out)
-                if bad < 0:
+                if _at_side_nb(eb[0], eb[1], ea[0], ea[1], s, 0.0 if w is None else w, w is not None, out) < 0:
                     return out
                 # an out-of-span query: the numpy path below raises the error that names it
         b = self._b.interp_side(side, s_rail, self.clamp)
-        if self.first is None or (t >= self.second.t and self.extrapolation == "constant"):
-            return b
-        t0, t1 = self.first.t, self.second.t
-        if t1 <= t0:
+        if w is None:
             return b
         a = self._a.interp_side(side, s_rail, self.clamp)
-        w = (t - t0) / (t1 - t0)
         return a + w * (b - a)
 
     def states(self, side, s_rail, t: float) -> RailStates:

@@ -161,6 +161,8 @@ def rail_velocities(batch, rail_state):
     from the flexible-track ``rail_state(side, s_rail)`` callable; None on a rigid track (rail_state None)."""
     if rail_state is None:
         return None
+    from contact.surfaces import section_states
+
     act = np.asarray(batch.active, dtype=bool)
     pen = np.asarray(batch.penetration, dtype=float)
     fn = np.asarray(batch.f_normal_W, dtype=float)
@@ -168,17 +170,10 @@ def rail_velocities(batch, rail_state):
     ok = act & (pen > 1e-9) & (N > 0.0)
     s_r = np.asarray(batch.s_rail, dtype=float)
     out = np.zeros(fn.shape)
-    many = getattr(rail_state, "many", None)
-    if many is not None:  # one call per rail (vehicle_mbs.track.RailStateQuery), the same values
-        for side in (0, 1):
-            kk, j = np.nonzero(ok[:, 2 * side:2 * side + 2])
-            if kk.size:
-                out[kk, 2 * side + j] = many(side, s_r[kk, 2 * side + j])[2]
-        return out
-    for kk, j in zip(*np.nonzero(ok)):
-        st = rail_state(int(j // 2), float(s_r[kk, j]))
-        if st is not None:
-            out[kk, j] = np.asarray(getattr(st, "v_W", np.zeros(3)), dtype=float)
+    for side in (0, 1):  # one query per rail (contact.surfaces.section_states)
+        kk, j = np.nonzero(ok[:, 2 * side:2 * side + 2])
+        if kk.size:
+            out[kk, 2 * side + j] = section_states(rail_state, side, s_r[kk, 2 * side + j])[2]
     return out
 
 

@@ -18,7 +18,7 @@ The callable a :class:`FlexibleTrack` hands out is a :class:`RailStateQuery`: be
 ``many(side, s_rail (n,)) -> (u_W, theta_W, v_W, omega_W)`` (each (n,3), zeros where undeformed), which the
 contact model and the linearization use for all their points at once. A provider with a vectorized
 ``rail_states(side, s_rail (n,), t)`` (the co-simulation's) answers it without a Python object per point;
-otherwise ``many`` asks ``rail_state`` point by point. Both give the same numbers (tests/test_vehicle_flexible_track.py).
+otherwise ``many`` asks ``rail_state`` point by point. Both give the same numbers (tests/test_rail_state_queries.py).
 """
 
 from __future__ import annotations
@@ -130,13 +130,9 @@ class RailStateQuery:
         s_rail = np.asarray(s_rail, dtype=float)
         if self._many is not None:
             return self._many(int(side), s_rail, self.t)
-        n = s_rail.shape[0]
-        out = np.zeros((4, n, 3))
-        for k in range(n):
-            st = self(side, float(s_rail[k]))
-            if st is not None:
-                out[0, k], out[1, k], out[2, k], out[3, k] = st.u_W, st.theta_W, st.v_W, st.omega_W
-        return out[0], out[1], out[2], out[3]
+        from contact.surfaces import section_states
+
+        return section_states(self.__call__, side, s_rail)  # the bound method has no ``many``: point by point
 
 
 @dataclass
