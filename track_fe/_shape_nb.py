@@ -17,17 +17,26 @@ from track_fe.numba_opt import AVAILABLE, njit
 __all__ = ["AVAILABLE", "rail_states_gather", "rail_states_q", "damper_W"]
 
 
+def _shape_values(xi, L):  # pragma: no cover - compiled
+    """The beam's shape-function values at xi for an element of length L (m): linear l0, l1, Hermite H1..H4 and
+    the rotation rows d1..d4 (their derivatives / L), as in :func:`track_fe.shape._local_N`."""
+    x2 = xi * xi
+    x3 = x2 * xi
+    H1, H2, H3, H4 = 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2)
+    d1, d2, d3, d4 = (-6.0 * xi + 6.0 * x2) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi
+    return 1.0 - xi, xi, H1, H2, H3, H4, d1, d2, d3, d4
+
+
+_shape_values = njit(_shape_values)
+
+
 def _eq10(xi, L, A, q, out):  # pragma: no cover - compiled
     """Equation 10 at one point: ``out (6,) = [u; theta]_W`` from ``q (12,)`` in W, ``A (3,3)`` element -> world."""
     ql = np.empty((4, 3))
     for b in range(4):  # A^T q_b
         for c in range(3):
             ql[b, c] = q[3 * b] * A[0, c] + q[3 * b + 1] * A[1, c] + q[3 * b + 2] * A[2, c]
-    x2 = xi * xi
-    x3 = x2 * xi
-    l0, l1 = 1.0 - xi, xi
-    H1, H2, H3, H4 = 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2)
-    d1, d2, d3, d4 = (-6.0 * xi + 6.0 * x2) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi
+    l0, l1, H1, H2, H3, H4, d1, d2, d3, d4 = _shape_values(xi, L)
     loc = np.empty(6)
     loc[0] = l0 * ql[0, 0] + l1 * ql[2, 0]
     loc[1] = H1 * ql[0, 1] + H2 * ql[1, 2] + H3 * ql[2, 1] + H4 * ql[3, 2]
@@ -86,11 +95,7 @@ def _eq22(xi, L, A, g, out):  # pragma: no cover - compiled
     for blk in range(2):  # A^T f, A^T n
         for c in range(3):
             gl[3 * blk + c] = A[0, c] * g[3 * blk] + A[1, c] * g[3 * blk + 1] + A[2, c] * g[3 * blk + 2]
-    x2 = xi * xi
-    x3 = x2 * xi
-    l0, l1 = 1.0 - xi, xi
-    H1, H2, H3, H4 = 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2)
-    d1, d2, d3, d4 = (-6.0 * xi + 6.0 * x2) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi
+    l0, l1, H1, H2, H3, H4, d1, d2, d3, d4 = _shape_values(xi, L)
     ql = np.empty((4, 3))  # N^T g_local: node i force, moment, node j force, moment
     ql[0, 0], ql[2, 0] = l0 * gl[0], l1 * gl[0]
     ql[1, 0], ql[3, 0] = l0 * gl[3], l1 * gl[3]

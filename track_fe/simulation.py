@@ -42,11 +42,19 @@ _Z = np.array([0.0, 0.0, 1.0])
 _C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic index shifts of the cross product
 
 
-def vertical_lateral(vec_W: np.ndarray, xi_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Paper section 4.2 directions: vertical = world z, lateral = z x xi_r (normalized, to the left of the
-    running direction). ``vec_W (...,3)``, ``xi_W (...,3)`` rail tangents; returns the two components (...)."""
+def lateral_directions(xi_W: np.ndarray) -> np.ndarray:
+    """Paper section 4.2 lateral direction z x xi_r (...,3), normalized, to the left of the running direction, of
+    the rail tangents ``xi_W (...,3)``."""
     lat = np.cross(_Z, xi_W)
-    lat = lat / np.linalg.norm(lat, axis=-1, keepdims=True)
+    return lat / np.linalg.norm(lat, axis=-1, keepdims=True)
+
+
+def vertical_lateral(vec_W: np.ndarray, xi_W: np.ndarray, lat_W: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Paper section 4.2 directions: vertical = world z, lateral = z x xi_r (normalized, to the left of the
+    running direction). ``vec_W (...,3)``, ``xi_W (...,3)`` rail tangents (or their ``lat_W`` =
+    :func:`lateral_directions`, when already known); returns the two components (...)."""
+    lat = lateral_directions(xi_W) if lat_W is None else lat_W
     return vec_W[..., 2], np.sum(vec_W * lat, axis=-1)
 
 
@@ -106,9 +114,7 @@ class TrackSimulation:
         self.dt = float(self.integrator.dt)
         self._centroids = None  # CentroidTable, built on first use
         self.observation_points = np.asarray(observation_points, dtype=float).reshape(-1)
-        self._obs_cache: dict[tuple, tuple] = {}
-        self._obs_side_cache: dict[int, np.ndarray] = {}
-        self._obs_lat: dict[int, np.ndarray] = {}  # by id of the cached xi array (kept alive by _obs_cache)
+        self._obs_cache: dict[tuple, tuple] = {}  # points -> (s_rail, xi, sides, lateral directions)
         if self.observation_points.size:
             self._observation_setup(self.observation_points)
         self._t0 = 0.0
@@ -340,6 +346,12 @@ class TrackSimulation:
         return deformed_rail(self.geometry, self.model, side, s, st.u, st.v, irregular=irregular)
 
     def _observation_setup(self, points: np.ndarray) -> tuple:
+        """(s_rail (2,p) m, xi (2,p,3)) of the rails at the centreline arc lengths ``points (p,)`` m."""
+        return self._observation_terms(points)[:2]
+
+    def _observation_terms(self, points: np.ndarray) -> tuple:
+        """:meth:`_observation_setup` plus the sides (2p,) and lateral directions (2,p,3) of :meth:`observe`,
+        computed once per point set."""
         key = tuple(float(x) for x in points)
         hit = self._obs_cache.get(key)
         if hit is not None:
@@ -351,14 +363,8 @@ class TrackSimulation:
         s_rail = np.stack([np.atleast_1d(self.geometry.s_rail(sd, points)) for sd in (0, 1)])  # (2,p)
         xi = np.stack([np.asarray(self.geometry.rail(sd, points, irregular=False).A_rail_W).reshape(-1, 3, 3)[:, :, 0]
                        for sd in (0, 1)])  # (2,p,3)
-        self._obs_cache[key] = (s_rail, xi)
-        return s_rail, xi
-
-    def _obs_sides(self, p: int) -> np.ndarray:
-        sides = self._obs_side_cache.get(p)
-        if sides is None:
-            sides = self._obs_side_cache[p] = np.repeat([0, 1], p)
-        return sides
+        hit = self._obs_cache[key] = (s_rail, xi, np.repeat([0, 1], points.size), lateral_directions(xi))
+        return hit
 
     def observe(self, points: Sequence[float] | None = None) -> dict[str, np.ndarray]:
         """Rail displacements at centreline arc lengths ``points`` (m; default the constructor's
@@ -366,13 +372,9 @@ class TrackSimulation:
         "vertical": (p,2) m, "lateral": (p,2) m}``, index 1 the side (0 left, 1 right); vertical = world z,
         lateral = z x xi_r (section 4.2)."""
         pts = self.observation_points if points is None else np.asarray(points, dtype=float).reshape(-1)
-        s_rail, xi = self._observation_setup(pts)
-        lat_W = self._obs_lat.get(id(xi))
-        if lat_W is None:  # the lateral directions of vertical_lateral, computed once per point set
-            lat_W = np.cross(_Z, xi)
-            lat_W = self._obs_lat[id(xi)] = lat_W / np.linalg.norm(lat_W, axis=-1, keepdims=True)
-        u = self.rail_displacement(self._obs_sides(pts.size), s_rail.ravel())[0].reshape(2, pts.size, 3)
-        vert, lat = u[..., 2], np.sum(u * lat_W, axis=-1)  # vertical_lateral(u, xi) with the cached directions
+        s_rail, xi, sides, lat_W = self._observation_terms(pts)
+        u = self.rail_displacement(sides, s_rail.ravel())[0].reshape(2, pts.size, 3)
+        vert, lat = vertical_lateral(u, xi, lat_W)
         return {"t": np.array(self.t), "s": pts.copy(), "s_rail": s_rail.T.copy(), "u_W": u.transpose(1, 0, 2),
                 "vertical": vert.T, "lateral": lat.T}
 
