@@ -28,7 +28,7 @@ the closed form of a uniform pressure on a rectangle (Love 1929; Johnson, *Conta
 
 ``F`` being the antiderivative of ``1/r`` over ``[0, s] x [0, t]``: Johnson's logarithms of eq. 3.25 in a form that
 stays finite at the cell edges. The discrete convolution ``u = C * p`` is evaluated exactly (no periodicity error)
-by FFT on the grid zero-padded to ``2 nx x 2 ny`` (the "DC-FFT" of Liu, Wang & Liu, Wear 243 (2000) 101-111) with
+by FFT on the grid zero-padded to at least ``(2 nx - 1) x (2 ny - 1)`` (the "DC-FFT" of Liu, Wang & Liu, Wear 243 (2000) 101-111) with
 ``scipy.fft``.
 
 Solver
@@ -46,8 +46,12 @@ discretization error of the grid, which is 1e-3..1e-2 on the grids used in the t
 bounds it, and a ``RuntimeError`` names the residual if it is not reached. The residual actually reached is
 returned (``residual``).
 
-Accuracy (measured against Hertz, tests/test_halfspace_reference.py): the load at a given approach and the maximum
-pressure converge at about second order in the cell size, the contact area and the extents to within a cell.
+Accuracy (measured against Hertz, tests/test_halfspace_reference.py, grid of n x n cells over 4/3 of the semi-axes,
+curvature ratios 1:10..10:1 alike): the load at a given approach is high by 4.8e-4 / 1.2e-4 / 2.6e-5 / 1.2e-5 at
+n = 32 / 64 / 128 / 200 and the maximum pressure low by 1.3e-3 / 3.3e-4 / 8.1e-5 / 3.4e-5 (second order in the cell
+size); the contact area (cell count) is within 1-3 % at n = 64 (first order, it depends on where the edge cuts the
+cells), the extents and the per-strip half-lengths within a cell size. Solve time ~0.2 s at 64 x 64, 1.6 s at
+128 x 128, 3.5-5 s at 200 x 200 (80-100 iterations; shared 2-core machine; benchmarks/bench_halfspace.py).
 
 Outputs: :class:`HalfSpaceResult` (pressure grid, contact mask, N, delta, area, pressure centre, maximum pressure,
 extents, per lateral strip the contact half-length, and the same per connected patch).
@@ -129,15 +133,19 @@ class HalfSpaceOperator:
 
     def __init__(self, nx: int, ny: int, dx: float, dy: float, E_star: float):
         self.shape = (nx, ny)
-        self.pad = (2 * nx, 2 * ny)
+        # any period >= 2n - 1 makes the circular convolution of the zero-padded pressure the linear one on the
+        # grid; next_fast_len picks one with small prime factors
+        px = scipy.fft.next_fast_len(2 * nx - 1, real=True)
+        py = scipy.fft.next_fast_len(2 * ny - 1, real=True)
+        self.pad = (px, py)
         C = influence_coefficients(nx, ny, dx, dy, E_star)
-        # wrap the offsets into the padded period: offset k >= 0 at index k, k < 0 at index 2n + k; the row/column
-        # at index n (offset +-n, never needed for an n-cell grid) stays zero
+        # wrap the offsets into the period: offset k >= 0 at index k, k < 0 at index pad + k (the indices between,
+        # offsets never needed on an n-cell grid, stay zero)
         K = np.zeros(self.pad)
         K[:nx, :ny] = C[nx - 1 :, ny - 1 :]
-        K[nx + 1 :, :ny] = C[: nx - 1, ny - 1 :]
-        K[:nx, ny + 1 :] = C[nx - 1 :, : ny - 1]
-        K[nx + 1 :, ny + 1 :] = C[: nx - 1, : ny - 1]
+        K[px - (nx - 1) :, :ny] = C[: nx - 1, ny - 1 :]
+        K[:nx, py - (ny - 1) :] = C[nx - 1 :, : ny - 1]
+        K[px - (nx - 1) :, py - (ny - 1) :] = C[: nx - 1, : ny - 1]
         self.self_coefficient = float(C[nx - 1, ny - 1])
         self._K_hat = scipy.fft.rfft2(K)
 
