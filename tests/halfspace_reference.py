@@ -61,7 +61,7 @@ Strip data
 :func:`gap_from_strips` builds ``h = g(s) - min g + A(s) x^2`` from the lateral strip data the conformal contact
 model uses (``g`` the undeformed normal gap of each strip at ``x = 0``, negative = interpenetration; ``A`` the
 longitudinal relative curvature of each strip); :func:`solve_given_rigid_penetration` solves it with the approach
-equal to the rigid interpenetration ``-min g``.
+equal to the rigid interpenetration ``-min g``, :func:`solve_strips_given_load` under a given total load.
 """
 
 from __future__ import annotations
@@ -82,6 +82,7 @@ __all__ = [
     "solve_normal_contact",
     "gap_from_strips",
     "solve_given_rigid_penetration",
+    "solve_strips_given_load",
     "centred_axis",
 ]
 
@@ -549,3 +550,59 @@ def solve_given_rigid_penetration(
             x_half = float(np.sqrt(1e-6 / A.max()))  # no overlap: any grid, the result is empty
     grid = gap_from_strips(s, g, A, x_half, nx)
     return solve_normal_contact(grid.h, grid.x, grid.y, E_star, delta=grid.delta_rigid, tol=tol, max_iter=max_iter)
+
+
+def _overlap_window(s, g, A, level):
+    """Strips (slice) and grid half-length (m) containing the region {g - min g + A x^2 < level} (level in m)."""
+    h0 = g - g.min()
+    over = h0 < level
+    idx = np.flatnonzero(over)
+    lo, hi = max(idx[0] - 1, 0), min(idx[-1] + 1, s.size - 1)
+    if hi - lo < 1:
+        hi = min(lo + 1, s.size - 1)
+        lo = hi - 1
+    return slice(lo, hi + 1), 1.05 * float(np.sqrt((level - h0[over]) / A[over]).max())
+
+
+def solve_strips_given_load(
+    s,
+    g,
+    A,
+    E_star: float,
+    load: float,
+    *,
+    nx: int = 128,
+    tol: float = 1e-10,
+    max_iter: int = 2000,
+    max_regrids: int = 8,
+) -> HalfSpaceResult:
+    """Half-space contact of strip data under the total load ``load`` (N); the approach is solved for.
+
+    s, g, A : strip data as in :func:`gap_from_strips` (m, m, 1/m), shape (n,); only the shape of g matters (it is
+        shifted to h = g - min g), the returned ``delta`` is the approach from the deepest point of the undeformed
+        gap (m).
+    E_star : contact modulus (Pa); load : N (N) > 0; nx : cells along x; tol, max_iter : as
+        :func:`solve_normal_contact`.
+
+    The grid must contain the contact, which lies inside {h < delta} (see :func:`solve_given_rigid_penetration`),
+    but delta is the unknown. The solve is repeated on the window of {h < delta} of the last solution (at most
+    ``max_regrids`` times) until the grid contains that window and is at most 1.25 times longer: a grid that cuts
+    the patch forces a larger approach (the pressure is confined), so the window of a truncated solution always
+    contains the true contact. Raises ValueError if the contact reaches the first or last strip of ``s`` (extend
+    s), RuntimeError if the windows do not settle.
+    """
+    s, g, A = _check_strips(s, g, A)
+    if not (np.isfinite(load) and load > 0.0):
+        raise ValueError(f"load must be a positive force in N, got {load}")
+    level = 1e-4  # first window: a typical wheel-rail approach (0.1 mm); corrected below
+    for _ in range(max_regrids):
+        sl, x_half = _overlap_window(s, g, A, level)
+        grid = gap_from_strips(s[sl], g[sl] - g.min(), A[sl], x_half, nx)
+        r = solve_normal_contact(grid.h, grid.x, grid.y, E_star, load=load, tol=tol, max_iter=max_iter)
+        if r.contact[:, 0].any() and sl.start == 0 or r.contact[:, -1].any() and sl.stop == s.size:
+            raise ValueError("the contact reaches the first or last strip of s: extend s laterally")
+        sl_new, x_need = _overlap_window(s, g, A, r.delta)
+        if x_need <= x_half <= 1.25 * x_need and sl_new.start >= sl.start and sl_new.stop <= sl.stop:
+            return r
+        level = r.delta
+    raise RuntimeError(f"solve_strips_given_load: the grid window did not settle in {max_regrids} solves")

@@ -40,6 +40,7 @@ from halfspace_reference import (
     rectangle_displacement,
     solve_given_rigid_penetration,
     solve_normal_contact,
+    solve_strips_given_load,
 )
 
 E_STEEL, NU_STEEL = 2.1e11, 0.3
@@ -407,3 +408,30 @@ def test_200_grid_solves_in_seconds(capsys):
         print(f"\n200x200 half-space solve: {dt:.2f} s, {r.iterations} iterations, load error {r.N / N - 1:+.2e}, "
               f"p_max error {r.p_max / p0 - 1:+.2e}")
     assert r.N == pytest.approx(N, rel=1e-4)
+
+
+def test_strips_given_load_matches_hertz_and_the_rigid_penetration_solve():
+    """Load control on strip data: the Hertz load gives the Hertz approach (measured 1e-4 at 64 x ~64 cells) and the
+    load of a rigid-penetration solve gives back its approach; the grid window is found from a poor first guess."""
+    A0, B0, delta = 1.1, 3.0, 0.05e-3
+    a, b, N, p0 = hertz_oracle(A0, B0, delta, E_STAR)
+    s = centred_axis(1.5 * np.sqrt(delta / B0), 96)
+    g = -delta + B0 * s**2
+    A = np.full_like(s, A0)
+    r = solve_strips_given_load(s, g, A, E_STAR, N, nx=64)
+    h_shift = -(g.min() + delta)  # the deepest strip is at s = +-ds/2: delta is measured from there
+    assert r.delta + h_shift == pytest.approx(delta, rel=1e-3)
+    assert r.N == pytest.approx(N, rel=1e-12)
+    assert r.p_max == pytest.approx(p0, rel=2e-3)
+    assert not r.touches_boundary
+    # the final grid holds the rigid overlap window at the solved approach, and is at most 1.25 times longer
+    h0 = g - g.min()
+    x_need = 1.05 * np.sqrt(np.maximum(r.delta - h0, 0.0) / A0).max()
+    assert x_need <= r.x[-1] + 0.5 * r.dx <= 1.25 * x_need
+    r_d = solve_given_rigid_penetration(s, g, A, E_STAR, nx=64)
+    r_n = solve_strips_given_load(s, g, A, E_STAR, r_d.N, nx=64)
+    assert r_n.delta == pytest.approx(r_d.delta, rel=2e-3)  # grids differ (window of the first solve), so 1e-3
+    with pytest.raises(ValueError, match="extend s"):
+        solve_strips_given_load(s, g, A, E_STAR, 20 * N, nx=32)
+    with pytest.raises(ValueError, match="load"):
+        solve_strips_given_load(s, g, A, E_STAR, -1.0)
