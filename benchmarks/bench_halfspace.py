@@ -16,9 +16,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from halfspace_reference import HalfSpaceOperator, centred_axis, solve_normal_contact  # noqa: E402
+from halfspace_reference import HalfSpaceOperator, centred_axis, solve_normal_contact
 
-from contact.hertz import hertz_from_penetration  # noqa: E402
+from contact.hertz import hertz_from_penetration
 
 E, NU = 2.1e11, 0.3
 E_STAR = 1.0 / (2.0 * (1.0 - NU**2) / E)
@@ -33,8 +33,8 @@ def main() -> int:
         h = A * x[:, None] ** 2 + B * y[None, :] ** 2
         op = HalfSpaceOperator(n, n, x[1] - x[0], y[1] - y[0], E_STAR)
         p = np.ones((n, n))
-        t_conv = min(timeit.repeat(lambda: op(p), number=20, repeat=3)) / 20
-        for mode, kw in (("approach", dict(delta=delta)), ("load", dict(load=N_h))):
+        t_conv = min(timeit.repeat(lambda op=op, p=p: op(p), number=20, repeat=3)) / 20
+        for mode, kw in (("approach", {"delta": delta}), ("load", {"load": N_h})):
             t = timeit.default_timer()
             r = solve_normal_contact(h, x, y, E_STAR, operator=op, **kw)
             dt = timeit.default_timer() - t

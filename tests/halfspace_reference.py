@@ -73,17 +73,17 @@ import scipy.fft
 from scipy import ndimage
 
 __all__ = [
+    "GapGrid",
+    "HalfSpaceOperator",
     "HalfSpaceResult",
     "PatchSummary",
-    "GapGrid",
+    "centred_axis",
+    "gap_from_strips",
     "influence_coefficients",
     "rectangle_displacement",
-    "HalfSpaceOperator",
-    "solve_normal_contact",
-    "gap_from_strips",
     "solve_given_rigid_penetration",
+    "solve_normal_contact",
     "solve_strips_given_load",
-    "centred_axis",
 ]
 
 

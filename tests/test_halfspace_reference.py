@@ -26,12 +26,6 @@ import time
 
 import numpy as np
 import pytest
-from scipy.integrate import dblquad
-from scipy.optimize import brentq
-from scipy.special import ellipe, ellipk
-
-from contact.hertz import contact_modulus, hertz_contact, hertz_from_penetration
-
 from halfspace_reference import (
     HalfSpaceOperator,
     centred_axis,
@@ -42,6 +36,11 @@ from halfspace_reference import (
     solve_normal_contact,
     solve_strips_given_load,
 )
+from scipy.integrate import dblquad
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipk
+
+from contact.hertz import contact_modulus, hertz_contact, hertz_from_penetration
 
 E_STEEL, NU_STEEL = 2.1e11, 0.3
 E_STAR = 1.0 / (2.0 * (1.0 - NU_STEEL**2) / E_STEEL)  # Pa, steel on steel
@@ -104,7 +103,7 @@ def direct_displacement(p, dx, dy, E_star):
 def test_rectangle_displacement_matches_quadrature_and_closed_forms():
     hx, hy = 0.7e-3, 0.3e-3
     for (x, y) in [(2.0e-3, 0.5e-3), (0.3e-3, 1.1e-3), (-1.5e-3, -0.9e-3)]:  # points off the rectangle
-        quad_val, _ = dblquad(lambda eta, xi: 1.0 / np.hypot(x - xi, y - eta), -hx, hx, -hy, hy, epsabs=1e-16, epsrel=1e-11)
+        quad_val, _ = dblquad(lambda eta, xi, x=x, y=y: 1.0 / np.hypot(x - xi, y - eta), -hx, hx, -hy, hy, epsabs=1e-16, epsrel=1e-11)
         assert rectangle_displacement(x, y, hx, hy, E_STAR) == pytest.approx(quad_val / (np.pi * E_STAR), rel=1e-9)
     # a point inside: split into four rectangles with the point at a corner (integrable singularity, polar form
     # int_0^atan(t/s) s / cos(phi) dphi + ... is what dblquad handles well away from the corner)
@@ -201,7 +200,7 @@ def test_hertz_contact_on_a_64_grid(ratio):
 
 def _hertz_errors(ratio, n):
     A, B, delta = 25.0, 25.0 / ratio, 20e-6
-    a, b, N, p0 = hertz_oracle(A, B, delta, E_STAR)
+    _, _, N, p0 = hertz_oracle(A, B, delta, E_STAR)
     x, y, h = hertz_grid(A, B, delta, n)
     r = solve_normal_contact(h, x, y, E_STAR, delta=delta)
     return r.N / N - 1.0, r.p_max / p0 - 1.0
@@ -312,7 +311,7 @@ def test_two_hertz_contacts_interact_through_the_half_space(d_over_a):
     N1 = K * delta**1.5
     D = d_over_a * a
     dx = a / 16
-    nx, ny = int(round((D + 2.6 * a) / dx)), int(round(2.6 * a / dx))
+    nx, ny = round((D + 2.6 * a) / dx), round(2.6 * a / dx)
     x, y = centred_axis(nx * dx / 2, nx), centred_axis(ny * dx / 2, ny)
     X, Y = np.meshgrid(x, y, indexing="ij")
     h = np.minimum(A * ((X - D / 2) ** 2 + Y**2), A * ((X + D / 2) ** 2 + Y**2))
@@ -414,7 +413,7 @@ def test_strips_given_load_matches_hertz_and_the_rigid_penetration_solve():
     """Load control on strip data: the Hertz load gives the Hertz approach (measured 1e-4 at 64 x ~64 cells) and the
     load of a rigid-penetration solve gives back its approach; the grid window is found from a poor first guess."""
     A0, B0, delta = 1.1, 3.0, 0.05e-3
-    a, b, N, p0 = hertz_oracle(A0, B0, delta, E_STAR)
+    _, _, N, p0 = hertz_oracle(A0, B0, delta, E_STAR)
     s = centred_axis(1.5 * np.sqrt(delta / B0), 96)
     g = -delta + B0 * s**2
     A = np.full_like(s, A0)
