@@ -336,15 +336,16 @@ def solve_normal_contact(
         if delta <= h_min:
             return _result(x, y, dx, dy, np.zeros_like(hf), np.zeros_like(hf), float(delta), 0, 0.0, X, Y)
 
-    # Initial guess: uniform pressure on the cells of the rigid overlap region (load control: the cells below the
-    # median gap of the allowed cells works for any load since the iteration moves the contact set freely).
+    # Initial guess (any p >= 0 works: the iteration moves the contact set freely; a reasonable one saves
+    # iterations). Load control: the load spread uniformly over the quarter of the cells with the smallest gap.
+    # Approach control: on the rigid overlap cells, the overlap scaled down by the self-coefficient and by the
+    # square root of the cell count (the neighbours' share of the displacement).
     if load_control:
         start = allowed & (hf <= np.quantile(hf[allowed], 0.25))
         p = np.where(start, load / (dA * start.sum()), 0.0)
         scale_len = None
     else:
         start = allowed & (hf < delta)
-        # a pressure whose self-displacement matches the mean overlap: a modest, positive start
         p = np.where(start, (delta - hf) / (2.0 * operator.self_coefficient * max(1.0, np.sqrt(start.sum()))), 0.0)
         scale_len = float(delta - h_min)
 
