@@ -3,8 +3,9 @@
 Layout of ``out_dir``::
 
     simplified/   EN 1991-2 moving loads on the FE track (section 3.1): simplified.mcap, CSV, PNG, VTK series
-    realistic/    extract/loads.mcap (vehicle on the rigid track, section 3.2) and the FE track under those loads
-                  (section 3.3): realistic.mcap, CSV, PNG, VTK series
+    realistic/    extract/loads.mcap (vehicle on the rigid track, section 3.2; extract/wheel_signals.npz its Q, Y,
+                  Y/Q per wheel at every recorded step) and the FE track under those loads (section 3.3):
+                  realistic.mcap, CSV, PNG, VTK series
     coupled/      the co-simulation of vehicle and FE track: cosim.mcap
     report/       figures 10-13 and the summary tables, regenerated from the MCAP logs alone
     run_summary.json   wall time of every analysis next to its simulated time
@@ -97,17 +98,24 @@ def _vehicle_run_time(scn: Scenario) -> float:
 
 def _run_realistic(scn: Scenario, out: Path, progress: bool) -> dict:
     """The vehicle on the rigid track (cosim.extract), then the FE track under the extracted loads."""
+    from cosim.adapters import case_from_scenario, make_vehicle
     from cosim.modes import extract
+    from scenarios.point_signals import save_wheel_signals, wheel_signals_from_results
     from track_fe.recorded import LoadHistory
 
     t0 = time.perf_counter()
+    veh = make_vehicle(case_from_scenario(scn.path))  # the vehicle extract would build, kept for its records
     # the whole vehicle run ([cosim] duration is the length of the coupled run only)
-    ex = extract(scn.path, out / "extract", duration=_vehicle_run_time(scn), progress=progress)
+    ex = extract(scn.path, out / "extract", duration=_vehicle_run_time(scn), progress=progress, vehicle=veh)
     wall_vehicle = time.perf_counter() - t0
+    # Q, Y, Y/Q per wheel at every recorded vehicle step, for the assessment (scenarios.assessment)
+    wheel_npz = save_wheel_signals(out / "extract" / "wheel_signals.npz", wheel_signals_from_results(
+        veh.sim.results()))
     cl = ex.loads
     history = LoadHistory(cl.t, cl.side, cl.s_rail, cl.p_contact_W, cl.f_W, cl.active, cl.wheel)
     r = _track_run(scn, history, out, progress, None, "realistic")
     r["files"]["extract_mcap"] = ex.files["loads_mcap"]
+    r["files"]["wheel_signals"] = wheel_npz
     r["wall_vehicle"] = wall_vehicle
     if "derailment" in ex.info:  # the vehicle run stopped: the track is loaded by what was computed
         r["derailment"] = ex.info["derailment"]
@@ -140,8 +148,9 @@ def _run_coupled(scn: Scenario, out: Path, progress: bool) -> dict:
 MODE_RUNNERS = {"simplified": _run_simplified, "realistic": _run_realistic, "coupled": _run_coupled}
 
 
-def run_scenario(path, out_dir=None, only=None, progress=True) -> dict:
-    """Run the analyses of scenario ``path`` into ``out_dir`` (default ``runs/<name>``), then the report.
+def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> dict:
+    """Run the analyses of scenario ``path`` into ``out_dir`` (default ``runs/<name>``), then the report
+    (``report=False``: no report, e.g. for the points of a sweep).
 
     Everything is validated before the first file is written: the whole scenario, and the requested modes.
     An analysis that fails (e.g. a derailment) is recorded in ``run_summary.json`` with its message, the other
@@ -172,11 +181,12 @@ def run_scenario(path, out_dir=None, only=None, progress=True) -> dict:
                      "traceback": traceback.format_exc(limit=8)}
         entry["wall_time_s"] = time.perf_counter() - t0
         summary["modes"][m] = entry
-    t0 = time.perf_counter()
-    from scenarios.report import report_for_scenario
+    if report:
+        t0 = time.perf_counter()
+        from scenarios.report import report_for_scenario
 
-    summary["report"] = {k: str(v) for k, v in report_for_scenario(scn.path, out, out / "report").items()}
-    summary["report_wall_time_s"] = time.perf_counter() - t0
+        summary["report"] = {k: str(v) for k, v in report_for_scenario(scn.path, out, out / "report").items()}
+        summary["report_wall_time_s"] = time.perf_counter() - t0
     (out / "run_summary.json").write_text(json.dumps(summary, indent=2, default=str))
     _print_table(summary)
     if failures:
