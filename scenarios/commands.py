@@ -1,4 +1,5 @@
-"""``railcosim run``: the main job. Runs the analyses a scenario's ``[run]`` table asks for."""
+"""``railcosim run``: the main job. Runs the analyses a scenario's ``[run]`` table asks for.
+``railcosim sweep``: a parameter study of a scenario on Dask distributed (scenarios.sweep)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,26 @@ def register(subparsers) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=_run)
 
+    p = subparsers.add_parser(
+        "sweep",
+        help="parameter study: a base scenario over swept keys, on Dask distributed, with the EN 14363 assessment",
+        description="Run a sweep file (scenarios/sweep_config.py: base scenario, parameters by dotted scenario key "
+        "as a list, a range or a Latin-hypercube sample, irregularity seeds, analyses among realistic, coupled, "
+        "simplified, vehicle, the quantities to report) on a local Dask cluster (one process per core) or on the "
+        "Dask cluster of --scheduler. Every point runs as one task in its own folder DIR/points/<id>; a point "
+        "already done (same scenario hash) is not rerun, a failed one is reported and the others go on. Writes "
+        "DIR/results.csv and results.parquet (one row per point and analysis: Y/Q, track shift force, Q, dQ/Q0, "
+        "rail displacements; docs/assessment.md) and DIR/plots/. Exit status: 0 every point done (ok or derailed), "
+        "1 some point failed (run the same command again to retry it), 2 bad input.",
+    )
+    p.add_argument("sweep", help="sweep TOML file, e.g. scenarios/sweep-speed-curve.toml")
+    p.add_argument("--out", required=True, help="output folder (reused: done points are skipped)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--scheduler", default=None,
+                   help="address of a running Dask scheduler, e.g. tcp://HOST:8786, instead of a local cluster")
+    p.set_defaults(func=_sweep)
+
 
 def _run(args: argparse.Namespace) -> int:
     import sys
@@ -34,3 +55,10 @@ def _run(args: argparse.Namespace) -> int:
         print(f"railcosim run: {exc}", file=sys.stderr)
         return 3
     return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from scenarios.sweep import run_sweep
+
+    summary = run_sweep(args.sweep, args.out, workers=args.workers, scheduler=args.scheduler)
+    return 1 if summary["failed"] else 0
