@@ -331,7 +331,10 @@ def load_sweep(path: str | Path, validate: bool = True) -> Sweep:
     plist = doc.get("parameter", [])
     if not isinstance(plist, list):
         raise ConfigError(f"{path}: parameter must be an array of tables ([[parameter]]).")
-    params = tuple(_parameter(t, f"{path}: parameter[{i}]") for i, t in enumerate(plist))
+    try:
+        params = tuple(_parameter(t, f"parameter[{i}]") for i, t in enumerate(plist))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     keys = [p.key for p in params]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"{path}: a parameter key is swept twice: {keys}.")
