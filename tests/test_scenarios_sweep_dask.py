@@ -1,0 +1,133 @@
+"""``railcosim sweep --scheduler`` against a real dask.distributed scheduler and worker started as separate
+processes (the ``dask scheduler`` / ``dask worker`` command lines), with the cheap ``vehicle`` analysis on a very
+short run: the table and plots, a point run alone gives bit for bit the sweep's result, a second run skips the
+done points, and a point that fails (its folder cannot be made) is reported without stopping the others and runs
+on the next invocation."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+from scenarios.sweep_config import load_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SWEEP = f'''
+name = "tiny"
+base = "{ROOT / "scenarios" / "suburban-short.toml"}"
+analyses = ["vehicle"]
+quantities = ["YQ_max", "YQ_q", "sumY_max", "Q_max", "dQ_Q0_max"]
+
+[set]
+"vehicle.run.s_start" = 200.0
+"vehicle.run.t_end" = 0.02
+"vehicle.solver.settle_time" = 0.02
+
+[[parameter]]
+key = "vehicle.run.speed"
+values = VALUES
+label = "speed (km/h)"
+scale = 3.6
+
+[assessment]
+window = 0.1   # m: the 0.2-0.3 m run is shorter than EN 14363's 2 m
+step = 0.05
+'''
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dask")
+    sched_file = d / "scheduler.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--dashboard-address", ":0", "--scheduler-file", str(sched_file)],
+                              stdout=open(d / "scheduler.log", "wb"), stderr=subprocess.STDOUT, env=env)]
+    try:
+        t0 = time.monotonic()
+        while not sched_file.is_file() and time.monotonic() - t0 < 60:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard", "--local-directory", str(d)],
+                                      stdout=open(d / "worker.log", "wb"), stderr=subprocess.STDOUT, env=env))
+        from dask.distributed import Client
+
+        with Client(address, timeout=60) as c:
+            c.wait_for_workers(1, timeout=120)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def _sweep(tmp_path: Path, values: str, name: str = "tiny.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(SWEEP.replace("VALUES", values))
+    return p
+
+
+def test_sweep_on_a_dask_scheduler_resumes_and_survives_a_failed_point(scheduler, tmp_path, capsys):
+    out = tmp_path / "out"
+    f = _sweep(tmp_path, "[10.0, 12.0]")
+    assert main(["sweep", str(f), "--out", str(out), "--scheduler", scheduler]) == 0
+    log = capsys.readouterr().out
+    assert "Dask dashboard http" in log and "2 to run" in log
+
+    import pyarrow.parquet as pq
+
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["status"] for r in rows] == ["ok", "ok"] and [r["vehicle.run.speed"] for r in rows] == [10.0, 12.0]
+    csv_head = (out / "results.csv").read_text().splitlines()[0]
+    assert '"YQ_max"' in csv_head and '"YQ_limit"' in csv_head and '"sumY_limit"' in csv_head
+    for r in rows:
+        # on the straight: small quotients, the wheels carry about their static load M g / 8 = 54.5 kN
+        assert 0.0 <= abs(r["YQ_max"]) < 0.1 and r["YQ_limit"] == pytest.approx(1.2003, abs=1e-4)
+        assert 40e3 < r["Q_max"] < 70e3 and r["dQ_Q0_max"] < 0.3
+        assert r["sumY_limit"] == pytest.approx(10e3 + 2 * 44482.0 * 9.81 / 8 / 3, rel=1e-9)
+    assert (out / "plots" / "YQ_max_vs_vehicle_run_speed.png").is_file()
+
+    # a point run alone (railcosim vehicle on the point's scenario file) is the sweep's point, bit for bit
+    pts = load_sweep(f).points
+    pdir = out / "points" / pts[0].id
+    assert main(["vehicle", str(pdir / "scenario.toml"), "--out", str(tmp_path / "alone"), "--no-progress"]) == 0
+    with np.load(pdir / "vehicle" / "results.npz") as a, np.load(tmp_path / "alone" / "results.npz") as b:
+        assert a["wheels"].tobytes() == b["wheels"].tobytes() and a["bodies"].tobytes() == b["bodies"].tobytes()
+
+    # resumed: nothing to run, no cluster needed
+    assert main(["sweep", str(f), "--out", str(out), "--scheduler", scheduler]) == 0
+    assert "2 already done, 0 to run" in capsys.readouterr().out
+
+    # two more points, one of which cannot make its folder: it fails, the other runs, the done ones are skipped
+    f2 = _sweep(tmp_path, "[10.0, 12.0, 14.0, 16.0]", "more.toml")
+    pts2 = load_sweep(f2).points
+    blocked = out / "points" / pts2[2].id
+    blocked.write_text("in the way")
+    assert main(["sweep", str(f2), "--out", str(out), "--scheduler", scheduler]) == 1
+    log = capsys.readouterr().out
+    assert "2 already done, 2 to run" in log and f"failed point {pts2[2].id}" in log
+    rows = {r["vehicle.run.speed"]: r for r in pq.read_table(out / "results.parquet").to_pylist()}
+    assert rows[14.0]["status"] == "failed" and "FileExistsError" in rows[14.0]["error"]
+    assert rows[16.0]["status"] == "ok" and np.isfinite(rows[16.0]["YQ_max"])
+    assert np.isnan(rows[14.0]["YQ_max"])
+    # the next invocation runs the failed point only
+    blocked.unlink()
+    assert main(["sweep", str(f2), "--out", str(out), "--scheduler", scheduler]) == 0
+    assert "3 already done, 1 to run" in capsys.readouterr().out
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["status"] for r in rows] == ["ok"] * 4
