@@ -161,6 +161,10 @@ QUANTITIES = {
     "rail_lateral_max": ("m", "max |lateral displacement| of the rails under the wheels (FE track)"),
     "obs_vertical_max": ("m", "max |vertical rail displacement| at the observation points (FE track)"),
     "obs_lateral_max": ("m", "max |lateral rail displacement| at the observation points (FE track)"),
+    "pad_vertical_max": ("N", "max |vertical force| of a rail pad (FE track)"),
+    "pad_lateral_max": ("N", "max |lateral force| of a rail pad (FE track)"),
+    "ballast_vertical_max": ("N", "max |vertical force| of a ballast spring below a sleeper (FE track)"),
+    "ballast_lateral_max": ("N", "max |lateral force| of a ballast spring below a sleeper (FE track)"),
 }
 
 #: quantity -> the quantity holding its limit (drawn in the plots)
@@ -169,6 +173,9 @@ LIMITS = {"YQ_max": "YQ_limit", "YQ_q": "YQ_limit", "sumY_max": "sumY_limit", "s
 
 #: EN 14363's limit of the wheel unloading in the quasi-static twist test (-)
 UNLOADING_LIMIT = 0.6
+
+
+_TRACK_PREFIXES = ("rail_", "obs_", "pad_", "ballast_")
 
 
 def _in_range(x: np.ndarray, settings: AssessmentSettings) -> np.ndarray:
@@ -194,7 +201,7 @@ def assess(s_ws, Q, Y, YQ, Q0, *, flange_angle: float, mu: float,
     """
     s_ws, Q, Y, YQ = (np.asarray(a, dtype=float) for a in (s_ws, Q, Y, YQ))
     Q0 = np.asarray(Q0, dtype=float)
-    out = {k: float("nan") for k in QUANTITIES if not k.startswith(("rail_", "obs_"))}
+    out = {k: float("nan") for k in QUANTITIES if not k.startswith(_TRACK_PREFIXES)}
     out["YQ_limit"] = nadal_limit(flange_angle, mu)
     P = Q0.reshape(4, 2).sum(axis=1)
     out["sumY_limit"] = prudhomme_limit(float(P.min()), settings.alpha)
@@ -241,9 +248,12 @@ def assess(s_ws, Q, Y, YQ, Q0, *, flange_angle: float, mu: float,
     return out
 
 
-def assess_track(wheel_vertical=None, wheel_lateral=None, obs_vertical=None, obs_lateral=None) -> dict[str, float]:
-    """Track quantities (m): the largest absolute rail displacement under the wheels (arrays of any shape, NaN
-    where a wheel carried no load) and at the observation points; NaN for what is not given."""
+def assess_track(wheel_vertical=None, wheel_lateral=None, obs_vertical=None, obs_lateral=None,
+                 spring_peaks: dict | None = None) -> dict[str, float]:
+    """Track quantities: the largest absolute rail displacement (m) under the wheels (arrays of any shape, NaN
+    where a wheel carried no load) and at the observation points, and the largest pad and ballast forces (N) from
+    ``spring_peaks`` (``track_fe.recorded.SpringForcePeaks.summary()``: type -> axis -> N); NaN for what is not
+    given."""
 
     def amax(a):
         if a is None:
@@ -251,5 +261,14 @@ def assess_track(wheel_vertical=None, wheel_lateral=None, obs_vertical=None, obs
         a = np.abs(np.asarray(a, dtype=float))
         return float(np.nanmax(a)) if np.isfinite(a).any() else float("nan")
 
+    sp = spring_peaks or {}
+
+    def peak(kind, axis):
+        v = sp.get(kind, {}).get(axis)
+        return float(v) if isinstance(v, (int, float)) else float("nan")
+
     return {"rail_vertical_max": amax(wheel_vertical), "rail_lateral_max": amax(wheel_lateral),
-            "obs_vertical_max": amax(obs_vertical), "obs_lateral_max": amax(obs_lateral)}
+            "obs_vertical_max": amax(obs_vertical), "obs_lateral_max": amax(obs_lateral),
+            "pad_vertical_max": peak("pad", "vertical"), "pad_lateral_max": peak("pad", "lateral"),
+            "ballast_vertical_max": peak("ballast_below", "vertical"),
+            "ballast_lateral_max": peak("ballast_below", "lateral")}

@@ -31,8 +31,8 @@ def register(subparsers) -> None:
         "Dask cluster of --scheduler. Every point runs as one task in its own folder DIR/points/<id>; a point "
         "already done (same scenario hash) is not rerun, a failed one is reported and the others go on. Writes "
         "DIR/results.csv and results.parquet (one row per point and analysis: Y/Q, track shift force, Q, dQ/Q0, "
-        "rail displacements; docs/assessment.md) and DIR/plots/. Exit status: 0 every point done (ok or derailed), "
-        "1 some point failed (run the same command again to retry it), 2 bad input.",
+        "rail displacements, pad and ballast forces; docs/assessment.md) and DIR/plots/. Exit status: 0 every "
+        "point done (ok or derailed), 1 some point failed (run the same command again to retry it), 2 bad input.",
     )
     p.add_argument("sweep", help="sweep TOML file, e.g. scenarios/sweep-speed-curve.toml")
     p.add_argument("--out", required=True, help="output folder (reused: done points are skipped)")

@@ -6,7 +6,8 @@ Sources, per analysis folder of :func:`scenarios.runner.run_scenario` (or ``vehi
   (:data:`vehicle_mbs.outputs.WHEEL_DTYPE`) and the wheelsets' arc lengths at every recorded vehicle step;
 * ``coupled/cosim.mcap``: the same from its ``/vehicle/state`` messages (every ``[cosim] log_every`` macro steps);
 * ``simplified|realistic/wheel_displacements.csv`` and ``displacements.csv`` (track_fe.recorded): the rail
-  displacements under the wheels and at the observation points; ``coupled/cosim.mcap`` ``/track/observation``.
+  displacements under the wheels and at the observation points; ``summary.json``: the peak pad and ballast
+  forces; ``coupled/cosim.mcap`` ``/track/observation``.
 """
 
 from __future__ import annotations
@@ -82,10 +83,15 @@ def _csv(path: Path) -> tuple[list[str], np.ndarray]:
 def track_displacements(folder) -> dict[str, np.ndarray | None]:
     """Rail displacements (m) of a track run folder: ``wheel_vertical, wheel_lateral (r, w)`` under the wheels
     (NaN where a wheel is unloaded), ``obs_vertical, obs_lateral (r, 2p)`` at the observation points (both
-    rails); None for what the folder does not have."""
+    rails); ``spring_peaks`` the pad and ballast force peaks of ``summary.json`` (N); None for what the folder
+    does not have."""
     folder = Path(folder)
-    out: dict[str, np.ndarray | None] = dict.fromkeys(
-        ("wheel_vertical", "wheel_lateral", "obs_vertical", "obs_lateral"))
+    out: dict = dict.fromkeys(("wheel_vertical", "wheel_lateral", "obs_vertical", "obs_lateral", "spring_peaks"))
+    summary = folder / "summary.json"
+    if summary.is_file():
+        import json
+
+        out["spring_peaks"] = json.loads(summary.read_text()).get("peak_spring_force_N")
     wd, od = folder / "wheel_displacements.csv", folder / "displacements.csv"
     if wd.is_file():
         cols, data = _csv(wd)

@@ -138,7 +138,8 @@ def assess_point(point_dir, analyses, settings: AssessmentSettings) -> dict[str,
             q.update(assess(sig.s_ws, sig.Q, sig.Y, sig.YQ, Q0, flange_angle=g, mu=mu, settings=settings))
         if a in TRACK_ANALYSES and (d / a).is_dir():
             tr = track_displacements(d / a)
-            q.update(assess_track(tr["wheel_vertical"], tr["wheel_lateral"], tr["obs_vertical"], tr["obs_lateral"]))
+            q.update(assess_track(tr["wheel_vertical"], tr["wheel_lateral"], tr["obs_vertical"], tr["obs_lateral"],
+                                  tr["spring_peaks"]))
         out[a] = q
     return out
 

@@ -298,7 +298,8 @@ def load_sweep(path: str | Path, validate: bool = True) -> Sweep:
     doc = load_toml(path)
     unknown = sorted(set(doc) - _TOP)
     if unknown:
-        raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)}; accepted: {', '.join(sorted(_TOP))}.")
+        raise ConfigError(f"{path}: unknown top-level key(s) {', '.join(unknown)}; accepted: "
+                          f"{', '.join(sorted(_TOP))}.")
     for k in ("name", "description", "base"):
         if k in doc and not isinstance(doc[k], str):
             raise ConfigError(f"{path}: {k} must be a string.")

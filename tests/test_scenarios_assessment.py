@@ -148,3 +148,7 @@ def test_assess_track_takes_absolute_maxima_and_ignores_unloaded_wheels():
                      np.array([5e-4, -7e-4]))
     assert r["rail_vertical_max"] == 3e-3 and math.isnan(r["rail_lateral_max"])
     assert math.isnan(r["obs_vertical_max"]) and r["obs_lateral_max"] == 7e-4
+    assert all(math.isnan(r[k]) for k in ("pad_vertical_max", "ballast_lateral_max"))
+    r = assess_track(spring_peaks={"pad": {"vertical": 4e4, "lateral": 5e3}, "ballast_below": {"vertical": 1e4}})
+    assert (r["pad_vertical_max"], r["pad_lateral_max"], r["ballast_vertical_max"]) == (4e4, 5e3, 1e4)
+    assert math.isnan(r["ballast_lateral_max"]) and math.isnan(r["rail_vertical_max"])
