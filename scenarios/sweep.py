@@ -60,7 +60,7 @@ def run_point(spec: dict) -> dict:
     out = Path(spec["out"])
     res = {"id": spec["id"], "hash": spec["hash"], "index": spec["index"], "params": spec["params"],
            "status": "ok", "error": None, "wall_time_s": {}, "host": os.uname().nodename, "pid": os.getpid()}
-    t_all = time.perf_counter()
+    t_all, cpu_all = time.perf_counter(), time.process_time()
     try:
         out.mkdir(parents=True, exist_ok=True)
         scen = out / "scenario.toml"
@@ -92,6 +92,9 @@ def run_point(spec: dict) -> dict:
     except Exception as exc:  # the point failed: reported, the sweep goes on
         res.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=12))
     res["wall_time_s"]["total"] = time.perf_counter() - t_all
+    # CPU time of this worker process (all its threads; not the coupled run's track process): on a loaded machine
+    # cpu / wall says how much of a core the point had
+    res["cpu_time_s"] = time.process_time() - cpu_all
     try:
         _write_json(out / "point.json", res)
     except Exception as exc:  # the folder itself is unusable: the result still goes back to the client
@@ -241,6 +244,7 @@ def run_sweep(path, out_dir, workers: int | None = None, scheduler: str | None =
             row["status"] = r["status"]
             row["error"] = r.get("error")
             row["wall_time_s"] = r.get("wall_time_s", {}).get(a)
+            row["point_cpu_time_s"] = r.get("cpu_time_s")
             q = quantities.get(a, {})
             for name in _columns(sweep.quantities):
                 row[name] = q.get(name, math.nan)
@@ -249,13 +253,16 @@ def run_sweep(path, out_dir, workers: int | None = None, scheduler: str | None =
     files.update(plot_results(sweep, rows, out / "plots"))
     failed = [r for r in results.values() if r["status"] == "failed"]
     ran = sum(1 for r in results.values() if not r.get("skipped"))
-    sum_point = sum(r.get("wall_time_s", {}).get("total", 0.0) for r in results.values() if not r.get("skipped"))
+    this_run = [r for r in results.values() if not r.get("skipped")]
+    sum_point = sum(r.get("wall_time_s", {}).get("total", 0.0) for r in this_run)
+    sum_cpu = sum(r.get("cpu_time_s", 0.0) for r in this_run)
     log(f"railcosim sweep: {ran} run, {len(sweep.points) - len(todo)} skipped, {len(failed)} failed; wall time "
-        f"{wall:.1f} s for {sum_point:.1f} s of point run time; table {files['csv']}")
+        f"{wall:.1f} s for {sum_point:.1f} s of point run time ({sum_cpu:.1f} s CPU); table {files['csv']}")
     for r in failed:
         log(f"  failed point {r['id']} ({r['params']}): {r['error']}")
     summary = {"points": results, "rows": rows, "files": files, "ran": ran, "skipped": len(sweep.points) - len(todo),
-               "failed": len(failed), "wall_time_s": wall, "sum_point_wall_time_s": sum_point}
+               "failed": len(failed), "wall_time_s": wall, "sum_point_wall_time_s": sum_point,
+               "sum_point_cpu_time_s": sum_cpu}
     _write_json(out / "sweep_summary.json", {k: v for k, v in summary.items() if k != "rows"})
     return summary
 
