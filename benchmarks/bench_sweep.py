@@ -14,8 +14,8 @@ Measured 2026-12-21 15:48-16:04 UTC on the shared 2-core machine, load average 9
 idle), by hand with this procedure at 396b19f: the speed sweep reduced to 4 speeds (40, 60, 80, 100 km/h) of 0.3 s
 each (car from 185 m, realistic loading):
 ``--workers 1`` 450 s wall (points 69-169 s, sum 432 s); ``--workers 2`` 512 s wall (points 233-243 s each, sum
-957 s): ratio 1.18, no speed-up, because the machine was oversubscribed and two
-workers got no more CPU together than one alone (load average 9-18 on 2 cores); the per-point results were bit for bit the same in both runs.
+957 s): ratio 1.18, no speed-up, because the machine was oversubscribed (load average 9-18 on 2 cores) and two
+workers got no more CPU together than one alone; the per-point results were bit for bit the same in both runs.
 The goal (<= 0.6) can only be checked on an otherwise idle machine.
 """
 

@@ -1,8 +1,8 @@
 """``railcosim sweep --scheduler`` against a real dask.distributed scheduler and worker started as separate
 processes (the ``dask scheduler`` / ``dask worker`` command lines), with the cheap ``vehicle`` analysis on a very
-short run: the table and plots, a point run alone gives bit for bit the sweep's result, a second run skips the
-done points, and a point that fails (its folder cannot be made) is reported without stopping the others and runs
-on the next invocation."""
+short run: the table and plots, and a second run skips the done points (default suite); a point run alone gives
+bit for bit the sweep's result, and a point that fails (its folder cannot be made) is reported without stopping the
+others and runs on the next invocation (slow-marked: 3 more point runs, ~3 min on the loaded 2-core machine)."""
 
 from __future__ import annotations
 
@@ -53,10 +53,14 @@ def scheduler(tmp_path_factory):
                                "--dashboard-address", ":0", "--scheduler-file", str(sched_file)],
                               stdout=open(d / "scheduler.log", "wb"), stderr=subprocess.STDOUT, env=env)]
     try:
-        t0 = time.monotonic()
-        while not sched_file.is_file() and time.monotonic() - t0 < 60:
+        t0, address = time.monotonic(), None
+        while address is None and time.monotonic() - t0 < 120:
             time.sleep(0.2)
-        address = json.loads(sched_file.read_text())["address"]
+            try:  # the scheduler writes the file when it listens; it may be seen half-written
+                address = json.loads(sched_file.read_text())["address"]
+            except (OSError, ValueError, KeyError):
+                pass
+        assert address, f"the dask scheduler did not start: {(d / 'scheduler.log').read_text()[-2000:]}"
         procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
                                        "--nthreads", "1", "--no-dashboard", "--local-directory", str(d)],
                                       stdout=open(d / "worker.log", "wb"), stderr=subprocess.STDOUT, env=env))
@@ -82,15 +86,19 @@ def _sweep(tmp_path: Path, values: str, name: str = "tiny.toml") -> Path:
     return p
 
 
-def test_sweep_on_a_dask_scheduler_resumes_and_survives_a_failed_point(scheduler, tmp_path, capsys):
+def _first_sweep(scheduler, tmp_path, capsys):
     out = tmp_path / "out"
     f = _sweep(tmp_path, "[10.0, 12.0]")
     assert main(["sweep", str(f), "--out", str(out), "--scheduler", scheduler]) == 0
     log = capsys.readouterr().out
     assert "Dask dashboard http" in log and "2 to run" in log
+    return f, out
 
+
+def test_sweep_on_a_dask_scheduler_and_resumed(scheduler, tmp_path, capsys):
     import pyarrow.parquet as pq
 
+    f, out = _first_sweep(scheduler, tmp_path, capsys)
     rows = pq.read_table(out / "results.parquet").to_pylist()
     assert [r["status"] for r in rows] == ["ok", "ok"] and [r["vehicle.run.speed"] for r in rows] == [10.0, 12.0]
     csv_head = (out / "results.csv").read_text().splitlines()[0]
@@ -101,17 +109,25 @@ def test_sweep_on_a_dask_scheduler_resumes_and_survives_a_failed_point(scheduler
         assert 40e3 < r["Q_max"] < 70e3 and r["dQ_Q0_max"] < 0.3
         assert r["sumY_limit"] == pytest.approx(10e3 + 2 * 44482.0 * 9.81 / 8 / 3, rel=1e-9)
     assert (out / "plots" / "YQ_max_vs_vehicle_run_speed.png").is_file()
+    for p in load_sweep(f).points:
+        pj = json.loads((out / "points" / p.id / "point.json").read_text())
+        assert pj["status"] == "ok" and pj["hash"] == p.hash and pj["pid"] != os.getpid()  # ran in the worker
+    # resumed: nothing to run, no cluster needed
+    assert main(["sweep", str(f), "--out", str(out), "--scheduler", scheduler]) == 0
+    assert "2 already done, 0 to run" in capsys.readouterr().out
 
+
+@pytest.mark.slow
+def test_a_point_alone_is_bitwise_and_a_failed_point_does_not_stop_the_others(scheduler, tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    f, out = _first_sweep(scheduler, tmp_path, capsys)
     # a point run alone (railcosim vehicle on the point's scenario file) is the sweep's point, bit for bit
     pts = load_sweep(f).points
     pdir = out / "points" / pts[0].id
     assert main(["vehicle", str(pdir / "scenario.toml"), "--out", str(tmp_path / "alone"), "--no-progress"]) == 0
     with np.load(pdir / "vehicle" / "results.npz") as a, np.load(tmp_path / "alone" / "results.npz") as b:
         assert a["wheels"].tobytes() == b["wheels"].tobytes() and a["bodies"].tobytes() == b["bodies"].tobytes()
-
-    # resumed: nothing to run, no cluster needed
-    assert main(["sweep", str(f), "--out", str(out), "--scheduler", scheduler]) == 0
-    assert "2 already done, 0 to run" in capsys.readouterr().out
 
     # two more points, one of which cannot make its folder: it fails, the other runs, the done ones are skipped
     f2 = _sweep(tmp_path, "[10.0, 12.0, 14.0, 16.0]", "more.toml")
