@@ -36,8 +36,9 @@ sys.path.insert(0, str(ROOT))
 
 def _reduced(sweep: Path, t_end: float, folder: Path) -> Path:
     """A copy of ``sweep`` whose points run ``t_end`` s (vehicle.run.t_end set, base made absolute)."""
-    from track_fe.strict import load_toml
     import tomli_w
+
+    from track_fe.strict import load_toml
 
     doc = load_toml(sweep)
     doc["base"] = str((sweep.parent / doc["base"]).resolve())

@@ -22,8 +22,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["AssessmentSettings", "sliding_mean", "quantile", "nadal_limit", "prudhomme_limit",
-           "max_flange_angle", "track_shift_force", "unloading", "assess", "QUANTITIES", "LIMITS"]
+__all__ = [
+    "LIMITS",
+    "QUANTITIES",
+    "AssessmentSettings",
+    "assess",
+    "max_flange_angle",
+    "nadal_limit",
+    "prudhomme_limit",
+    "quantile",
+    "sliding_mean",
+    "track_shift_force",
+    "unloading",
+]
 
 #: EN 14363 defaults: 2 m sliding mean, evaluated every 0.5 m, 99.85 % quantile
 WINDOW = 2.0
@@ -85,7 +96,7 @@ def sliding_mean(x, y, window: float = WINDOW, step: float | None = STEP) -> tup
     else:
         if not (step > 0 and math.isfinite(step)):
             raise ValueError(f"step = {step!r} m must be positive")
-        c = lo + step * np.arange(int(math.floor((hi - lo) / step + 1e-9)) + 1)
+        c = lo + step * np.arange(math.floor((hi - lo) / step + 1e-9) + 1)
     if c.size == 0:
         return empty
     dx = np.diff(x).reshape((-1,) + (1,) * (y.ndim - 1))

@@ -17,8 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["WheelSignals", "wheel_signals_from_results", "save_wheel_signals", "load_wheel_signals",
-           "wheel_signals_from_log", "track_displacements"]
+__all__ = [
+    "WheelSignals",
+    "load_wheel_signals",
+    "save_wheel_signals",
+    "track_displacements",
+    "wheel_signals_from_log",
+    "wheel_signals_from_results",
+]
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from track_fe.strict import ConfigError
 from .assessment import LIMITS, QUANTITIES, AssessmentSettings, assess, assess_track
 from .sweep_config import TRACK_ANALYSES, Sweep, load_sweep, point_toml
 
-__all__ = ["run_sweep", "run_point", "assess_point", "point_spec", "write_table", "plot_results"]
+__all__ = ["assess_point", "plot_results", "point_spec", "run_point", "run_sweep", "write_table"]
 
 DONE = ("ok", "derailed")
 
@@ -68,7 +68,10 @@ def run_point(spec: dict) -> dict:
         if (out / "point.json").exists():
             (out / "point.json").unlink()  # a rerun of a failed point: its old marker goes first
         if "vehicle" in spec["analyses"]:
-            from scenarios.point_signals import save_wheel_signals, wheel_signals_from_results
+            from scenarios.point_signals import (
+                save_wheel_signals,
+                wheel_signals_from_results,
+            )
             from vehicle_mbs.run import load_case, run_rigid
 
             t0 = time.perf_counter()
@@ -89,7 +92,7 @@ def run_point(spec: dict) -> dict:
                 summary = json.loads((out / "run_summary.json").read_text())
             for m, e in summary["modes"].items():
                 res["wall_time_s"][m] = e["wall_time_s"]
-    except Exception as exc:  # the point failed: reported, the sweep goes on
+    except Exception as exc:  # noqa: BLE001 - the point failed: reported, the sweep goes on
         res.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=12))
     res["wall_time_s"]["total"] = time.perf_counter() - t_all
     # CPU time of this worker process (all its threads; not the coupled run's track process): on a loaded machine
@@ -97,7 +100,7 @@ def run_point(spec: dict) -> dict:
     res["cpu_time_s"] = time.process_time() - cpu_all
     try:
         _write_json(out / "point.json", res)
-    except Exception as exc:  # the folder itself is unusable: the result still goes back to the client
+    except Exception as exc:  # noqa: BLE001 - the folder itself is unusable: the result still goes back to the client
         res.setdefault("error", f"{type(exc).__name__}: {exc}")
     return res
 
@@ -120,7 +123,11 @@ def _vehicle_constants(scenario: Path) -> tuple[float, float, np.ndarray]:
 
 def assess_point(point_dir, analyses, settings: AssessmentSettings) -> dict[str, dict]:
     """Quantities per analysis of a finished point (reads only its files): analysis -> {quantity: value}."""
-    from scenarios.point_signals import load_wheel_signals, track_displacements, wheel_signals_from_log
+    from scenarios.point_signals import (
+        load_wheel_signals,
+        track_displacements,
+        wheel_signals_from_log,
+    )
 
     d = Path(point_dir)
     out: dict[str, dict] = {}
@@ -212,7 +219,7 @@ def run_sweep(path, out_dir, workers: int | None = None, scheduler: str | None =
                 spec = by_key[fut.key]
                 try:
                     r = fut.result()
-                except Exception as exc:  # the worker itself died (e.g. killed): the point failed
+                except Exception as exc:  # noqa: BLE001 - the worker itself died (e.g. killed): the point failed
                     r = {"id": spec["id"], "hash": spec["hash"], "index": spec["index"], "params": spec["params"],
                          "status": "failed", "error": f"{type(exc).__name__}: {exc}", "wall_time_s": {}}
                 results[r["id"]] = r
@@ -234,7 +241,7 @@ def run_sweep(path, out_dir, workers: int | None = None, scheduler: str | None =
         if r["status"] in DONE:
             try:
                 quantities = assess_point(out / "points" / p.id, sweep.analyses, sweep.assessment)
-            except Exception as exc:  # the run is done but its files cannot be assessed: say so, keep the rest
+            except Exception as exc:  # noqa: BLE001 - done, but not assessable: say so
                 r = dict(r, status="failed", error=f"assessment: {type(exc).__name__}: {exc}")
                 results[p.id] = r
         for a in sweep.analyses:

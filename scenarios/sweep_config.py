@@ -60,7 +60,7 @@ from track_fe.strict import ConfigError, from_mapping, load_toml, param
 
 from .assessment import QUANTITIES, AssessmentSettings
 
-__all__ = ["Sweep", "SweepPoint", "Parameter", "load_sweep", "ANALYSES", "set_dotted", "point_toml"]
+__all__ = ["ANALYSES", "Parameter", "Sweep", "SweepPoint", "load_sweep", "point_toml", "set_dotted"]
 
 ANALYSES = ("realistic", "coupled", "simplified", "vehicle")
 #: analyses that railcosim run performs (the others: vehicle = vehicle_mbs.run.run_rigid)
@@ -141,7 +141,7 @@ class Sweep:
 
 
 def _scalar(v: Any, where: str) -> Any:
-    if isinstance(v, bool) or isinstance(v, (int, str)):
+    if isinstance(v, (bool, int, str)):
         return v
     if isinstance(v, float):
         if not math.isfinite(v):

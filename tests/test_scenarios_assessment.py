@@ -15,8 +15,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scenarios.assessment import (AssessmentSettings, assess, assess_track, max_flange_angle, nadal_limit,
-                                  prudhomme_limit, quantile, sliding_mean, track_shift_force, unloading)
+from scenarios.assessment import (
+    AssessmentSettings,
+    assess,
+    assess_track,
+    max_flange_angle,
+    nadal_limit,
+    prudhomme_limit,
+    quantile,
+    sliding_mean,
+    track_shift_force,
+    unloading,
+)
 
 
 @given(a=st.floats(-1e3, 1e3), b=st.floats(-1e3, 1e3), n=st.integers(5, 60),
@@ -109,7 +119,7 @@ def _signals(n=4001, length=100.0):
 
 
 def test_assess_finds_a_plateau_and_the_track_shift_force():
-    x0, s_ws, Q, YQ = _signals()
+    _, s_ws, Q, YQ = _signals()
     # wheel 1 (wheelset 0, right): Y/Q = 0.9 on a 4 m plateau 40-44 m of its wheelset
     on = (s_ws[:, 0] >= 40.0) & (s_ws[:, 0] <= 44.0)
     YQ[on, 1] = 0.9
@@ -135,7 +145,7 @@ def test_assess_finds_a_plateau_and_the_track_shift_force():
 
 
 def test_assess_restricts_to_the_arc_length_range():
-    x0, s_ws, Q, YQ = _signals()
+    _, s_ws, Q, YQ = _signals()
     YQ[:, 3] = 0.1 + 0.01 * s_ws[:, 1]  # rises along its wheelset (wheelset 1): 0.29 at 19 m ... 1.29 at 119 m
     r = assess(s_ws, Q, YQ * Q, YQ, np.full(8, 50e3), flange_angle=1.2, mu=0.3,
                settings=AssessmentSettings(s_from=30.0, s_to=60.0))

@@ -49,9 +49,10 @@ def scheduler(tmp_path_factory):
     d = tmp_path_factory.mktemp("dask")
     sched_file = d / "scheduler.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    logs = [open(d / "scheduler.log", "wb"), open(d / "worker.log", "wb")]  # noqa: SIM115 (closed below)
     procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
                                "--dashboard-address", ":0", "--scheduler-file", str(sched_file)],
-                              stdout=open(d / "scheduler.log", "wb"), stderr=subprocess.STDOUT, env=env)]
+                              stdout=logs[0], stderr=subprocess.STDOUT, env=env)]
     try:
         t0, address = time.monotonic(), None
         while address is None and time.monotonic() - t0 < 120:
@@ -63,7 +64,7 @@ def scheduler(tmp_path_factory):
         assert address, f"the dask scheduler did not start: {(d / 'scheduler.log').read_text()[-2000:]}"
         procs.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
                                        "--nthreads", "1", "--no-dashboard", "--local-directory", str(d)],
-                                      stdout=open(d / "worker.log", "wb"), stderr=subprocess.STDOUT, env=env))
+                                      stdout=logs[1], stderr=subprocess.STDOUT, env=env))
         from dask.distributed import Client
 
         with Client(address, timeout=60) as c:
@@ -78,6 +79,8 @@ def scheduler(tmp_path_factory):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        for fh in logs:
+            fh.close()
 
 
 def _sweep(tmp_path: Path, values: str, name: str = "tiny.toml") -> Path:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 
@@ -35,8 +35,8 @@ from track_fe.load_history import LoadHistory
 from track_fe.simulation import RailLoads, TrackSimulation, vertical_lateral
 from track_fe.strict import ConfigError
 
-__all__ = ["LoadHistory", "RecordedResult", "SpringForcePeaks", "run_recorded", "history_from_simplified",
-           "PAPER_OBSERVATION_POINTS"]
+__all__ = ["PAPER_OBSERVATION_POINTS", "LoadHistory", "RecordedResult", "SpringForcePeaks", "history_from_simplified",
+           "run_recorded"]
 
 #: the paper's observation points (m, centreline), section 4.2 (Figure 13)
 PAPER_OBSERVATION_POINTS = (675.3, 1055.7)
@@ -179,7 +179,8 @@ class SpringForcePeaks:
     arc-length offset of curves, ~0.9 m per 300 m of R = 300 m curve, and the load spreading over a few sleepers).
     """
 
-    TYPES = {2: "pad", 3: "ballast_below", 4: "ballast_between"}
+    #: spring types probed (track_fe.mesh.ELEMENT_TYPES)
+    TYPES: ClassVar[dict[int, str]] = {2: "pad", 3: "ballast_below", 4: "ballast_between"}
 
     def __init__(self, model, margin: float = 10.0):
         mesh = model.mesh
