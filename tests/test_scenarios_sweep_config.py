@@ -154,3 +154,38 @@ def test_shipped_sweeps_load(name, n):
         assert kmh == [40.0, 50.0, 60.0, 70.0, 80.0, 90.0, 100.0]
     else:
         assert [p.doc["track"]["irregularities"]["seed"] for p in s.points] == [7, 11, 23, 42, 101]
+
+
+def test_table_and_plots_of_a_two_parameter_sweep(tmp_path):
+    """write_table / plot_results on synthetic rows: the Parquet and CSV tables hold the rows, every quantity gets
+    a plot per swept key, and a full two-parameter grid a heat map."""
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    from scenarios.sweep import _columns, plot_results, write_table
+
+    body = '''
+analyses = ["vehicle"]
+quantities = ["YQ_max", "sumY_max"]
+[[parameter]]
+key = "vehicle.run.speed"
+values = [10.0, 12.0, 14.0]
+[[parameter]]
+key = "track.pad.k_vert"
+values = [1.0e8, 2.5e8]
+'''
+    s = load_sweep(_write(tmp_path, body), validate=False)
+    rows = []
+    for p in s.points:
+        v, k = p.params["vehicle.run.speed"], p.params["track.pad.k_vert"]
+        row = {"point": p.id, "index": p.index, "analysis": "vehicle", **p.params, "status": "ok", "error": None}
+        row.update(dict.fromkeys(_columns(s.quantities), 0.0))
+        row.update(YQ_max=0.01 * v + 1e-10 * k, YQ_limit=1.2, sumY_max=1e3 * v, sumY_limit=46e3)
+        rows.append(row)
+    files = write_table(rows, tmp_path)
+    assert pq.read_table(files["parquet"]).to_pylist() == rows
+    assert pacsv.read_csv(files["csv"]).column("YQ_max").to_pylist() == [r["YQ_max"] for r in rows]
+    plots = plot_results(s, rows, tmp_path / "plots")
+    assert {"YQ_max_vs_vehicle_run_speed", "YQ_max_vs_track_pad_k_vert", "sumY_max_vs_vehicle_run_speed",
+            "YQ_max_heatmap_vehicle", "sumY_max_heatmap_vehicle"} <= set(plots)
+    assert all(f.stat().st_size > 1000 for f in plots.values())
