@@ -67,6 +67,14 @@ def run_point(spec: dict) -> dict:
         scen.write_text(spec["toml"])
         if (out / "point.json").exists():
             (out / "point.json").unlink()  # a rerun of a failed point: its old marker goes first
+        if "coupled" in spec["analyses"]:
+            import multiprocessing as mp
+
+            if mp.current_process().daemon:
+                raise RuntimeError(
+                    "this Dask worker runs as a daemonic process, which cannot start the coupled run's track and "
+                    "log-writer processes: start the workers with DASK_DISTRIBUTED__WORKER__DAEMON=False in their "
+                    "environment (railcosim sweep's local cluster does this itself)")
         if "vehicle" in spec["analyses"]:
             from scenarios.point_signals import (
                 save_wheel_signals,
@@ -155,10 +163,13 @@ def assess_point(point_dir, analyses, settings: AssessmentSettings) -> dict[str,
 
 
 def _client(workers: int | None, scheduler: str | None):
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if scheduler:
         return Client(scheduler), None
+    # not daemonic: a coupled point starts the track process and the MCAP writer process (cosim.logproc)
+    dask.config.set({"distributed.worker.daemon": False})
     n = workers or os.cpu_count() or 1
     # one single-threaded process per core: a point is one Python process (its coupled run adds the track's)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
