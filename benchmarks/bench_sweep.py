@@ -11,7 +11,7 @@ Run: ``nice .venv/bin/python benchmarks/bench_sweep.py [SWEEP.toml] [--workers N
 shipped speed sweep ``scenarios/sweep-speed-curve.toml`` reduced to 0.3 s per point. Prints; asserts nothing.
 
 Measured 2026-12-21 15:48-16:04 UTC on the shared 2-core machine, load average 9-18 from other sessions (not
-idle), by hand with this procedure at 396b19f: the speed sweep reduced to 4 speeds (40, 60, 80, 100 km/h) of 0.3 s
+idle), by hand with this procedure at eb3f0f8: the speed sweep reduced to 4 speeds (40, 60, 80, 100 km/h) of 0.3 s
 each (car from 185 m, realistic loading):
 ``--workers 1`` 450 s wall (points 69-169 s, sum 432 s); ``--workers 2`` 512 s wall (points 233-243 s each, sum
 957 s): ratio 1.18, no speed-up, because the machine was oversubscribed (load average 9-18 on 2 cores) and two
