@@ -11,6 +11,8 @@ from scenarios.records import RailDisplacementHistory, WheelForceHistory, wheel_
 from track_fe.geometry import TrackGeometry
 from track_fe.simplified import SimplifiedConfig
 
+from png_content import assert_png_plot
+
 R = 300.0
 
 
@@ -47,14 +49,38 @@ def _lines(ax):
     return [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
 
 
-def _png_ok(path):
+def _png_ok(path, fig=None):
+    """The PNG holds drawn curves (tests/png_content.py), and with ``fig`` every labelled line's colour is in
+    the image: a header check alone passes a figure saved blank or with its lines outside the axes."""
     data = path.read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    colours = [] if fig is None else sorted({ln.get_color() for ax in fig.axes for ln in _lines(ax)})
+    assert_png_plot(path, colours=colours)
+
+
+def test_png_check_rejects_an_empty_or_off_axis_figure(tmp_path):
+    """The content check can fail: the axes of a figure saved without data, or with its curve outside the axis
+    limits, have a header and ~10 kB like the real figures but no coloured curve."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for name, data in (("empty", None), ("off", ([0.0, 1.0], [5.0, 6.0]))):
+        fig, ax = plt.subplots(figsize=(8, 5))
+        if data is not None:
+            ax.plot(*data, color="C0")
+            ax.set_ylim(0.0, 1.0)
+        ax.set_xlabel("s (m)")
+        fig.savefig(tmp_path / f"{name}.png", dpi=100)
+        plt.close(fig)
+        with pytest.raises(AssertionError, match="coloured|colour"):
+            assert_png_plot(tmp_path / f"{name}.png", colours=["C0"])
 
 
 def test_net_forces_figure(tmp_path, forces, geo):
     fig = plot_net_forces(forces, geo, tmp_path / "net.png")
-    _png_ok(tmp_path / "net.png")
+    _png_ok(tmp_path / "net.png", fig)
     ax_v, ax_l = fig.axes
     for ax in (ax_v, ax_l):
         assert [ln.get_label() for ln in _lines(ax)] == ["simplified", "realistic", "coupled"]
@@ -69,7 +95,7 @@ def test_net_forces_figure(tmp_path, forces, geo):
 def test_wheelset_forces_figure(tmp_path, forces, geo):
     for ws in (0, 1):
         fig = plot_wheelset_forces(forces, ws, geo, tmp_path / f"ws{ws}.png")
-        _png_ok(tmp_path / f"ws{ws}.png")
+        _png_ok(tmp_path / f"ws{ws}.png", fig)
         assert len(fig.axes) == 4
         for ax in fig.axes:
             assert len(_lines(ax)) == 3
@@ -90,7 +116,7 @@ def test_rail_roles_right_left_straight(geo):
 def test_rail_displacement_figure(tmp_path, geo):
     disps = [_disp("simplified", 1.0), _disp("realistic", 1.5), _disp("coupled", 1.2)]
     fig = plot_rail_displacements(disps, geo, tmp_path / "disp.png")
-    _png_ok(tmp_path / "disp.png")
+    _png_ok(tmp_path / "disp.png", fig)
     assert len(fig.axes) == 6  # 3 points x (vertical, lateral)
     for ax in fig.axes:
         assert len(_lines(ax)) == 6  # 3 analyses x 2 rails

@@ -7,6 +7,8 @@ from track_fe.geometry_plots import (main, plot_cross_section, plot_geometry, pl
                                      plot_irregularity_psd)
 from track_fe.psd import synthetic_irregularities
 
+from png_content import assert_png_plot
+
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -19,13 +21,16 @@ def test_plots_write_png(tmp_path):
               plot_irregularity_psd(synthetic_irregularities("ERRI-low", 0.0, 2000.0, seed=2), tmp_path / "p.png",
                                     spectrum="ERRI-low")):
         data = p.read_bytes()
-        assert data[:8] == PNG and len(data) > 10_000
+        assert data[:8] == PNG
+        assert_png_plot(p)  # decoded: not blank, coloured curves drawn (a header passes a blank figure)
 
 
 def test_main(tmp_path, capsys):
     assert main([str(DATA_DIR / "geometry_suburban.toml"), str(tmp_path)]) == 0
     for name in ("geometry.png", "cross_section_730.4.png", "table1.csv"):
         assert (tmp_path / name).stat().st_size > 1000
+    for name in ("geometry.png", "cross_section_730.4.png"):
+        assert_png_plot(tmp_path / name)
     bad = tmp_path / "bad.toml"
     bad.write_text("gauge = 1.4\n")
     assert main([str(bad), str(tmp_path / "x")]) == 2
