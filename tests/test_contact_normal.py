@@ -35,9 +35,20 @@ def _rebound_ratio(e, law, v0=0.4, K=1.0e10, m=600.0):
     return -sol.y_events[0][0][1] / v0
 
 
+# Lankarani-Nikravesh and Hunt-Crossley are derived for e close to 1: the rebound ratio misses e by O((1 - e)^2).
+# Measured (2026-12-21): LN 0.9 / 0.95 / 0.99 -> +1.46 % / +0.37 % / +0.015 % (1.46 (1 - e)^2); HC +1.00 % /
+# +0.25 % / +0.010 %. The bound 2 (1 - e)^2 (+ 2e-5 for the integration) is below the e vs sqrt(e) difference
+# (sqrt(0.99) / 0.99 - 1 = 0.5 %) at every e, so a factor that behaves as sqrt(e) (the printed paper's, below)
+# fails it: at e = 0.99 the former 2 % tolerance let it pass.
+def _restitution_bound(e):
+    return 2.0 * (1.0 - e) ** 2 + 2e-5
+
+
 @pytest.mark.parametrize("e", [0.9, 0.95, 0.99])
 def test_lankarani_nikravesh_reproduces_restitution(e):
-    assert _rebound_ratio(e, "lankarani_nikravesh") == pytest.approx(e, rel=0.02)
+    r = _rebound_ratio(e, "lankarani_nikravesh")
+    assert abs(r / e - 1.0) < _restitution_bound(e)
+    assert abs(r / e - 1.0) < 0.5 * abs(np.sqrt(e) / e - 1.0)  # e, not sqrt(e)
 
 
 def test_elastic_impact_is_conservative():
@@ -52,8 +63,18 @@ def test_printed_paper_factor_behaves_as_sqrt_e():
     assert r > 0.9 + 0.04
 
 
-def test_hunt_crossley_option():
-    assert _rebound_ratio(0.9, "hunt_crossley") == pytest.approx(0.9, rel=0.02)
+@pytest.mark.parametrize("e", [0.9, 0.99])
+def test_hunt_crossley_option(e):
+    r = _rebound_ratio(e, "hunt_crossley")
+    assert abs(r / e - 1.0) < _restitution_bound(e)
+
+
+@pytest.mark.parametrize("e", [0.9, 0.99])
+def test_sqrt_e_factor_fails_the_restitution_bound(e):
+    """The bound above can fail: the printed paper's factor (rebound ~ sqrt(e)) is outside it at e = 0.9 and
+    0.99 (by +5.8 % and +0.51 % against bounds of 2.0 % and 0.022 %)."""
+    r = _rebound_ratio(e, "paper")
+    assert abs(r / e - 1.0) > 2 * _restitution_bound(e)
 
 
 @settings(max_examples=300, deadline=None)

@@ -123,8 +123,17 @@ def test_rail_arc_length_against_chord_sum(sols):
     p1, p2 = polygon(2000), polygon(4000)
     ref = p2 + (p2 - p1) / 3
     np.testing.assert_allclose([g.rail_length(0), g.rail_length(1)], ref, atol=1e-7)
-    # in the left curve the left (inner) rail is shorter than the centreline, and the right one longer
-    assert g.rail_length(0) < 124.3 < g.rail_length(1) or g.rail_length(0) != g.rail_length(1)
+    # first-order closed form: a rail axis at lateral offset +-D/2 from the centreline has ds_rail =
+    # (1 -+ kappa D/2) ds, so L_right - L_left = D * int kappa ds = D * (net heading change), 0.3908 rad here (left
+    # R = 50 m curve 0.12 + 0.82 rad with its clothoids, right R = 65 m curve -0.5077 - 0.0692 rad, the reversing
+    # clothoid +0.0277 rad). Cant (cos phi = 0.998) and its coupling with the grade changes shift it: measured
+    # 2026-12-21 the difference is 0.43 % below D * dtheta, the mean 0.66 mm above the centreline length. Catches
+    # the rails swapped or offset by D instead of D / 2 (the former assertion `a < L < b or a != b` held for any
+    # unequal pair).
+    dtheta = 12.0 / 100.0 + 41.0 / 50.0 + 12.0 * (1 / 50 - 1 / 65) / 2 - 33.0 / 65.0 - 9.0 / 130.0
+    L0, L1 = g.rail_length(0), g.rail_length(1)
+    assert L1 - L0 == pytest.approx(g.D * dtheta, rel=1e-2)
+    assert 0.5 * (L0 + L1) == pytest.approx(124.3, abs=2e-3)
 
 
 def test_hermite_table_converges_at_sixth_order():
