@@ -126,7 +126,10 @@ def test_active_matches_full_on_curve_and_converges(curve):
         errs.append(e)
         assert ar.info["moves"] >= 2  # the region really moved
         if margin >= 10.0:
-            assert e < 0.01 and ev < 0.01 and el < 0.01, (margin, e, ev, el)
+            # measured (module docstring) at 10 / 20 m: e 5.3e-5 / 2.6e-5, vertical 4.4e-7 / 4.1e-9, horizontal
+            # 1.5e-4 / 7.3e-5; bounds ~3x those at 10 m (the former 1e-2 was 200x): a buffer or edge condition
+            # that lost a term of the region's coupling to the rest of the track shows as ~1e-3
+            assert e < 2e-4 and ev < 2e-6 and el < 5e-4, (margin, e, ev, el)
     assert errs[0] > errs[1] > errs[2], errs
     # factorizations reused on the constant curve
     assert ar.info["factorizations"] == 1 and ar.info["reused"] >= 1
@@ -152,7 +155,9 @@ def test_active_matches_full_on_sharp_curve():
 def test_active_on_straight_with_full_vector_loads(straight):
     u, ar, st = straight.run_active(full_vector=True, ahead=10.0, behind=10.0)
     e, ev, el = straight.errors(u)
-    assert e < 0.01 and ev < 0.01 and el < 0.01
+    # measured 2026-12-21: e 1.0e-6, vertical 4.4e-7, horizontal 1.4e-5 (of its own small peak on the straight);
+    # the former bound 1e-2 on all three was 10^4 times e
+    assert e < 5e-6 and ev < 5e-6 and el < 5e-5, (e, ev, el)
     assert ar.info["factorizations"] == 1 and ar.info["reused"] >= 1
     assert ar.info["dropped_max_rel"] <= 1e-3
     # the full-length view of the state agrees with the region arrays
