@@ -185,7 +185,7 @@ def matrix_pencil(Y: np.ndarray, dt: float, order: int, L: int | None = None) ->
     matrix pencil method (Hua & Sarkar 1990; multichannel: the channels' Hankel matrices stacked): the
     response is taken as sum_k c_k exp(lam_k t); the model order is the number of poles (2 per mode)."""
     Y = np.atleast_2d(np.asarray(Y, dtype=float))
-    n_ch, N = Y.shape
+    N = Y.shape[1]
     L = N // 3 if L is None else L
     H = np.vstack([np.lib.stride_tricks.sliding_window_view(y, L + 1) for y in Y])  # (n_ch (N - L), L + 1)
     _, _, Vt = np.linalg.svd(H, full_matrices=False)
@@ -212,7 +212,7 @@ def steady_curve_deflections(v, a_lat: float, a_vert: float = 0.0, *, anti_roll:
     :func:`spring_deflections`) under a uniform acceleration field: each body's inertial + gravity load in the
     track plane is m a_lat laterally (+y, e.g. V^2/R cos(phi) - g sin(phi) towards the curve's outside taken
     negative) and m a_vert vertically in addition to gravity, wheelsets fixed. Solved with the linear model."""
-    M, _, K, _ = linear_model(v, anti_roll=anti_roll)
+    _, _, K, _ = linear_model(v, anti_roll=anti_roll)
     f = np.zeros(18)
     for i, m in enumerate((v.car_body.mass, v.bogie.mass, v.bogie.mass)):
         f[6 * i + 1] = m * a_lat

@@ -18,27 +18,27 @@ zeta 0.0425696 against alpha / (2 omega) + beta omega / 2 to 1e-12; rail on pads
 first-order modal estimate 0.16160 (pads 0.1550, beta 0.0064, alpha 0.0002; -0.9 %: the pads' damping is not
 proportional), the exact complex eigenvalue with the damping built here within 1e-5; receptance (m/N) at the
 rail node 8.92e-9 / 1.23e-9 / 1.43e-9 at 40 / 160 / 640 Hz, Newmark on the direct solve's steady state to 8e-14.
-The 10 % perturbations of the assembled damping and what they do here are in the commit message.
+Perturbed once in track_fe/assembly.py (2026-12-21), each test then failed as marked:
+alpha x 1.1 (C_b): clamped-rail zeta +0.55 % (tol 1e-6) FAIL, pads eigenvalue FAIL, receptance drift 8.8e-5 /
+8.6e-5 / 3.0e-5 (tol 1e-9) FAIL; beta x 1.1: zeta +9.4 % FAIL, pads FAIL, drift 5.3e-3 / 1.9e-2 / 4.4e-2 FAIL;
+every spring's damping x 1.1 (spring_C): clamped rail passes (no springs), pads zeta 0.1757 against 0.1616 (+8.7 %,
+tol 1.5 %) FAIL, drift 2.0e-2 / 2.6e-2 / 2.8e-2 FAIL.
 """
 
 import dataclasses
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from suspension_oracle import matrix_pencil
+from track_fe_testgeom import ArcGeometry
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from suspension_oracle import matrix_pencil  # noqa: E402
-from track_fe.assembly import assemble, build_model, dof_numbering  # noqa: E402
-from track_fe.config import TrackStructure  # noqa: E402
-from track_fe.mesh import BEAM_PROP_COLUMNS, build_mesh  # noqa: E402
-from track_fe.modal import lowest_modes  # noqa: E402
-from track_fe.newmark import Newmark, NewmarkState  # noqa: E402
-from track_fe_testgeom import ArcGeometry  # noqa: E402
+from track_fe.assembly import assemble, build_model, dof_numbering
+from track_fe.config import TrackStructure
+from track_fe.mesh import BEAM_PROP_COLUMNS, build_mesh
+from track_fe.modal import lowest_modes
+from track_fe.newmark import Newmark, NewmarkState
 
 ORDER = 8
 IA, IB = BEAM_PROP_COLUMNS.index("rayleigh_alpha"), BEAM_PROP_COLUMNS.index("rayleigh_beta")

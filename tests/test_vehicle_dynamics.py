@@ -158,10 +158,6 @@ def test_steady_curve_suspension_deflections(steady_curve):
     load), and the linear suspension model (roll included, wheelsets fixed) 7.41 / 0.168 mm (+1.9 %, +2.0 %).
     A secondary lateral stiffness 10 % off in the model (vehicle_mbs/model.py Ks[1] * 1.1) gives 6.62 mm (-9 %):
     the test fails; the former tests passed with the spring 20 % off or removed."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
     from suspension_oracle import spring_deflections
 
     sim, geo = steady_curve

@@ -23,22 +23,17 @@ A model with the secondary forces applied at the markers (instead of the intrins
 models them as vehicle_mbs.model builds them (exudyn's intrinsic RigidBodySpringDamper).
 """
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
+from suspension_oracle import linear_model, matrix_pencil, modes
 
-sys.path.insert(0, str(Path(__file__).parent))
-
-from suspension_oracle import linear_model, matrix_pencil, modes  # noqa: E402
-from track_fe.geometry import TrackGeometry  # noqa: E402
-from track_fe.segments import GeometryConfig  # noqa: E402
-from track_fe.strict import from_mapping  # noqa: E402
-from vehicle_mbs.config import load_vehicle_config  # noqa: E402
-from vehicle_mbs.simulation import VehicleSimulation  # noqa: E402
+from track_fe.geometry import TrackGeometry
+from track_fe.segments import GeometryConfig
+from track_fe.strict import from_mapping
+from vehicle_mbs.config import load_vehicle_config
+from vehicle_mbs.simulation import VehicleSimulation
 
 DT_SAMPLE = 0.01  # s
 T_DECAY = 2.5  # s
@@ -66,7 +61,7 @@ def decay():
     for c in (exu.ConfigurationType.Current, exu.ConfigurationType.Initial):
         sd.SetODE2Coordinates_t(coordinates=qt.tolist(), configuration=c)
     P, R = [], []
-    for _ in range(int(round(T_DECAY / DT_SAMPLE))):
+    for _ in range(round(T_DECAY / DT_SAMPLE)):
         p, A, _, _ = sim.read_states()
         P.append(p[:3].copy())
         R.append(A[:3].copy())
