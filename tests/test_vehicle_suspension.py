@@ -14,9 +14,10 @@ bounce 1.0802 / 0.1344 vs 1.0802 / 0.1345, pitch 1.3152 / 0.1612 vs 1.3153 / 0.1
 damping ratios within 0.3 %; the lateral/roll histories of the car body within 0.4 % of their peaks. The
 tolerances (0.3 % frequency, 1.5 % damping ratio, 2 % of the peak) are what a 10 % error of one suspension
 parameter exceeds (linear model: secondary kz -> bounce +4.0 %, cz -> zeta +10 %, ky -> lower sway +2.3 %,
-lateral damper -> roll zeta +11 %, anti-roll bar -> roll +1.1 %, primary kz -> bounce +0.7 %). The
-anti-roll bar 10 % stiffer in the model (vehicle_mbs/model.py, Kr[3, 3] = 1.1 * anti_roll) moved the identified
-roll frequency by +1.1 % and the test failed; see the commit message for the run.
+lateral damper -> roll zeta +11 %, anti-roll bar -> roll +1.1 %, primary kz -> bounce +0.7 %). Perturbed once
+in the model (vehicle_mbs/model.py, 2026-12-21): the anti-roll bar 10 % stiffer (Kr[3, 3] = 1.1 * anti_roll)
+moved the identified roll frequency to 1.2793 Hz against 1.2651 (+1.12 %, tol 0.3 %) and the car body's lateral
+history by 5.0 % of its peak (tol 2 %): all three tests failed.
 
 A model with the secondary forces applied at the markers (instead of the intrinsic formulation's mid-point) is
 ~10 % off in the roll/sway histories: the preloads' moment arms are part of the roll stiffness, and the oracle
