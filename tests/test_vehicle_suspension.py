@@ -17,7 +17,8 @@ parameter exceeds (linear model: secondary kz -> bounce +4.0 %, cz -> zeta +10 %
 lateral damper -> roll zeta +11 %, anti-roll bar -> roll +1.1 %, primary kz -> bounce +0.7 %). Perturbed once
 in the model (vehicle_mbs/model.py, 2026-12-21): the anti-roll bar 10 % stiffer (Kr[3, 3] = 1.1 * anti_roll)
 moved the identified roll frequency to 1.2793 Hz against 1.2651 (+1.12 %, tol 0.3 %) and the car body's lateral
-history by 5.0 % of its peak (tol 2 %): all three tests failed.
+history by 5.0 % of its peak (tol 2 %): all three tests failed; the secondary lateral stiffness 10 % stiffer
+(Ks[1, 1] = 1.1 * ky): roll 1.2976 Hz (+2.6 %), lateral history 5.6 %: all three failed.
 
 A model with the secondary forces applied at the markers (instead of the intrinsic formulation's mid-point) is
 ~10 % off in the roll/sway histories: the preloads' moment arms are part of the roll stiffness, and the oracle
