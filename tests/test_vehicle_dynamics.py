@@ -156,10 +156,9 @@ def test_steady_curve_suspension_deflections(steady_curve):
     primary mean 0.16434 mm against 0.16438 mm (0.03 %; front/rear bogie +-0.8 %, the body's load split); the
     closed form without the roll gives 6.56 / 0.157 mm (the roll psi of ~1.7 mrad is 11 % of the secondary's
     load), and the linear suspension model (roll included, wheelsets fixed) 7.41 / 0.168 mm (+1.9 %, +2.0 %).
-    A secondary lateral stiffness 10 % off in the model (vehicle_mbs/model.py Ks[1] * 1.1) moves the deflection by
-    -9.3 % (linear model; the oracle's side, from the parameter file, stays), 19 times the tolerance; the same
-    perturbation run through tests/test_vehicle_suspension.py moved the roll mode by +2.6 % and failed it. The
-    former tests passed with the spring 20 % off or removed."""
+    A secondary lateral stiffness 10 % off in the model (vehicle_mbs/model.py Ks[1, 1] = 1.1 ky), run once
+    (2026-12-21): secondary deflection 6.593 mm against the oracle's 7.254 mm (-9.1 %, tol 0.5 %), the test fails
+    (the linear model predicts -9.3 %). The former tests passed with the spring 20 % off or removed."""
     from suspension_oracle import spring_deflections
 
     sim, geo = steady_curve
