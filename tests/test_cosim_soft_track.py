@@ -10,6 +10,14 @@ must be right:
 * the car body, the bogies and the wheelsets stand lower than on rigid rails by the mean rail deflection under
   their wheels (the same wheel loads, so the same suspension and Hertz deflections).
 
+What it does not see (perturbed once, 2026-12-21): the rail state reported 10 % too small by the track
+(cosim.adapters.TrackAdapter.rail_state, u_W x 0.9) passes both tests, because the static oracle reads its rail
+deflection through the same TrackAdapter.rail_state (equation 10) and the car consistently drops by what it is
+told. An oracle independent of that path (static_solve of the nodal loads and the rail's own shape functions)
+is still to be written. A 10 % error on the vehicle side (cosim.adapters.FieldProvider, u x 0.9) changes the
+drop by 86 um against tolerances of 10-30 um; that run did not finish within pytest's 900 s timeout on the
+loaded machine, so it is not demonstrated.
+
 The run: scenarios/suburban-short.toml with every axle on the straight (car centre at 165 m), 20 ms coupled at the
 shipped 0.1 ms macro step, in-process transport.
 """
