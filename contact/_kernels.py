@@ -773,8 +773,8 @@ def pack(p_S, A_S, v_S, w_S, L, r0, tread, flange, ranges, R_l, A_l, C_l, VU_l, 
 
 
 @_jit
-def assemble(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, force, moment, s_rail):
-    """Forces on the wheels from the per-slot results (slots zeroed where inactive): f_n = N n,
+def assemble_slots(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, force, moment, s_rail, nslot):
+    """Forces on the wheels from the per-slot results (nslot slots per wheelset, the first half on the left wheel) (slots zeroed where inactive): f_n = N n,
     f_t = Fx t1 + Fy t2 (4m, 3); per wheelset the resultant force and moment about its centre p_S (m, 3), applied at
     the wheel points; s_rail (4m,) = rail arc length of the section + ds |d r_head/ds| (the point's centreline
     offset ds times the rail's arc-length rate; R_l, R_r (3, m, 3) the rail expansions)."""
@@ -783,23 +783,30 @@ def assemble(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, forc
         for k in range(3):
             force[i, k] = 0.0
             moment[i, k] = 0.0
-        for sl in range(4):
-            j = 4 * i + sl
+        for sl in range(nslot):
+            j = nslot * i + sl
             for k in range(3):
                 f_n[j, k] = N[j] * oz[j, O_N + k]
                 f_t[j, k] = Fx[j] * oz[j, O_T1 + k] + Fy[j] * oz[j, O_T2 + k]
             if oz[j, O_ACT] == 0.0:
                 s_rail[j] = 0.0
                 continue
-            R = R_l if sl < 2 else R_r
+            R = R_l if 2 * sl < nslot else R_r
             rate = math.sqrt(R[1, i, 0] ** 2 + R[1, i, 1] ** 2 + R[1, i, 2] ** 2)
-            s_rail[j] = (s_rail_l[i] if sl < 2 else s_rail_r[i]) + q[j, 0] * rate
+            s_rail[j] = (s_rail_l[i] if 2 * sl < nslot else s_rail_r[i]) + q[j, 0] * rate
             f = (f_n[j, 0] + f_t[j, 0], f_n[j, 1] + f_t[j, 1], f_n[j, 2] + f_t[j, 2])
             r = (oz[j, O_PW] - p_S[i, 0], oz[j, O_PW + 1] - p_S[i, 1], oz[j, O_PW + 2] - p_S[i, 2])
             mm = _cross(r, f)
             for k in range(3):
                 force[i, k] += f[k]
                 moment[i, k] += mm[k]
+
+
+@_jit
+def assemble(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, force, moment, s_rail):
+    """:func:`assemble_slots` for the Hertz model's four slots per wheelset (left tread, left flange, right tread,
+    right flange)."""
+    assemble_slots(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, force, moment, s_rail, 4)
 
 
 @_jit
@@ -857,6 +864,523 @@ def pipeline_geometry(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, 
         approach = max(ddot[j], 0.0)
         v_imp[j] = max(prev_v[j], approach) if prev_act[j] else approach
 
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Conformal (semi-Hertzian) multi-patch normal contact: strips, patches, slot rows (contact.conformal documents the
+# model and its equations; everything compiled stays in this module for numba's cache, see the module docstring)
+# ---------------------------------------------------------------------------------------------------------------
+#: strip record columns: gap (m, > 0 separated), wheel point (3), rail point (3), unit rail normal n (3) (W),
+#: longitudinal relative curvature A (1/m), centreline offset ds (m), rail u_r (m), rail y_r (m), wheel y_w (m),
+#: rolling radius (m), sin/cos of the wheel angle s_w, valid flag, strip lateral position u_w (m)
+S_G, S_PW, S_PR, S_N, S_A, S_DS, S_UR, S_YR, S_YW, S_RHO, S_SN, S_CS, S_OK, S_U = 0, 1, 4, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19
+NSC = 20
+#: slots (patches) per wheel of the conformal model; the wheelset's slot k is side k // NPATCH, patch k % NPATCH
+NPATCH = 2  # TEMPORARY until the 6-slot records land (then 3)
+#: parameters (prm) of :func:`pipeline_patches`: coarse strip spacing (m), fine strip spacing (m), coarse gap (m)
+#: below which a window of fine strips is evaluated, and the slot-matching distance (m)
+PP_HC, PP_HF, PP_GWIN, PP_MATCH = 0, 1, 2, 3
+NPP = 4
+#: largest number of fine strips per wheel (buffer size)
+MAX_STRIPS = 1024
+
+
+@_jit
+def _walk(B, i0, i1, j, u):
+    """Segment index j in [i0, i1-2] with B[j] <= u < B[j+1], walking from the hint j (neighbouring strips move
+    by one or two segments, so this beats the binary search of :func:`_find`)."""
+    if j < i0 or j > i1 - 2:
+        return _find(B, i0, i1, u)
+    while j > i0 and u < B[j]:
+        j -= 1
+    while j < i1 - 2 and u >= B[j + 1]:
+        j += 1
+    return j
+
+
+@_jit
+def _rail_u_at_y(B, CY, ir0, ir1, y):
+    """Rail profile parameter (m) where the side-neutral lateral coordinate y_r equals y (y_r increases along the
+    rail profile: break values CY[3, j] searched, then linear within the segment): a start for the projection."""
+    lo = ir0
+    hi = ir1 - 2
+    while hi - lo > 0:
+        mid = (lo + hi + 1) // 2
+        if CY[3, mid] <= y:
+            lo = mid
+        else:
+            hi = mid - 1
+    j = lo
+    y1 = CY[3, j + 1] if j + 1 < ir1 - 1 else CY[3, j] + (B[j + 1] - B[j])
+    if y1 > CY[3, j]:
+        return B[j] + (B[j + 1] - B[j]) * min(max((y - CY[3, j]) / (y1 - CY[3, j]), 0.0), 1.0)
+    return B[j]
+
+
+@_jit
+def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
+    """One lateral strip of the conformal model: the wheel circle at profile parameter uw (m) against the rail.
+
+    Solves equation 14 with u_w fixed (the Pombo conditions d || n_r and n_r . t_ws = 0) for a rail that is
+    prismatic over the strip's lead (its section frame is taken from the second-order expansion at the strip's
+    own offset ds): the circle's point extreme in the direction -n (closed form: centre - rho m/|m|, m the
+    projection of n onto the circle's plane) is projected onto the rail profile (Newton on u_r), which gives the
+    new n; two passes converge (the section coordinates of the extreme point depend on n only to second order).
+    jr, ur, nW: rail segment, parameter and normal from the previous strip (warm start). Fills res (NSC,) and
+    returns (jr, ur, nW)."""
+    pS = _vec(c, F_PS)
+    ey = _vec(c, F_EY)
+    ex = _vec(c, F_EX)
+    ez = _vec(c, F_EZ)
+    sigw = c[F_SIGW]
+    sigr = c[F_SIGR]
+    jw = _find(B, iw0, iw1, uw)
+    yw, _, _ = _pp(B, CY, jw, uw)
+    zw, _, _ = _pp(B, CZ, jw, uw)
+    rho = c[F_R0] + zw
+    cw = _axpy(pS, sigw * (c[F_L] + yw), ey)
+    R0 = _vec(c, F_R0V)
+    R1 = _vec(c, F_R1V)
+    rate2 = _dot(R1, R1)
+    ulo = B[ir0]
+    uhi = B[ir1 - 1]
+    ok = True
+    g = 1.0
+    P = cw
+    Pr = cw
+    mm = 1.0
+    ds = 0.0
+    y = 0.0
+    er = (0.0, 0.0, -1.0)
+    for it in range(2):
+        en = _dot(nW, ey)
+        m = _axpy(nW, -en, ey)
+        mm = math.sqrt(_dot(m, m))
+        if mm < 1e-9:
+            ok = False
+            break
+        er = _mul(m, -1.0 / mm)
+        P = _axpy(cw, rho, er)
+        ds = _dot(_sub(P, R0), R1) / rate2
+        h2 = 0.5 * ds * ds
+        R = _axpy(_axpy(R0, ds, R1), h2, _vec(c, F_R2V))
+        a1 = _axpy(_axpy(_col(c, F_A0, 1), ds, _col(c, F_A1, 1)), h2, _col(c, F_A2, 1))
+        a2 = _axpy(_axpy(_col(c, F_A0, 2), ds, _col(c, F_A1, 2)), h2, _col(c, F_A2, 2))
+        dP = _sub(P, R)
+        ys = sigr * _dot(dP, a1)
+        zs = _dot(dP, a2)
+        if ur != ur:  # NaN: cold start from the lateral coordinate
+            ur = _rail_u_at_y(B, CY, ir0, ir1, ys)
+            jr = -1
+        y1 = 1.0
+        z1 = 0.0
+        z = 0.0
+        for k in range(6):
+            jr = _walk(B, ir0, ir1, jr, ur)
+            y, y1, y2 = _pp(B, CY, jr, ur)
+            z, z1, z2 = _pp(B, CZ, jr, ur)
+            f = (y - ys) * y1 + (z - zs) * z1
+            fp = y1 * y1 + z1 * z1 + (y - ys) * y2 + (z - zs) * z2
+            if fp < 0.1 * (y1 * y1 + z1 * z1):
+                fp = y1 * y1 + z1 * z1
+            du = -f / fp
+            if du > 5e-3:
+                du = 5e-3
+            elif du < -5e-3:
+                du = -5e-3
+            un = min(max(ur + du, ulo), uhi)
+            if abs(un - ur) < 1e-11:
+                ur = un
+                break
+            ur = un
+        jr = _walk(B, ir0, ir1, jr, ur)
+        y, y1, _ = _pp(B, CY, jr, ur)
+        z, z1, _ = _pp(B, CZ, jr, ur)
+        nrm = math.sqrt(y1 * y1 + z1 * z1)
+        nsy = -z1 / nrm
+        nsz = y1 / nrm
+        g = (ys - y) * nsy + (zs - z) * nsz
+        nW = _axpy(_mul(a1, sigr * nsy), nsz, a2)
+        nW = _mul(nW, 1.0 / math.sqrt(_dot(nW, nW)))
+        Pr = _axpy(_axpy(R, sigr * y, a1), z, a2)
+        if ur <= ulo or ur >= uhi:
+            ok = False
+    res[S_G] = g if ok else 1.0
+    for i in range(3):
+        res[S_PW + i] = P[i]
+        res[S_PR + i] = Pr[i]
+        res[S_N + i] = nW[i]
+    res[S_A] = 0.5 * mm / rho
+    res[S_DS] = ds
+    res[S_UR] = ur
+    res[S_YR] = y
+    res[S_YW] = yw
+    res[S_RHO] = rho
+    res[S_SN] = _dot(er, ex)
+    res[S_CS] = -_dot(er, ez)
+    res[S_OK] = 1.0 if ok else 0.0
+    res[S_U] = uw
+    return jr, ur, nW
+
+
+@_jit
+def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S):
+    """The strips of one wheel (candidate row c of :func:`pack`): a coarse pass every prm[PP_HC] (m) of wheel
+    profile arc length over [uw_lo, uw_hi], then fine strips on the fixed grid uw_lo + i prm[PP_HF] wherever a
+    coarse gap is below prm[PP_GWIN] (windows extended by one coarse spacing each side). Fills S (MAX_STRIPS, NSC)
+    with the fine strips in increasing u_w and returns their number; a window is separated from the next one by
+    a row with S_OK = -1."""
+    hc = prm[PP_HC]
+    hf = prm[PP_HF]
+    gwin = prm[PP_GWIN]
+    nc = int((uw_hi - uw_lo) / hc) + 1
+    gc = np.empty(nc)
+    wur = np.empty(nc)
+    wjr = np.empty(nc, dtype=np.int64)
+    wn = np.empty((nc, 3))
+    tmp = np.empty(NSC)
+    jr = -1
+    ur = np.nan
+    nW = _col(c, F_A0, 2)
+    for k in range(nc):
+        wur[k] = ur
+        wjr[k] = jr
+        for i in range(3):
+            wn[k, i] = nW[i]
+        uw = min(uw_lo + k * hc, uw_hi)
+        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp)
+        gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
+    n = 0
+    k = 0
+    nf_max = int((uw_hi - uw_lo) / hf)
+    while k < nc:
+        if gc[k] >= gwin:
+            k += 1
+            continue
+        k0 = k
+        while k + 1 < nc and gc[k + 1] < gwin:
+            k += 1
+        k1 = k
+        k += 1
+        ka = max(k0 - 1, 0)
+        i_lo = max(int(math.ceil((ka * hc) / hf - 1e-9)), 0)
+        i_hi = min(int(math.floor((min(k1 + 1, nc - 1) * hc) / hf + 1e-9)), nf_max)
+        jr = wjr[ka]
+        ur = wur[ka]
+        nW = (wn[ka, 0], wn[ka, 1], wn[ka, 2])
+        if n > 0 and n < MAX_STRIPS:
+            S[n, S_OK] = -1.0  # window separator
+            n += 1
+        for i in range(i_lo, i_hi + 1):
+            if n >= MAX_STRIPS:
+                break
+            jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, jr, ur, nW, S[n])
+            if S[n, S_OK] < 0.5:
+                S[n, S_G] = 1.0
+            n += 1
+    return n
+
+
+@_jit
+def _beta(lr, tab):
+    """Hertz's lateral extent factor beta = b^2 B / delta (-) at ln(A/B) = lr: tab[0] = lr_min, tab[1] = step,
+    tab[2:] the tabulated values (contact.conformal.hertz_extent_table), linear, clamped at the ends."""
+    x = (lr - tab[0]) / tab[1]
+    nt = tab.shape[0] - 2
+    if x <= 0.0:
+        return tab[2]
+    if x >= nt - 1:
+        return tab[nt + 1]
+    i = int(x)
+    f = x - i
+    return tab[2 + i] * (1.0 - f) + tab[3 + i] * f
+
+
+@_jit
+def _seg_weights(h, p0, p1, w):
+    """Integral of the positive part of the linear function p0 -> p1 over a segment of length h, lumped to its
+    two nodes so that sum(w_i s_i) is the exact first moment: w (2,) += nodal shares; returns the integral."""
+    if p0 <= 0.0 and p1 <= 0.0:
+        return 0.0
+    if p0 >= 0.0 and p1 >= 0.0:
+        w[0] += h * (2.0 * p0 + p1) / 6.0
+        w[1] += h * (p0 + 2.0 * p1) / 6.0
+        return 0.5 * h * (p0 + p1)
+    # one zero crossing: the positive triangle, its centroid 2/3 of the way from the crossing to the positive node
+    if p0 > 0.0:
+        t = p0 / (p0 - p1)             # crossing at t h from node 0
+        area = 0.5 * p0 * t * h
+        cen = t / 3.0                   # centroid (fraction of h from node 0)
+    else:
+        t = p1 / (p1 - p0)
+        area = 0.5 * p1 * t * h
+        cen = 1.0 - t / 3.0
+    w[0] += area * (1.0 - cen)
+    w[1] += area * cen
+    return area
+
+
+@_jit
+def strip_patches(c, S, n, hf, tab, W, pat, prow, pds):
+    """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
+    strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] = (ja, jb, delta, I, A_eff,
+    B_eff, beta, wsum), its slot row prow[k] (:func:`_patch_row`) and centre offset pds[k]; W (MAX_STRIPS,) is
+    scratch for the nodal load weights. Returns the number of patches filled."""
+    npat = 0
+    i = 0
+    w2 = np.zeros(2)
+    while i < n:
+        if S[i, S_OK] < 0.0 or S[i, S_G] >= 0.0:
+            i += 1
+            continue
+        i0 = i
+        while i + 1 < n and S[i + 1, S_OK] >= 0.0 and S[i + 1, S_G] < 0.0:
+            i += 1
+        i1 = i
+        i += 1
+        # neighbours (outside the patch, gap >= 0) close the integrals with their zero crossings
+        ja = i0 - 1 if (i0 > 0 and S[i0 - 1, S_OK] >= 0.0) else i0
+        jb = i1 + 1 if (i1 + 1 < n and S[i1 + 1, S_OK] >= 0.0) else i1
+        # rigid interpenetration integral I = int pen+ ds and the A-weighted one
+        I = 0.0
+        IA = 0.0
+        kmax = i0
+        for j in range(ja, jb):
+            w2[0] = 0.0
+            w2[1] = 0.0
+            I += _seg_weights(hf, -S[j, S_G], -S[j + 1, S_G], w2)
+            IA += w2[0] * S[j, S_A] + w2[1] * S[j + 1, S_A]
+        for j in range(i0, i1 + 1):
+            if S[j, S_G] < S[kmax, S_G]:
+                kmax = j
+        # depth: the vertex of the parabola through the deepest strip and its neighbours (continuous in the pose)
+        dl = -S[kmax, S_G]
+        if ja < kmax < jb:
+            pm = -S[kmax - 1, S_G]
+            pp = -S[kmax + 1, S_G]
+            den = 2.0 * dl - pm - pp
+            if den > 0.0:
+                dl = dl + (pp - pm) ** 2 / (8.0 * den)
+        if I <= 0.0 or dl <= 0.0:
+            continue
+        A_eff = IA / I
+        # lateral relative curvature of the parabola with the same depth and integral: I = 4/3 delta sqrt(delta/B)
+        B_eff = (4.0 * dl * math.sqrt(dl) / (3.0 * I)) ** 2
+        beta = _beta(math.log(A_eff / B_eff), tab)
+        cut = (1.0 - beta) * dl
+        # load weights of the virtual interpenetration pen - (1 - beta) delta (Hertz's patch for a parabola)
+        for j in range(ja, jb + 1):
+            W[j] = 0.0
+        wsum = 0.0
+        for j in range(ja, jb):
+            w2[0] = 0.0
+            w2[1] = 0.0
+            wsum += _seg_weights(hf, -S[j, S_G] - cut, -S[j + 1, S_G] - cut, w2)
+            W[j] += w2[0]
+            W[j + 1] += w2[1]
+        if wsum <= 0.0:
+            continue
+        p = pat[npat]
+        p[0] = ja
+        p[1] = jb
+        p[2] = dl
+        p[3] = I
+        p[4] = A_eff
+        p[5] = B_eff
+        p[6] = beta
+        p[7] = wsum
+        pds[npat] = _patch_row(c, S, W, p, prow[npat])
+        npat += 1
+        if npat == pat.shape[0]:
+            break
+    return npat
+
+
+@_jit
+def _patch_row(c, S, W, p, o):
+    """Slot row o (NO,) of one patch p (strip_patches' record) in the layout of solve_candidates' rows: load-
+    weighted centre (wheel and rail points, offset ds, radii and profile coordinates), the normal of the pressure
+    resultant, t1 the wheel's circumferential direction there, kinematics as in solve_candidates; O_PEN = delta,
+    O_A, O_B = the equivalent curvatures A_eff, B_eff. Returns the centre's ds (m)."""
+    ja = int(p[0])
+    jb = int(p[1])
+    ws = 0.0
+    pw = (0.0, 0.0, 0.0)
+    pr = (0.0, 0.0, 0.0)
+    nn = (0.0, 0.0, 0.0)
+    ds = 0.0
+    rho = 0.0
+    yw = 0.0
+    yr = 0.0
+    sn = 0.0
+    cs = 0.0
+    for j in range(ja, jb + 1):
+        w = W[j]
+        if w <= 0.0:
+            continue
+        ws += w
+        pw = _axpy(pw, w, _vec(S[j], S_PW))
+        pr = _axpy(pr, w, _vec(S[j], S_PR))
+        nn = _axpy(nn, w, _vec(S[j], S_N))
+        ds += w * S[j, S_DS]
+        rho += w * S[j, S_RHO]
+        yw += w * S[j, S_YW]
+        yr += w * S[j, S_YR]
+        sn += w * S[j, S_SN]
+        cs += w * S[j, S_CS]
+    inv = 1.0 / ws
+    pw = _mul(pw, inv)
+    pr = _mul(pr, inv)
+    nn = _mul(nn, 1.0 / math.sqrt(_dot(nn, nn)))
+    ds *= inv
+    ex = _vec(c, F_EX)
+    ey = _vec(c, F_EY)
+    ez = _vec(c, F_EZ)
+    ang = math.atan2(sn, cs)
+    et = _axpy(_mul(ex, math.cos(ang)), math.sin(ang), ez)
+    t1 = _axpy(et, -_dot(et, nn), nn)
+    t1 = _mul(t1, 1.0 / math.sqrt(_dot(t1, t1)))
+    t2 = _cross(nn, t1)
+    o[:] = 0.0
+    o[O_OK] = 1.0
+    o[O_PEN] = p[2]
+    for i in range(3):
+        o[O_PW + i] = pw[i]
+        o[O_PR + i] = pr[i]
+        o[O_N + i] = nn[i]
+        o[O_T1 + i] = t1[i]
+        o[O_T2 + i] = t2[i]
+    o[O_RHO] = rho * inv
+    o[O_KW1] = 2.0 * p[4]
+    o[O_ANGLE] = math.atan2(-c[F_SIGW] * _dot(nn, ey), _dot(nn, ez))
+    o[O_YW] = yw * inv
+    o[O_YR] = yr * inv
+    o[O_IT] = jb - ja + 1
+    vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
+    vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
+    vrel = _sub(vw, vr)
+    o[O_VREL] = _dot(vrel, t1)
+    o[O_VREL + 1] = _dot(vrel, t2)
+    o[O_VREL + 2] = _dot(vrel, nn)
+    o[O_OMN] = _dot(_sub(_vec(c, F_WS), _vec(c, F_WT)), nn)
+    o[O_VREF] = _dot(_vec(c, F_VS), t1)
+    o[O_PENDOT] = -o[O_VREL + 2]
+    o[O_A] = p[4]
+    o[O_B] = p[5]
+    o[O_ACT] = 1.0
+    return ds
+
+
+@_jit
+def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
+                     WTr, B, CY, CZ, prm, tab, prev_act, prev_v, prev_u, out, qd, delta, ddot, Ac, Bc, vrel, wrel,
+                     V, v_imp):
+    """The conformal model's counterpart of :func:`pipeline_geometry` for m wheelsets: per wheel the strips over the
+    whole profile (tread and flange together), its patches, and up to NPATCH slot rows; out (n = 2 NPATCH m, NO)
+    rows (inactive zeroed), qd (n, 4) with qd[:, 0] the centre's centreline offset ds (m) for :func:`assemble`,
+    and the force-law inputs as in pipeline_geometry. Slots keep their identity from call to call: a patch takes
+    the previously active slot of the same wheel whose centre u_w (prev_u, m; updated in place) is nearest
+    (within prm[PP_MATCH]), else the first free one, so that eq 16's impact velocity (prev_v) follows its patch.
+    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept."""
+    m = p_S.shape[0]
+    n = 2 * NPATCH * m
+    cf = np.empty((4 * m, NF))
+    ci = np.empty((4 * m, 4), dtype=np.int64)
+    pack(p_S, A_S, v_S, w_S, geo_f[0], geo_f[1], tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
+         WTr, cf, ci)
+    S = np.empty((MAX_STRIPS, NSC))
+    W = np.empty(MAX_STRIPS)
+    pat = np.empty((16, 8))
+    prow = np.empty((16, NO))
+    pds = np.empty(16)
+    rows = np.empty((NPATCH, NO))
+    rds = np.empty(NPATCH)
+    ru = np.empty(NPATCH)
+    keep = np.empty(16, dtype=np.int64)
+    for i in range(m):
+        for side in range(2):
+            j4 = 4 * i + 2 * side
+            c = cf[j4]
+            uw_lo = flange[side, 0]
+            uw_hi = tread[side, 1]
+            ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S)
+            npat = strip_patches(c, S, ns, prm[PP_HF], tab, W, pat, prow, pds)
+            # the NPATCH largest by interpenetration integral
+            nk = 0
+            for k in range(npat):
+                keep[nk] = k
+                nk += 1
+            if nk > NPATCH:
+                for a in range(nk):
+                    for b in range(a + 1, nk):
+                        if pat[keep[b], 3] > pat[keep[a], 3]:
+                            t = keep[a]
+                            keep[a] = keep[b]
+                            keep[b] = t
+                nk = NPATCH
+            for k in range(nk):
+                rows[k, :] = prow[keep[k]]
+                rds[k] = pds[keep[k]]
+                ru[k] = rows[k, O_YW]
+            base = (2 * i + side) * NPATCH
+            taken = np.zeros(NPATCH, dtype=np.bool_)
+            slot_of = np.full(NPATCH, -1, dtype=np.int64)
+            for k in range(nk):
+                best = -1
+                bd = prm[PP_MATCH]
+                for sl in range(NPATCH):
+                    if prev_act[base + sl] and not taken[sl] and abs(prev_u[base + sl] - ru[k]) < bd:
+                        bd = abs(prev_u[base + sl] - ru[k])
+                        best = sl
+                if best >= 0:
+                    taken[best] = True
+                    slot_of[k] = best
+            for k in range(nk):
+                if slot_of[k] < 0:
+                    for sl in range(NPATCH):
+                        if not taken[sl] and not prev_act[base + sl]:
+                            taken[sl] = True
+                            slot_of[k] = sl
+                            break
+                if slot_of[k] < 0:
+                    for sl in range(NPATCH):
+                        if not taken[sl]:
+                            taken[sl] = True
+                            slot_of[k] = sl
+                            break
+            for sl in range(NPATCH):
+                j = base + sl
+                out[j, :] = 0.0
+                for kk in range(4):
+                    qd[j, kk] = 0.0
+                delta[j] = 0.0
+                ddot[j] = 0.0
+                Ac[j] = 1.0
+                Bc[j] = 1.0
+                for kk in range(3):
+                    vrel[j, kk] = 0.0
+                wrel[j] = 0.0
+                V[j] = 0.0
+            for k in range(nk):
+                j = base + slot_of[k]
+                was = prev_act[j]
+                out[j, :] = rows[k]
+                qd[j, 0] = rds[k]
+                V[j] = out[j, O_VREF]
+                delta[j] = out[j, O_PEN]
+                ddot[j] = out[j, O_PENDOT]
+                Ac[j] = out[j, O_A]
+                Bc[j] = out[j, O_B]
+                for kk in range(3):
+                    vrel[j, kk] = out[j, O_VREL + kk]
+                wrel[j] = out[j, O_OMN]
+                approach = max(ddot[j], 0.0)
+                v_imp[j] = max(prev_v[j], approach) if was else approach
+                prev_u[j] = ru[k]
+            for sl in range(NPATCH):
+                j = base + sl
+                if out[j, O_ACT] == 0.0:
+                    v_imp[j] = 0.0
 
 if not NUMBA:
     # interpreted path: the per-sample scan loop is replaced by its vectorized numpy twin (same results)

@@ -28,6 +28,7 @@ With numba the whole chain runs in three compiled calls (:mod:`contact._pipeline
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from track_fe.strict import ConfigError, param
 
 from . import _kernels as K
 from . import _pipeline_nb, _polach_numba
+from .conformal import ConformalParams
 from .forces import _packed, contact_forces
 from .normal import NormalContactParams, impact_velocity
 from .polach import PolachParams
@@ -64,6 +66,10 @@ class ContactConfig:
     flange_to: float = param(-0.022, "m", "flange set: wheel profile y <= this; > tread_from for overlap",
                              gt=-0.2, lt=0.2)
     v_min: float = param(0.1, "m/s", "creepage regularization speed", gt=0.0)
+    normal_model: Literal["conformal", "hertz"] = param(
+        "hertz", "-", "normal contact model: conformal = semi-Hertzian patches over the whole wheel "
+        "(contact.conformal), hertz = one rigid Hertz point per tread and flange set (the paper's model)")
+    conformal: ConformalParams = field(default_factory=ConformalParams)
     normal: NormalContactParams = field(default_factory=NormalContactParams)
     polach: PolachParams = field(default_factory=PolachParams)
 
@@ -248,6 +254,12 @@ def _section(geometry, p_S: np.ndarray, s_hint: np.ndarray) -> np.ndarray:
 REUSE_DIST = 0.05
 
 
+def _prepare_expansions(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, warm):
+    """Rail expansions for m wheelsets (cached rigid part of ``warm`` reused within REUSE_DIST): (exps, rigid)."""
+    q0, exps, rigid = _prepare(model, geometry, p_S, s_hint, rail_state, warm)
+    return exps, rigid
+
+
 def _prepare(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, warm):
     """Rail expansions for m wheelsets (cached rigid part reused within REUSE_DIST) and the warm parameters
     re-referenced to them: returns (q0 (m,2,2,4) or None, exps, rigid)."""
@@ -320,6 +332,10 @@ def evaluate_arrays(model: WheelsetContactModel, geometry, p_S, A_S, v_S, w_S, s
     v_S = np.ascontiguousarray(v_S, dtype=float).reshape(m, 3)
     w_S = np.ascontiguousarray(w_S, dtype=float).reshape(m, 3)
     s_hint = np.asarray(s_hint, dtype=float).reshape(m)
+    if model.config.normal_model == "conformal":
+        from . import conformal
+
+        return conformal.evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm)
     if warm is not None and warm.q.shape[0] != m:
         raise ValueError(f"warm state is for {warm.q.shape[0]} wheelsets, got {m}")
     if fused and _pipeline_nb.AVAILABLE and model.config.polach.backend != "numpy":

@@ -1,0 +1,284 @@
+"""Conformal (semi-Hertzian, multi-patch) normal contact: one elastic patch per interpenetration region.
+
+Why
+---
+The rigid single-point model puts the whole contact of a wheel at the deepest point of each of two fixed wheel
+profile sets (tread, flange). Where the profiles are nearly conformal (the S1002 flange root, R 13 mm, on the UIC60
+gauge corner, R 13 mm; the new S1002 tread on the UIC60 crown around the centred position) the interpenetration of
+the undeformed surfaces spreads along an arc and its deepest point runs along it under tiny motions: the force
+jumps between the ends of the arc (root ~0.45 rad, flank ~1.22 rad) and its direction turns by ~40 degrees
+(README "Known limitations" before this model). An elastic patch covers the arc and its pressure centre moves
+smoothly. This module's model belongs to the semi-Hertzian family of Kik & Piotrowski (Piotrowski & Kik, Vehicle
+System Dynamics 46 (2008) 27-48; review: Piotrowski & Chollet, VSD 43 (2005) 455-483): the patch is estimated from
+the interpenetration of the undeformed surfaces, split into lateral strips, with a Hertz-consistent correction.
+
+Geometry: strips over the whole wheel (:func:`contact._kernels.wheel_strips`)
+--------------------------------------------------------------------------------
+The wheel profile (tread and flange together, wheel-profile arc length u_w) is cut into strips on a fixed grid
+``u_w = u_lo + i h`` (h = ``strip_spacing``). For strip i the wheel circle at u_w is brought to its closest approach
+to the rail surface (equation 14 with u_w fixed: the circle's point extreme along the rail normal, projected onto
+the rail profile in the section at the strip's own longitudinal offset). Each strip gives its normal gap g_i (m,
+< 0 = interpenetration of the undeformed surfaces), the wheel and rail points, the rail normal n_i (W), the
+rolling radius and the longitudinal relative curvature ``A_i = cos(angle(n_i, wheel radius)) / (2 rho_i)`` (the rail
+is straight along the track). A coarse pass every ``coarse_spacing`` finds where the gap is below ``window_gap``;
+only there are the fine strips evaluated.
+
+Patches (:func:`contact._kernels.strip_patches`)
+------------------------------------------------
+A maximal run of interpenetrating strips, pen(s) = -g(s) > 0 with s the lateral (arc-length) coordinate, is one
+patch (regions separated by a gap are separate patches: tread and flange in two-point contact; the root-to-flank
+arc is one region, hence one patch, not two). pen(s) is taken piecewise linear between the strips, its zero
+crossings included, so every integral below is continuous in the pose. Per patch:
+
+* depth ``delta`` = the largest interpenetration (vertex of the parabola through the deepest strip and its
+  neighbours), the rigid approach of the patch (m);
+* ``I = int pen+ ds`` (m^2) and ``A_eff = int A pen+ ds / I`` (1/m);
+* the equivalent lateral curvature ``B_eff = (4 delta^1.5 / (3 I))^2`` (1/m): the parabola ``g = B y^2 - delta`` of
+  the same depth and the same interpenetration integral, since ``int (delta - B y^2)+ dy = 4/3 delta sqrt(delta/B)``.
+  For an elliptic (Hertzian) gap ``h = A x^2 + B y^2`` this returns B exactly; for a flat, conformal gap of width
+  W it gives ``16 delta / (9 W^2)``: a wide, soft-shaped patch instead of the near-singular Hertz constant of the
+  local curvature (K ~ B^-1/2 at B -> 0);
+* normal load (equation 16's elastic part) ``N_e = K_H(A_eff, B_eff) delta^1.5``: Hertz's load of the equivalent
+  ellipse, so that an elliptic case gives Hertz's patch and load exactly; eq 16's hysteresis factor per patch with
+  the patch's approach rate;
+* load distribution over the strips: Hertz's pressure integrated across the rolling direction is
+  ``q(y) = 3 N / (4 b) (1 - y^2 / b^2)``, i.e. proportional to the *virtual* interpenetration
+  ``pen(y) - (1 - beta) delta`` with ``beta = b^2 B / delta`` Hertz's lateral extent factor (a function of A/B only,
+  :func:`hertz_extent_table`; beta = 1/2 for a circle): the strips' load weights are that virtual interpenetration's
+  positive part, which reproduces Hertz's distribution and lateral extent ``b`` for an elliptic gap and spreads the
+  load over the arc of a conformal one;
+* pressure centre, contact point (wheel and rail), rolling radius, profile coordinates: load-weighted means over the
+  strips; normal ``n`` = direction of the load-weighted sum of the strip normals (the resultant's direction, which
+  turns continuously as the load moves from root to flank); t1 the wheel's circumferential direction at the centre
+  made normal to n, t2 = n x t1;
+* tangential forces (Polach, equations 17-18, with spin) per patch on the equivalent ellipse (a, b of Hertz for
+  A_eff, B_eff and N_e) with the creepages of the patch centre and the spin about the patch normal: on an elliptic
+  patch this is exactly the Hertz/Polach model, and Kalker's linear theory at small creepage.
+
+Slots: up to NPATCH = 3 patches per wheel (the three with the largest I if there are more); a patch keeps its slot
+from call to call (matched by its centre's wheel coordinate), so that eq 16's impact velocity follows it.
+
+Everything per call is one compiled function (:func:`contact._kernels.pipeline_patches`, interpreted without
+numba: the same code, which is the reference path) plus the force laws of :mod:`contact._polach_numba`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from track_fe.strict import param
+
+from . import _kernels as K
+from .hertz import CURVATURE_RATIO_LIMIT, hertz_from_penetration
+
+__all__ = ["ConformalParams", "NPATCH", "hertz_extent_table", "packed_params", "wheel_strips", "strip_patches"]
+
+NPATCH = K.NPATCH
+
+
+@dataclass(frozen=True)
+class ConformalParams:
+    """Parameters of the conformal (semi-Hertzian) model (TOML table ``[vehicle.contact.conformal]`` or
+    ``contact.conformal``)."""
+
+    strip_spacing: float = param(0.25e-3, "m", "lateral strip spacing along the wheel profile arc (fine grid; the "
+                                 "patch integrals converge as its square, tests/test_contact_conformal.py)",
+                                 gt=1e-5, le=2e-3)
+    coarse_spacing: float = param(2.0e-3, "m", "spacing of the coarse pass that finds where fine strips are needed",
+                                  gt=1e-4, le=5e-3)
+    window_gap: float = param(1.0e-4, "m", "coarse-pass gap below which fine strips are evaluated (must exceed the "
+                              "largest dip of the gap between two coarse samples)", gt=0.0, le=2e-3)
+    match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
+                                  "is nearer than this along the wheel profile", gt=0.0, le=0.05)
+
+
+def packed_params(p: ConformalParams) -> np.ndarray:
+    """The kernels' parameter vector (K.NPP,) of :func:`contact._kernels.pipeline_patches`."""
+    prm = np.zeros(K.NPP)
+    prm[K.PP_HC] = p.coarse_spacing
+    prm[K.PP_HF] = p.strip_spacing
+    prm[K.PP_GWIN] = p.window_gap
+    prm[K.PP_MATCH] = p.match_distance
+    return prm
+
+
+@lru_cache(maxsize=1)
+def hertz_extent_table(n: int = 401) -> np.ndarray:
+    """Hertz's lateral extent factor ``beta = b^2 B / delta`` (-) against ``ln(A/B)`` over the force laws' range
+    ``|ln(A/B)| <= ln CURVATURE_RATIO_LIMIT``, as the kernel's table: [lr_min, step, beta_0 .. beta_{n-1}].
+
+    beta depends on the curvature ratio only (b^2 = beta delta / B); it is 1/2 for a circular patch and tends to 1
+    for a patch much longer laterally than longitudinally (A >> B), to 0 for the opposite. Computed from
+    :func:`contact.hertz.hertz_from_penetration` (the same Hertz solution as the force laws)."""
+    lim = float(np.log(CURVATURE_RATIO_LIMIT))
+    lr = np.linspace(-lim, lim, n)
+    B = np.ones(n)
+    A = np.exp(lr)
+    delta = 1e-4
+    h = hertz_from_penetration(np.full(n, delta), A, B, 2.1e11, 0.3, 2.1e11, 0.3, backend="numpy")
+    beta = h.b ** 2 * B / delta
+    return np.concatenate([[lr[0], lr[1] - lr[0]], beta])
+
+
+def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> np.ndarray:
+    """The fine strips of one wheel (test and diagnostic entry): ``row`` a candidate row of
+    :func:`contact._kernels.pack` (NF,), ``pack`` the model's SplinePack, ``side`` 0 left / 1 right.
+    Returns (n, NSC) strip records (columns K.S_*; window separators removed)."""
+    S = np.empty((K.MAX_STRIPS, K.NSC))
+    iw = np.ascontiguousarray(pack.ranges[side])
+    ir = np.ascontiguousarray(pack.ranges[2 + side])
+    n = K.wheel_strips(row, pack.B, pack.CY, pack.CZ, iw, ir, float(pack.flange[side, 0]),
+                       float(pack.tread[side, 1]), packed_params(params), S)
+    S = S[:n]
+    return S[S[:, K.S_OK] >= 0.0].copy()
+
+
+def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tuple[np.ndarray, np.ndarray]:
+    """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
+    (pat (k, 8): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2); rows (k, NO) the
+    patches' slot rows in the layout of contact._kernels' output columns)."""
+    S = np.ascontiguousarray(S, dtype=float).copy()
+    W = np.empty(len(S) + 1)
+    pat = np.empty((16, 8))
+    prow = np.empty((16, K.NO))
+    pds = np.empty(16)
+    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), W, pat, prow, pds)
+    return pat[:k].copy(), prow[:k].copy()
+
+
+@dataclass(frozen=True, eq=False)
+class PatchWarm:
+    """History of the conformal model between calls (per wheelset and slot, slot axis 2 NPATCH): active (m, 2N)
+    bool, v_impact (m, 2N) m/s (eq 16's reference velocity), u_centre (m, 2N) m the patch centres' wheel profile
+    coordinate (slot matching); the cached rigid rail expansions as in ContactWarm."""
+
+    active: np.ndarray
+    v_impact: np.ndarray
+    u_centre: np.ndarray
+    rigid: tuple | None = None
+    geometry_id: int = 0
+
+    # the rail-expansion cache of contact.wheelset._prepare reads these two
+    @property
+    def q(self):
+        return None
+
+
+def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm: PatchWarm | None = None):
+    """The conformal model for m wheelsets (contact.wheelset.evaluate_arrays with ``normal_model =
+    "conformal"``): returns (ContactBatch with 2 NPATCH slots per wheelset, PatchWarm). Arrays as evaluate_arrays."""
+    from . import _polach_numba
+    from .wheelset import ContactBatch, _forces, _prepare_expansions
+
+    m = p_S.shape[0]
+    n = 2 * NPATCH * m
+    exps, rigid = _prepare_expansions(model, geometry, p_S, s_hint, rail_state, warm)
+    if warm is None or warm.active.shape[0] != m:
+        prev_act = np.zeros(n, dtype=np.bool_)
+        prev_v = np.zeros(n)
+        prev_u = np.zeros(n)
+    else:
+        prev_act = np.ascontiguousarray(warm.active).reshape(n).copy()
+        prev_v = np.ascontiguousarray(warm.v_impact, dtype=float).reshape(n).copy()
+        prev_u = np.ascontiguousarray(warm.u_centre, dtype=float).reshape(n).copy()
+    cfg = model.config
+    pk = model.pack
+    e0, e1 = exps
+    out = np.empty((n, K.NO))
+    qd = np.empty((n, 4))
+    delta, ddot, Ac, Bc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    vrel, wrel, V, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+    K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
+                       e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
+                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), prev_act, prev_v, prev_u, out, qd,
+                       delta, ddot, Ac, Bc, vrel, wrel, V, v_imp)
+    N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
+    f_n = np.empty((n, 3))
+    f_t = np.empty((n, 3))
+    force = np.empty((m, 3))
+    moment = np.empty((m, 3))
+    s_rail = np.empty(n)
+    K.assemble_slots(out, N, Fx, Fy, p_S, qd, e0.s_rail, e1.s_rail, e0.R, e1.R, f_n, f_t, force, moment, s_rail,
+                     2 * NPATCH)
+    act = out[:, K.O_ACT] > 0.5
+    ns = 2 * NPATCH
+    A_C = out[:, _AC_COLS]
+    ftc = np.stack([Fx, Fy], axis=1)
+    batch = ContactBatch(
+        active=act.reshape(m, ns), s_rail=s_rail.reshape(m, ns), p_wheel_W=out[:, K.O_PW:K.O_PW + 3].reshape(m, ns, 3),
+        p_rail_W=out[:, K.O_PR:K.O_PR + 3].reshape(m, ns, 3), A_contact_W=A_C.reshape(m, ns, 3, 3),
+        u_wheel=out[:, K.O_YW].reshape(m, ns), u_rail=out[:, K.O_YR].reshape(m, ns),
+        penetration=out[:, K.O_PEN].reshape(m, ns), a=a.reshape(m, ns), b=b.reshape(m, ns),
+        nu_x=nu_x.reshape(m, ns), nu_y=nu_y.reshape(m, ns), phi=phi.reshape(m, ns),
+        contact_angle=out[:, K.O_ANGLE].reshape(m, ns), rolling_radius=out[:, K.O_RHO].reshape(m, ns),
+        N=N.reshape(m, ns), f_normal_W=f_n.reshape(m, ns, 3), f_tangent_W=f_t.reshape(m, ns, 3),
+        f_tangent_C=ftc.reshape(m, ns, 2), force_W=force, moment_W=moment)
+    new_warm = PatchWarm(active=act.reshape(m, ns), v_impact=v_imp.reshape(m, ns), u_centre=prev_u.reshape(m, ns),
+                         rigid=rigid, geometry_id=id(geometry))
+    _ = _polach_numba  # the force laws' backend is chosen in contact.wheelset._forces
+    return batch, new_warm
+
+
+#: columns of the kernel output holding A_contact_W[i, j] (columns t1, t2, n)
+_AC_COLS = np.array([[K.O_T1 + i, K.O_T2 + i, K.O_N + i] for i in range(3)])
+
+
+@dataclass(frozen=True)
+class PatchSummary:
+    """What the fast model says of one patch (for comparisons with an exact elastic solution): delta (m) rigid
+    depth, A_eff, B_eff (1/m) equivalent curvatures, beta (-), N (N) elastic normal load K_H delta^1.5, a, b (m)
+    semi-axes of the equivalent Hertz ellipse (a along the rolling direction), p_max = 3 N / (2 pi a b) (Pa),
+    area = pi a b (m^2), u_centre (m) the load centre along the wheel profile (u_w), u_lo, u_hi (m) the lateral
+    extent of the patch (where the virtual interpenetration pen - (1 - beta) delta > 0), the strip index range."""
+
+    delta: float
+    A_eff: float
+    B_eff: float
+    beta: float
+    N: float
+    a: float
+    b: float
+    p_max: float
+    area: float
+    u_centre: float
+    u_lo: float
+    u_hi: float
+    ja: int
+    jb: int
+
+
+def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_star: float) -> list[PatchSummary]:
+    """Per patch of the strips S (from :func:`wheel_strips`) the fast model's load, ellipse and extent (Hertz of
+    the equivalent curvatures, :mod:`contact.hertz`, contact modulus E_star in Pa)."""
+    from .hertz import _build, _geometry
+
+    pat, rows = strip_patches(row, S, params)
+    out = []
+    u = S[:, K.S_U]
+    pen = -S[:, K.S_G]
+    for k in range(len(pat)):
+        ja, jb, dl, I, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
+        g, major, K_h, along = _geometry(np.array([Ae]), np.array([Be]), E_star)
+        N = float(K_h[0] * dl ** 1.5)
+        h = _build(np.array([N]), g, major, K_h, along)
+        pv = pen[ja:jb + 1] - (1.0 - beta) * dl
+        uu = u[ja:jb + 1]
+        # zero crossings of the piecewise-linear virtual interpenetration
+        pos = np.flatnonzero(pv > 0)
+        i0, i1 = pos[0], pos[-1]
+        u_lo = uu[i0] if i0 == 0 else uu[i0 - 1] + (uu[i0] - uu[i0 - 1]) * (-pv[i0 - 1]) / (pv[i0] - pv[i0 - 1])
+        u_hi = uu[i1] if i1 == len(uu) - 1 else uu[i1] + (uu[i1 + 1] - uu[i1]) * pv[i1] / (pv[i1] - pv[i1 + 1])
+        # the load centre in wheel-profile coordinates: weights as in the kernel (positive part, linear)
+        w = np.zeros(len(uu))
+        for j in range(len(uu) - 1):
+            w2 = np.zeros(2)
+            K._seg_weights(params.strip_spacing, pv[j], pv[j + 1], w2)
+            w[j] += w2[0]
+            w[j + 1] += w2[1]
+        out.append(PatchSummary(dl, Ae, Be, beta, N, float(h.a[0]), float(h.b[0]), float(h.p0[0]),
+                                float(np.pi * h.a[0] * h.b[0]), float((w * uu).sum() / w.sum()), float(u_lo),
+                                float(u_hi), ja, jb))
+    return out
