@@ -918,7 +918,7 @@ def _rail_u_at_y(B, CY, ir0, ir1, y):
 
 
 @_jit
-def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
+def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewton=6):
     """One lateral strip of the conformal model: the wheel circle at profile parameter uw (m) against the rail.
 
     Solves equation 14 with u_w fixed (the Pombo conditions d || n_r and n_r . t_ws = 0) for a rail that is
@@ -927,7 +927,8 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
     projection of n onto the circle's plane) is projected onto the rail profile (Newton on u_r), which gives the
     new n; two passes converge (the section coordinates of the extreme point depend on n only to second order).
     jr, ur, nW: rail segment, parameter and normal from the previous strip (warm start). Fills res (NSC,) and
-    returns (jr, ur, nW)."""
+    returns (jr, ur, nW). npass, nnewton: passes and Newton iterations per pass (the coarse pass of
+    :func:`wheel_strips` needs only the gap to ~1 um)."""
     pS = _vec(c, F_PS)
     ey = _vec(c, F_EY)
     ex = _vec(c, F_EX)
@@ -952,7 +953,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
     ds = 0.0
     y = 0.0
     er = (0.0, 0.0, -1.0)
-    for it in range(2):
+    for it in range(npass):
         en = _dot(nW, ey)
         m = _axpy(nW, -en, ey)
         mm = math.sqrt(_dot(m, m))
@@ -975,7 +976,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
         y1 = 1.0
         z1 = 0.0
         z = 0.0
-        for k in range(6):
+        for k in range(nnewton):
             jr = _walk(B, ir0, ir1, jr, ur)
             y, y1, y2 = _pp(B, CY, jr, ur)
             z, z1, z2 = _pp(B, CZ, jr, ur)
@@ -1025,66 +1026,107 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res):
 
 @_jit
 def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S):
-    """The strips of one wheel (candidate row c of :func:`pack`): a coarse pass every prm[PP_HC] (m) of wheel
-    profile arc length over [uw_lo, uw_hi], then fine strips on the fixed grid uw_lo + i prm[PP_HF] wherever a
-    coarse gap is below prm[PP_GWIN] (windows extended by one coarse spacing each side). Fills S (MAX_STRIPS, NSC)
-    with the fine strips in increasing u_w and returns their number; a window is separated from the next one by
-    a row with S_OK = -1."""
+    """The strips of one wheel (candidate row c of :func:`pack`) over [uw_lo, uw_hi] of its profile (m).
+
+    A coarse pass every prm[PP_HC] (m) of wheel-profile arc length; from every coarse local minimum with a gap
+    below prm[PP_GWIN] the fine grid ``uw_lo + i prm[PP_HF]`` is walked downhill to its local minimum and, where that
+    interpenetrates, outwards both ways to the first strip with a non-negative gap: only the strips of the patches
+    and their two closing neighbours are evaluated. Fills S (MAX_STRIPS, NSC) with the fine strips in increasing
+    u_w and returns their number; runs of consecutive grid indices are separated by a row with S_OK = -1."""
     hc = prm[PP_HC]
     hf = prm[PP_HF]
     gwin = prm[PP_GWIN]
     nc = int((uw_hi - uw_lo) / hc) + 1
+    nf = min(int((uw_hi - uw_lo) / hf) + 1, MAX_STRIPS)
     gc = np.empty(nc)
     wur = np.empty(nc)
     wjr = np.empty(nc, dtype=np.int64)
     wn = np.empty((nc, 3))
+    F = np.empty((nf, NSC))
+    done = np.zeros(nf, dtype=np.bool_)
     tmp = np.empty(NSC)
     jr = -1
     ur = np.nan
     nW = _col(c, F_A0, 2)
     for k in range(nc):
+        uw = min(uw_lo + k * hc, uw_hi)
+        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp, 1, 3)
+        gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
         wur[k] = ur
         wjr[k] = jr
         for i in range(3):
             wn[k, i] = nW[i]
-        uw = min(uw_lo + k * hc, uw_hi)
-        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp)
-        gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
-    n = 0
-    k = 0
-    nf_max = int((uw_hi - uw_lo) / hf)
-    while k < nc:
-        if gc[k] >= gwin:
-            k += 1
+    for k in range(nc):
+        if gc[k] >= gwin or (k > 0 and gc[k - 1] < gc[k]) or (k + 1 < nc and gc[k + 1] < gc[k]):
             continue
-        k0 = k
-        while k + 1 < nc and gc[k + 1] < gwin:
-            k += 1
-        k1 = k
-        k += 1
-        ka = max(k0 - 1, 0)
-        i_lo = max(int(math.ceil((ka * hc) / hf - 1e-9)), 0)
-        i_hi = min(int(math.floor((min(k1 + 1, nc - 1) * hc) / hf + 1e-9)), nf_max)
-        jr = wjr[ka]
-        ur = wur[ka]
-        nW = (wn[ka, 0], wn[ka, 1], wn[ka, 2])
-        if n > 0 and n < MAX_STRIPS:
-            S[n, S_OK] = -1.0  # window separator
-            n += 1
-        for i in range(i_lo, i_hi + 1):
-            if n >= MAX_STRIPS:
+        i = min(max(int(round(k * hc / hf)), 0), nf - 1)
+        if done[i]:
+            continue
+        jr = wjr[k]
+        ur = wur[k]
+        nW = (wn[k, 0], wn[k, 1], wn[k, 2])
+        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, jr, ur, nW, F[i])
+        done[i] = True
+        # downhill to the fine local minimum
+        while True:
+            best = i
+            for d in (-1, 1):
+                ii = i + d
+                if 0 <= ii < nf:
+                    if not done[ii]:
+                        _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jr, ur, nW, F[ii])
+                        done[ii] = True
+                    if F[ii, S_OK] > 0.5 and F[ii, S_G] < F[best, S_G]:
+                        best = ii
+            if best == i:
                 break
-            jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, jr, ur, nW, S[n])
-            if S[n, S_OK] < 0.5:
-                S[n, S_G] = 1.0
+            i = best
+            jr = _walk(B, ir[0], ir[1], jr, F[i, S_UR])
+            ur = F[i, S_UR]
+            nW = _vec(F[i], S_N)
+        if F[i, S_OK] < 0.5 or F[i, S_G] >= 0.0:
+            continue
+        # outwards to the closing neighbours
+        for d in (-1, 1):
+            ii = i
+            jr2 = _walk(B, ir[0], ir[1], jr, F[i, S_UR])
+            ur2 = F[i, S_UR]
+            n2 = _vec(F[i], S_N)
+            while 0 <= ii + d < nf:
+                ii += d
+                if not done[ii]:
+                    jr2, ur2, n2 = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jr2, ur2, n2,
+                                          F[ii])
+                    done[ii] = True
+                else:
+                    jr2 = _walk(B, ir[0], ir[1], jr2, F[ii, S_UR])
+                    ur2 = F[ii, S_UR]
+                    n2 = _vec(F[ii], S_N)
+                if F[ii, S_OK] < 0.5 or F[ii, S_G] >= 0.0:
+                    break
+    n = 0
+    prev = -2
+    for i in range(nf):
+        if not done[i]:
+            continue
+        if F[i, S_OK] < 0.5:
+            F[i, S_G] = 1.0
+        if prev >= 0 and i != prev + 1 and n < MAX_STRIPS:
+            S[n, S_OK] = -1.0
             n += 1
+        if n >= MAX_STRIPS:
+            break
+        S[n, :] = F[i, :]
+        n += 1
+        prev = i
     return n
 
 
 @_jit
 def _beta(lr, tab):
-    """Hertz's lateral extent factor beta = b^2 B / delta (-) at ln(A/B) = lr: tab[0] = lr_min, tab[1] = step,
-    tab[2:] the tabulated values (contact.conformal.hertz_extent_table), linear, clamped at the ends."""
+    """A table of ln(A/B) = lr, linear, clamped at the ends: tab[0] = lr_min, tab[1] = step, tab[2:] the values
+    (Hertz's lateral extent factor beta = b^2 B / delta of contact.conformal.hertz_extent_table, or the floor
+    factor of hertz_floor_table)."""
     x = (lr - tab[0]) / tab[1]
     nt = tab.shape[0] - 2
     if x <= 0.0:
@@ -1273,8 +1315,8 @@ def _patch_row(c, S, W, p, o):
 
 @_jit
 def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
-                     WTr, B, CY, CZ, prm, tab, prev_act, prev_v, prev_u, out, qd, delta, ddot, Ac, Bc, vrel, wrel,
-                     V, v_imp):
+                     WTr, B, CY, CZ, prm, tab, ftab, prev_act, prev_v, prev_u, out, qd, delta, ddot, Ac, Bc, vrel,
+                     wrel, V, v_imp):
     """The conformal model's counterpart of :func:`pipeline_geometry` for m wheelsets: per wheel the strips over the
     whole profile (tread and flange together), its patches, and up to NPATCH slot rows; out (n = 2 NPATCH m, NO)
     rows (inactive zeroed), qd (n, 4) with qd[:, 0] the centre's centreline offset ds (m) for :func:`assemble`,
@@ -1367,7 +1409,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                 out[j, :] = rows[k]
                 qd[j, 0] = rds[k]
                 V[j] = out[j, O_VREF]
-                delta[j] = out[j, O_PEN]
+                delta[j] = out[j, O_PEN] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)
                 ddot[j] = out[j, O_PENDOT]
                 Ac[j] = out[j, O_A]
                 Bc[j] = out[j, O_B]

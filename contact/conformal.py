@@ -39,8 +39,10 @@ crossings included, so every integral below is continuous in the pose. Per patch
   W it gives ``16 delta / (9 W^2)``: a wide, soft-shaped patch instead of the near-singular Hertz constant of the
   local curvature (K ~ B^-1/2 at B -> 0);
 * normal load (equation 16's elastic part) ``N_e = K_H(A_eff, B_eff) delta^1.5``: Hertz's load of the equivalent
-  ellipse, so that an elliptic case gives Hertz's patch and load exactly; eq 16's hysteresis factor per patch with
-  the patch's approach rate;
+  ellipse, so that an elliptic case gives Hertz's patch and load exactly, without the curvature-ratio floor that
+  the force laws apply for Kalker's tables (:func:`hertz_unfloored`; the floor cost the flank patches, where
+  B_eff / A_eff ~ 100, a third of their load against the half-space reference); eq 16's hysteresis factor per
+  patch with the patch's approach rate;
 * load distribution over the strips: Hertz's pressure integrated across the rolling direction is
   ``q(y) = 3 N / (4 b) (1 - y^2 / b^2)``, i.e. proportional to the *virtual* interpenetration
   ``pen(y) - (1 - beta) delta`` with ``beta = b^2 B / delta`` Hertz's lateral extent factor (a function of A/B only,
@@ -72,7 +74,7 @@ import numpy as np
 from track_fe.strict import param
 
 from . import _kernels as K
-from .hertz import CURVATURE_RATIO_LIMIT, hertz_from_penetration
+from .hertz import RATIO_MAX, ellipse_shape
 
 __all__ = ["ConformalParams", "NPATCH", "hertz_extent_table", "packed_params", "wheel_strips", "strip_patches"]
 
@@ -105,22 +107,56 @@ def packed_params(p: ConformalParams) -> np.ndarray:
     return prm
 
 
-@lru_cache(maxsize=1)
-def hertz_extent_table(n: int = 401) -> np.ndarray:
-    """Hertz's lateral extent factor ``beta = b^2 B / delta`` (-) against ``ln(A/B)`` over the force laws' range
-    ``|ln(A/B)| <= ln CURVATURE_RATIO_LIMIT``, as the kernel's table: [lr_min, step, beta_0 .. beta_{n-1}].
+#: range of ln(A/B) of the normal problem's tables (the unfloored Hertz ellipse, ratio up to 1e4)
+LR_MAX = float(np.log(1.0e4))
 
-    beta depends on the curvature ratio only (b^2 = beta delta / B); it is 1/2 for a circular patch and tends to 1
-    for a patch much longer laterally than longitudinally (A >> B), to 0 for the opposite. Computed from
-    :func:`contact.hertz.hertz_from_penetration` (the same Hertz solution as the force laws)."""
-    lim = float(np.log(CURVATURE_RATIO_LIMIT))
-    lr = np.linspace(-lim, lim, n)
-    B = np.ones(n)
+
+def hertz_unfloored(A, B, E_star: float):
+    """Hertz semi-axes per N^(1/3) (a along t1, b along t2, m/N^(1/3)) and constant K_H (N/m^1.5) of the ellipse
+    of relative curvatures A, B (1/m, arrays) without the force laws' floor on the curvature ratio
+    (contact.hertz 'Near-conformal contact'): the normal problem of a patch whose equivalent curvatures are very
+    unequal (the flank: B_eff / A_eff ~ 100) needs the real ellipse; the floor stays for the tangential law."""
+    g, small, rd, k_m, along_t1 = ellipse_shape(A, B, RATIO_MAX)
+    major = np.cbrt(rd / (2.0 * np.pi * small * E_star))
+    K_h = (2.0 * np.pi * E_star * major / (3.0 * k_m)) ** 1.5
+    a = np.where(along_t1, major, g * major)
+    b = np.where(along_t1, g * major, major)
+    return a, b, K_h
+
+
+@lru_cache(maxsize=1)
+def hertz_extent_table(n: int = 801) -> np.ndarray:
+    """Hertz's lateral extent factor ``beta = b^2 B / delta`` (-) against ``ln(A/B)`` over |ln(A/B)| <= LR_MAX, as
+    the kernel's table: [lr_min, step, beta_0 .. beta_{n-1}] (the unfloored ellipse, :func:`hertz_unfloored`).
+
+    beta depends on the curvature ratio only (b^2 = beta delta / B, from a^3 ~ N and N = K delta^1.5); it is 1/2
+    for a circular patch, tends to 1 for a patch much longer laterally than longitudinally (A >> B) and to 0 for
+    the opposite; alpha = a^2 A / delta = 1 - beta (Hertz: a^2 A + b^2 B = delta)."""
+    lr = np.linspace(-LR_MAX, LR_MAX, n)
     A = np.exp(lr)
+    B = np.ones(n)
     delta = 1e-4
-    h = hertz_from_penetration(np.full(n, delta), A, B, 2.1e11, 0.3, 2.1e11, 0.3, backend="numpy")
-    beta = h.b ** 2 * B / delta
+    a1, b1, K_h = hertz_unfloored(A, B, 1.0e11)
+    N = K_h * delta**1.5
+    b = b1 * np.cbrt(N)
+    beta = b**2 * B / delta
     return np.concatenate([[lr[0], lr[1] - lr[0]], beta])
+
+
+@lru_cache(maxsize=1)
+def hertz_floor_table(n: int = 801) -> np.ndarray:
+    """The factor (K_unfloored / K_floored)^(2/3) (-) against ln(A/B) over |ln(A/B)| <= LR_MAX, in the layout of
+    :func:`hertz_extent_table`: the force laws (contact._polach_numba, contact.forces) compute N = K delta^1.5
+    with the curvature-ratio floor (needed by Kalker's tables for the tangential law); given the approach delta
+    times this factor they return the unfloored ellipse's load K_unfloored delta^1.5 (1 inside the limit)."""
+    from .hertz import _geometry
+
+    lr = np.linspace(-LR_MAX, LR_MAX, n)
+    A = np.exp(lr)
+    B = np.ones(n)
+    K_u = hertz_unfloored(A, B, 1.0e11)[2]
+    K_f = _geometry(A, B, 1.0e11)[2]
+    return np.concatenate([[lr[0], lr[1] - lr[0]], (K_u / K_f) ** (2.0 / 3.0)])
 
 
 def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> np.ndarray:
@@ -193,7 +229,8 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     vrel, wrel, V, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
     K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
                        e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
-                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), prev_act, prev_v, prev_u, out, qd,
+                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(), prev_act, prev_v,
+                       prev_u, out, qd,
                        delta, ddot, Ac, Bc, vrel, wrel, V, v_imp)
     N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
     f_n = np.empty((n, 3))
@@ -253,17 +290,15 @@ class PatchSummary:
 def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_star: float) -> list[PatchSummary]:
     """Per patch of the strips S (from :func:`wheel_strips`) the fast model's load, ellipse and extent (Hertz of
     the equivalent curvatures, :mod:`contact.hertz`, contact modulus E_star in Pa)."""
-    from .hertz import _build, _geometry
-
     pat, rows = strip_patches(row, S, params)
     out = []
     u = S[:, K.S_U]
     pen = -S[:, K.S_G]
     for k in range(len(pat)):
         ja, jb, dl, I, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
-        g, major, K_h, along = _geometry(np.array([Ae]), np.array([Be]), E_star)
+        a1, b1, K_h = hertz_unfloored(np.array([Ae]), np.array([Be]), E_star)
         N = float(K_h[0] * dl ** 1.5)
-        h = _build(np.array([N]), g, major, K_h, along)
+        a, b = float(a1[0] * np.cbrt(N)), float(b1[0] * np.cbrt(N))
         pv = pen[ja:jb + 1] - (1.0 - beta) * dl
         uu = u[ja:jb + 1]
         # zero crossings of the piecewise-linear virtual interpenetration
@@ -278,7 +313,6 @@ def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_s
             K._seg_weights(params.strip_spacing, pv[j], pv[j + 1], w2)
             w[j] += w2[0]
             w[j + 1] += w2[1]
-        out.append(PatchSummary(dl, Ae, Be, beta, N, float(h.a[0]), float(h.b[0]), float(h.p0[0]),
-                                float(np.pi * h.a[0] * h.b[0]), float((w * uu).sum() / w.sum()), float(u_lo),
-                                float(u_hi), ja, jb))
+        out.append(PatchSummary(dl, Ae, Be, beta, N, a, b, 1.5 * N / (np.pi * a * b), float(np.pi * a * b),
+                                float((w * uu).sum() / w.sum()), float(u_lo), float(u_hi), ja, jb))
     return out

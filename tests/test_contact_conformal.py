@@ -1,0 +1,258 @@
+"""The conformal (semi-Hertzian, multi-patch) normal contact model of contact.conformal.
+
+Oracles:
+
+* Hertz: strips cut from an elliptic gap ``h = A x^2 + B y^2 - delta`` (constant A) give back B (the equivalent
+  curvature from the interpenetration integral), Hertz's lateral extent b (the virtual interpenetration with
+  Hertz's beta) and Hertz's load; the error falls as the strip spacing squared (piecewise-linear integrals with
+  exact zero crossings);
+* rigid-body geometry: the rigid depth of a patch on the real S1002/UIC60 pair equals the Hertz model's
+  penetration of the same pose (two independent searches of the same minimum);
+* continuity: in the quasi-static sweep over the near-conformal flange root (where the rigid point jumps between
+  root and flank, tests/test_contact_flange_sweep.py) the resultant normal force and its direction change by a
+  small amount per 1 um step;
+* the interpreted kernels (RAILCOSIM_NUMBA=0) give the compiled kernels' results;
+* a patch keeps its slot while another one appears on the same wheel (eq 16's impact velocity follows it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from contact import _kernels as K
+from contact.conformal import ConformalParams, hertz_extent_table, patch_summaries, strip_patches, wheel_strips
+from contact.geometry_table import gauge_face_offset, straight_track
+from contact.hertz import hertz_from_penetration
+from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, _prepare, evaluate_arrays
+
+E, NU = 2.1e11, 0.28
+E_STAR = E / (2 * (1 - NU**2))
+
+
+def _parabola_strips(A, B, delta, h, offset=0.0):
+    """Strip records of the gap g(s) = B (s - offset)^2 - delta on the grid s = i h (only the columns the patch
+    kernel reads: gap, A, normal, positions)."""
+    half = np.sqrt(delta / B) + 3 * h
+    i = np.arange(int(np.floor((offset - half) / h)), int(np.ceil((offset + half) / h)) + 1)
+    s = i * h
+    S = np.zeros((len(s), K.NSC))
+    S[:, K.S_G] = B * (s - offset) ** 2 - delta
+    S[:, K.S_A] = A
+    S[:, K.S_N + 2] = 1.0
+    S[:, K.S_PW + 1] = s
+    S[:, K.S_PR + 1] = s
+    S[:, K.S_YW] = s
+    S[:, K.S_U] = s
+    S[:, K.S_RHO] = 0.46
+    S[:, K.S_CS] = 1.0
+    S[:, K.S_OK] = 1.0
+    return S
+
+
+def _row():
+    c = np.zeros(K.NF)
+    c[K.F_EX] = 1.0
+    c[K.F_EY + 1] = 1.0
+    c[K.F_EZ + 2] = 1.0
+    c[K.F_SIGW] = 1.0
+    return c
+
+
+@pytest.mark.parametrize("A,B", [(1.09, 1.3), (1.09, 4.0), (1.09, 0.3), (0.5, 8.0)])
+def test_elliptic_gap_gives_hertz(A, B):
+    """Strips of an elliptic gap: B_eff = B, beta = Hertz's b^2 B / delta, extent b and load of Hertz."""
+    delta = 8e-5
+    errs = []
+    for h in (0.4e-3, 0.2e-3, 0.1e-3):
+        p = ConformalParams(strip_spacing=h)
+        S = _parabola_strips(A, B, delta, h, offset=0.37 * h)   # not centred on a strip
+        summ = patch_summaries(_row(), S, p, E_STAR)
+        assert len(summ) == 1
+        ps = summ[0]
+        hz = hertz_from_penetration(np.array([delta]), np.array([A]), np.array([B]), E, NU, E, NU, backend="numpy")
+        N_h = float(hz.K[0] * delta**1.5)
+        b_h = float(hz.b[0])
+        errs.append((abs(ps.B_eff / B - 1), abs(ps.N / N_h - 1), abs(0.5 * (ps.u_hi - ps.u_lo) / b_h - 1),
+                     abs(ps.u_centre - 0.37 * h)))
+        assert abs(ps.delta / delta - 1) < 1e-9       # the parabolic vertex is exact for a parabola
+        assert abs(ps.A_eff - A) < 1e-12
+    e = np.array(errs)
+    # at the finest spacing (~30-90 strips across the patch) the Hertz quantities within 0.3 %, centre within 1 um
+    assert e[-1, 0] < 3e-3 and e[-1, 1] < 1e-3 and e[-1, 2] < 3e-3 and e[-1, 3] < 1e-6
+    # second-order convergence of the equivalent curvature (halving h divides the error by ~4)
+    assert e[0, 0] / max(e[2, 0], 1e-15) > 8.0
+
+
+def test_beta_table_limits():
+    """beta = b^2 B / delta: 1/2 for a circle (b^2 = R delta, B = 1/(2R)), monotonic in ln(A/B)."""
+    tab = hertz_extent_table()
+    beta = tab[2:]
+    mid = len(beta) // 2
+    assert abs(beta[mid] - 0.5) < 1e-9
+    assert np.all(np.diff(beta) > 0)
+    assert abs(beta[0] + beta[-1] - 1.0) < 1e-6   # symmetry a <-> b: beta(r) + beta(1/r) = 1? (alpha + beta = 1)
+
+
+@pytest.fixture(scope="module")
+def straight():
+    model = WheelsetContactModel.from_config(ContactConfig())
+    geo = straight_track(model, 1.435, "1/40", length=60.0)
+    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
+    return model, geo, zc
+
+
+def _pose_row(straight, y, dz, yaw=0.0):
+    model, geo, zc = straight
+    p = np.array([[10.0, y, zc + model.r0 + dz]])
+    c, s = np.cos(yaw), np.sin(yaw)
+    A = np.array([[[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]])
+    v = np.array([[20.0, 0.0, 0.0]])
+    w = np.array([[0.0, 20.0 / model.r0, 0.0]])
+    _, exps, _ = _prepare(model, geo, p, np.array([10.0]), None, None)
+    pk = model.pack
+    cf = np.empty((4, K.NF))
+    ci = np.empty((4, 4), dtype=np.int64)
+    e0, e1 = exps
+    K.pack(p, A, v, w, model.L, model.r0, pk.tread, pk.flange, pk.ranges, e0.R, e0.A, e0.centroid, e0.v_u,
+           e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, cf, ci)
+    return cf, p, A, v, w
+
+
+@pytest.mark.parametrize("y", [0.002, 0.005, 0.0065, 0.0075])
+def test_patch_depth_equals_the_rigid_search(straight, y):
+    """The deepest interpenetration of a patch is the Hertz model's penetration at the same pose (rigid
+    geometry: the same minimum found by an independent 4-parameter Newton search)."""
+    model, geo, zc = straight
+    cf, p, A, v, w = _pose_row(straight, y, -5e-5)
+    S = wheel_strips(cf[0], model.pack, 0, ConformalParams())
+    pat, _ = strip_patches(cf[0], S, ConformalParams())
+    kin = WheelsetKinematics(p[0], A[0], v[0], w[0], 10.0)
+    from contact.wheelset import evaluate_many
+
+    b, _ = evaluate_many(model, geo, [kin])
+    pen_h = b.penetration[0][:2].max()     # the left wheel's deepest Hertz point (tread or flange set)
+    assert len(pat) >= 1
+    assert abs(pat[:, 2].max() - pen_h) < 2e-7 * max(1.0, pen_h / 1e-4)
+
+
+def test_strip_spacing_convergence(straight):
+    """The load of a real (tread, root) patch converges as the strip spacing is refined."""
+    model = straight[0]
+    cf = _pose_row(straight, 0.0062, -4e-5)[0]
+    Ns = []
+    for h in (0.8e-3, 0.4e-3, 0.2e-3, 0.1e-3):
+        p = ConformalParams(strip_spacing=h)
+        summ = patch_summaries(cf[0], wheel_strips(cf[0], model.pack, 0, p), p, E_STAR)
+        Ns.append(sum(s.N for s in summ))
+    Ns = np.array(Ns)
+    d = np.abs(np.diff(Ns))
+    assert Ns[-1] > 1e3
+    assert d[-1] < 2e-3 * Ns[-1]
+    assert d[-1] < d[0]
+
+
+@pytest.fixture(scope="module")
+def curve():
+    from test_contact_flange_sweep import CANT, R, S0
+
+    from track_fe.geometry import TrackGeometry
+
+    model = WheelsetContactModel.from_config(ContactConfig())
+    s = np.array([0.0, 100.0])
+    geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
+                                   inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))
+    r_c, A_T = geo.centreline(np.array([S0]))
+    return model, geo, r_c[0], A_T[0]
+
+
+def test_flange_root_sweep_is_continuous(curve):
+    """Quasi-static lateral sweep over the S1002 R13 root on the UIC60 gauge corner (R = 300 m curve, 100 mm cant),
+    the path of tests/test_contact_flange_sweep.py (0.1 mm below the touching height) in 1 um steps: there the
+    Hertz model's rigid point jumps between root and flank (its contact angle by ~0.7 rad); the conformal patch's
+    resultant normal force on the outer wheel changes smoothly, per 1 um by < 1.5 % in size and < 4 mrad in
+    direction, while it turns by more than 0.5 rad over the sweep."""
+    from test_contact_flange_sweep import _height, _kin
+
+    model, geo = curve[0], curve[1]
+    conf = WheelsetContactModel.from_config(ContactConfig(normal_model="conformal"))
+    yc = np.arange(0.0055, 0.0085 + 1e-9, 2.5e-4)
+    zc = np.array([_height(curve, y)[0] - 1e-4 for y in yc])
+    ys = np.arange(yc[0], yc[-1], 1e-6)
+    zs = np.interp(ys, yc, zc)
+    warm = None
+    F = np.empty((len(ys), 3))
+    for k, (y, z) in enumerate(zip(ys, zs)):
+        kin = _kin(curve, y, z)
+        b, warm = evaluate_arrays(conf, geo, kin.p_S_W[None], kin.A_S_W[None], kin.v_S_W[None],
+                                  kin.omega_S_W[None], np.array([kin.s_hint]), warm=warm)
+        F[k] = b.f_normal_W[0, :K.NPATCH].sum(axis=0)
+    mag = np.linalg.norm(F, axis=1)
+    assert mag.min() > 1e3
+    dmag = np.abs(np.diff(mag)) / mag[1:]
+    ang = np.arccos(np.clip((F[1:] * F[:-1]).sum(axis=1) / (mag[1:] * mag[:-1]), -1, 1))
+    tot = np.arccos(np.clip(F[0] @ F[-1] / (mag[0] * mag[-1]), -1, 1))
+    print(f"max dN/N per um {dmag.max():.4f}, max turn per um {ang.max():.5f} rad, total turn {tot:.3f} rad")
+    assert dmag.max() < 0.015
+    assert ang.max() < 4e-3
+    assert tot > 0.5
+
+
+_SCRIPT = r"""
+import json, sys, numpy as np
+sys.path.insert(0, %r)
+from contact import _kernels as K
+from contact.geometry_table import straight_track
+from contact.wheelset import ContactConfig, WheelsetContactModel, evaluate_arrays
+model = WheelsetContactModel.from_config(ContactConfig(normal_model="conformal"))
+geo = straight_track(model, 1.435, "1/40", length=60.0)
+zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
+p = np.array([[10.0, y, zc + model.r0 - 4e-5] for y in (0.0, 0.004, 0.0066)])
+A = np.repeat(np.eye(3)[None], 3, 0); v = np.tile([20.0, 0, 0], (3, 1)); w = np.tile([0, 20.0 / model.r0, 0.3], (3, 1))
+b, warm = evaluate_arrays(model, geo, p, A, v, w, p[:, 0].copy())
+b, warm = evaluate_arrays(model, geo, p + 1e-6, A, v, w, p[:, 0].copy(), warm=warm)
+print(json.dumps({"numba": K.NUMBA, "N": b.N.tolist(), "f": b.force_W.tolist(), "m": b.moment_W.tolist(),
+                  "p": b.p_rail_W.tolist()}))
+"""
+
+
+def _run(numba_flag):
+    env = dict(os.environ, RAILCOSIM_NUMBA=numba_flag)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = subprocess.run([sys.executable, "-c", _SCRIPT % root], env=env, capture_output=True, text=True,
+                         timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_interpreted_kernels_agree_with_compiled():
+    a, b = _run("1"), _run("0")
+    assert b["numba"] is False
+    for k in ("N", "f", "m", "p"):
+        x, y = np.array(a[k]), np.array(b[k])
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(x).max()), k
+    assert np.array(a["N"]).max() > 1e4
+
+
+def test_patch_keeps_its_slot(straight):
+    """The tread patch stays in its slot when a flange patch appears on the same wheel."""
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="conformal"))
+    geo, zc = straight[1], straight[2]
+    warm = None
+    slots = []
+    for y in np.linspace(0.004, 0.0068, 40):
+        p = np.array([[10.0, y, zc + model.r0 - 3e-5]])
+        b, warm = evaluate_arrays(model, geo, p, np.eye(3)[None], np.array([[20.0, 0, 0]]),
+                                  np.array([[0, 20.0 / model.r0, 0]]), np.array([10.0]), warm=warm)
+        act = b.active[0, :K.NPATCH]
+        slots.append((act.copy(), b.u_wheel[0, :K.NPATCH].copy()))
+    # the slot holding the most field-side patch at the start holds a patch near it throughout
+    a0, u0 = slots[0]
+    k0 = int(np.flatnonzero(a0)[np.argmax(u0[a0])])
+    for act, u in slots:
+        if act[k0]:
+            assert abs(u[k0] - u0[k0]) < 0.02
