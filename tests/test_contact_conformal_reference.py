@@ -17,9 +17,12 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
 Both see identical geometry, so the differences are the fast model's approximations alone: the equivalent ellipse
 (B_eff from the interpenetration integral, A_eff the interpenetration-weighted mean), the Hertz force law with its
 curvature-ratio floor (``contact.hertz.CURVATURE_RATIO_LIMIT`` = 36.5), the load distribution proportional to the
-virtual interpenetration, and the independence of separate patches. The reference is converged on these grids: with
-strips of 0.125 and 0.0625 mm and nx = 128 its load changes by < 0.5 % on the flank (5 cells across the patch),
-< 0.3 % elsewhere (``test_reference_is_converged``, slow); its area (a cell count) is first order in the cell size.
+virtual interpenetration, the independence of separate patches, and its depth delta (the vertex of the parabola
+through the deepest strips, larger than -min g by <= 4.7e-3 relative, on the flank at 30 um; <= 4.4e-4 elsewhere).
+
+The reference is converged on these grids: against strips of 0.0625 mm and nx = 128 at the same pose its load
+differs by <= 5e-4, its pressure centre by <= 4 um, its p_max by <= 2.2 % and its area (a cell count, first order in
+the cell size) by <= 1 % (5 % on the flank, 3 cells across) (``test_reference_is_converged``, slow).
 
 Measured (fast vs reference; running this module as a script prints the table; 18 configurations; edges and
 centre along the wheel profile arc u_w; W the reference patch width):
@@ -460,9 +463,9 @@ def test_strip_spacing_convergence(model, case):
                                   ("arc", "1/20", 6.73, 30), ("flank", "1/40", 7.0, 80)],
                          ids=lambda c: f"{c[0]}-{c[1].replace('/', ':')}-y{c[2]}")
 def test_reference_is_converged(model, case):
-    """The reference load at one cell per 0.25 mm strip and nx = 64 is within 0.6 % of the one on strips of
-    0.0625 mm and nx = 128 at the same pose (measured <= 0.5 %, flank): the comparisons above are not reference
-    error."""
+    """The reference at one cell per 0.25 mm strip and nx = 64 against strips of 0.0625 mm and nx = 128 at the same
+    pose: load within 2e-3, pressure centre within 10 um (measured <= 4.9e-4 and <= 4 um; p_max <= 2.2 %, area
+    <= 1 %, flank 5 %): the comparisons above are not reference error."""
     _, inc, y, pen = case
     row, S = loaded_pose(model, inc, y * 1e-3, pen * 1e-6)
     s, g, A = uniform_strips(S, 0.25e-3)
@@ -470,8 +473,8 @@ def test_reference_is_converged(model, case):
     p = ConformalParams(strip_spacing=0.0625e-3)
     s, g, A = uniform_strips(wheel_strips(row, model.pack, 0, p), p.strip_spacing)
     fine = solve_given_rigid_penetration(s, g, A, E_STAR, nx=128)
-    assert coarse.N == pytest.approx(fine.N, rel=6e-3)
-    assert coarse.y_c == pytest.approx(fine.y_c, abs=0.05e-3)
+    assert coarse.N == pytest.approx(fine.N, rel=2e-3)
+    assert coarse.y_c == pytest.approx(fine.y_c, abs=10e-6)
 
 
 if __name__ == "__main__":  # the measurement table of the module docstring
