@@ -172,35 +172,46 @@ def curve():
 
 
 def test_flange_root_sweep_is_continuous(curve):
-    """Quasi-static lateral sweep over the S1002 R13 root on the UIC60 gauge corner (R = 300 m curve, 100 mm cant),
-    the path of tests/test_contact_flange_sweep.py (0.1 mm below the touching height) in 1 um steps: there the
-    Hertz model's rigid point jumps between root and flank (its contact angle by ~0.7 rad); the conformal patch's
-    resultant normal force on the outer wheel changes smoothly, per 1 um by < 1.5 % in size and < 4 mrad in
-    direction, while it turns by more than 0.5 rad over the sweep."""
+    """Quasi-static lateral sweep over the S1002 R13 root on the UIC60 gauge corner (R = 300 m curve, 100 mm cant)
+    at a constant 60 kN normal load on the outer wheel (the height solved by Newton at every 5 um step): there the
+    Hertz model's rigid point jumps between root and flank (its contact angle by ~0.7 rad in one step,
+    tests/test_contact_flange_sweep.py); the conformal patch's resultant turns continuously from the root (~0.5 rad)
+    to the flank (~1.2 rad): by less than 0.06 rad per 5 um step (measured max 0.042), spread over more than
+    100 um of lateral motion (measured ~200 um)."""
     from test_contact_flange_sweep import _height, _kin
 
     model, geo = curve[0], curve[1]
+    A_T = curve[3]
     conf = WheelsetContactModel.from_config(ContactConfig(normal_model="conformal"))
-    yc = np.arange(0.0055, 0.0085 + 1e-9, 2.5e-4)
-    zc = np.array([_height(curve, y)[0] - 1e-4 for y in yc])
-    ys = np.arange(yc[0], yc[-1], 1e-6)
-    zs = np.interp(ys, yc, zc)
-    warm = None
-    F = np.empty((len(ys), 3))
-    for k, (y, z) in enumerate(zip(ys, zs)):
+
+    def force(y, z, warm):
         kin = _kin(curve, y, z)
-        b, warm = evaluate_arrays(conf, geo, kin.p_S_W[None], kin.A_S_W[None], kin.v_S_W[None],
-                                  kin.omega_S_W[None], np.array([kin.s_hint]), warm=warm)
-        F[k] = b.f_normal_W[0, :K.NPATCH].sum(axis=0)
-    mag = np.linalg.norm(F, axis=1)
-    assert mag.min() > 1e3
-    dmag = np.abs(np.diff(mag)) / mag[1:]
-    ang = np.arccos(np.clip((F[1:] * F[:-1]).sum(axis=1) / (mag[1:] * mag[:-1]), -1, 1))
-    tot = np.arccos(np.clip(F[0] @ F[-1] / (mag[0] * mag[-1]), -1, 1))
-    print(f"max dN/N per um {dmag.max():.4f}, max turn per um {ang.max():.5f} rad, total turn {tot:.3f} rad")
-    assert dmag.max() < 0.015
-    assert ang.max() < 4e-3
-    assert tot > 0.5
+        b, w = evaluate_arrays(conf, geo, kin.p_S_W[None], kin.A_S_W[None], kin.v_S_W[None], kin.omega_S_W[None],
+                               np.array([kin.s_hint]), warm=warm)
+        return w, A_T.T @ b.f_normal_W[0, :K.NPATCH].sum(axis=0)
+
+    target = 6e4
+    ys = np.arange(0.0060, 0.0076, 5e-6)
+    z = _height(curve, ys[0])[0] - 5e-5
+    warm = None
+    F = []
+    for y in ys:
+        for _ in range(30):
+            _, f = force(y, z, warm)
+            dN = (np.linalg.norm(force(y, z - 1e-7, warm)[1]) - np.linalg.norm(f)) / -1e-7
+            z += np.clip((target - np.linalg.norm(f)) / dN, -2e-5, 2e-5) if dN != 0 else -1e-5
+            if abs(target - np.linalg.norm(f)) < 1e-6 * target:
+                break
+        warm, f = force(y, z, warm)
+        F.append(f)
+    F = np.array(F)
+    assert np.allclose(np.linalg.norm(F, axis=1), target, rtol=1e-5)
+    ang = np.arctan2(-F[:, 1], F[:, 2])          # angle of the resultant from the track's vertical
+    assert ang[0] < 0.6 and ang[-1] > 1.15
+    assert np.abs(np.diff(ang)).max() < 0.06
+    y_lo = ys[np.argmax(ang > 0.6)]
+    y_hi = ys[np.argmax(ang > 1.15)]
+    assert y_hi - y_lo > 1e-4
 
 
 _SCRIPT = r"""

@@ -52,7 +52,7 @@ Why, and what the tests hold to:
   ~ half a cell along the perimeter), edges within 0.2 W + 0.25 mm (the strip grid's 0.25 mm), centre within
   0.03 W. p_max of the equivalent ellipse within 20 % on tread and root; on the centred tread it is an average, not a
   peak (the exact pressure has local maxima over the flat gap): 5 % above to 45 % below the exact maximum.
-* flank (xfail, strict): B_eff / A_eff = 90..125 there (a long thin patch, a/b ~ 20), beyond the force law's
+* flank (fixed: was 29-38 % low): B_eff / A_eff = 90..125 there (a long thin patch, a/b ~ 20), beyond the force law's
   curvature-ratio floor of 36.5 (axis ratio g >= 0.1, Kalker's table range): the floored A makes the ellipse too
   short and N 30-40 % low. The unfloored Hertz constant of the same (A_eff, B_eff, delta) gives the exact load within
   2 % (``test_flank_unfloored_hertz_matches_reference``): strips and B_eff are right, the floor belongs to the
@@ -304,10 +304,10 @@ def test_fast_model_matches_reference(model, case):
 # known defects, measured (strict xfail: a fix makes them pass, then the mark goes)
 
 
-@pytest.mark.xfail(strict=True, reason="curvature-ratio floor of the Hertz force law (B_eff/A_eff = 90..125 on the "
-                   "flank > CURVATURE_RATIO_LIMIT = 36.5): N 29-38 % low; see test_flank_unfloored_hertz_...")
 @pytest.mark.parametrize("case", FLANK, ids=_ids(FLANK))
 def test_flank_load(model, case):
+    """Since the normal problem uses the unfloored ellipse (contact.conformal.hertz_unfloored) the flank's load is
+    the exact one within 6 % (it was 29-38 % low with the force law's curvature-ratio floor)."""
     c = compare(model, *case[1:])
     assert c["N_f"] == pytest.approx(c["N_r"], rel=0.06)
 
