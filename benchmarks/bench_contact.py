@@ -23,11 +23,11 @@ import time
 import numpy as np
 
 
-def _setup():
+def _setup(normal_model: str = "hertz"):
     from contact.geometry_table import straight_track
     from contact.wheelset import ContactConfig, WheelsetContactModel
 
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model=normal_model))
     geo = straight_track(model, 1.435, "1/40", length=400.0)
     zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
     return model, geo, zc
@@ -74,6 +74,24 @@ def bench_pipeline(steps: int, dt: float, reps: int = 3) -> tuple[float, float]:
     return full, search
 
 
+def bench_conformal(steps: int, dt: float, reps: int = 3) -> float:
+    """Best-of-reps time per wheel (s) of evaluate_arrays with the conformal model (strips over the whole wheel,
+    all its patches, normal and tangential forces, resultants) over the same motion as bench_pipeline."""
+    from contact.wheelset import _stack_kin, evaluate_arrays
+
+    model, geo, zc = _setup("conformal")
+    arrs = [_stack_kin(_kins(model, zc, k * dt)) for k in range(steps + 1)]
+    _, warm0 = evaluate_arrays(model, geo, *arrs[0])   # compile + cold start
+    best = float("inf")
+    for _ in range(reps):
+        warm = warm0
+        t0 = time.process_time()
+        for k in range(1, steps + 1):
+            _, warm = evaluate_arrays(model, geo, *arrs[k], warm=warm)
+        best = min(best, (time.process_time() - t0) / steps / 8)
+    return best
+
+
 def bench_baseline(n: int = 20000) -> float:
     a = np.random.default_rng(0).normal(size=(3, 3))
     b = np.ones(3)
@@ -92,6 +110,7 @@ def main() -> int:
 
     base = min(bench_baseline() for _ in range(3))
     rows = [(dt, *bench_pipeline(1000, dt)) for dt in (1e-4, 1e-3)]
+    conf = [(dt, bench_conformal(500, dt)) for dt in (1e-4, 5e-4)]
     base = min(base, bench_baseline())
     env = dict(os.environ, RAILCOSIM_NUMBA="0")
     res = subprocess.run([sys.executable, __file__, "--child", "20"], capture_output=True, text=True, env=env)
@@ -104,6 +123,10 @@ def main() -> int:
               f"({full / base:6.1f} x baseline), search only {search * 1e6:6.2f} us/pair   [target <= 20 us/pair]")
     print(f"  pure-Python kernels (RAILCOSIM_NUMBA=0), dt=1e-4: {pure[0] * 1e6:8.1f} us/pair full, "
           f"{pure[1] * 1e6:8.1f} us/pair search")
+    for dt, t in conf:
+        print(f"  conformal model (contact.conformal), dt = {dt:g} s: {t * 1e6:8.2f} us/wheel (all patches, normal "
+              f"and tangential; {t / rows[0][1]:.2f} x the Hertz model's full pipeline at 1e-4 s, "
+              f"{t / base:6.1f} x baseline)   [issue 14 target <= 30 us/wheel]")
     return 0
 
 

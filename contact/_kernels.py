@@ -82,7 +82,8 @@ O_OK, O_PEN, O_PW, O_PR, O_N, O_T1, O_T2 = 0, 1, 2, 5, 8, 11, 14
 O_RHO, O_KW1, O_KW2, O_KR2, O_ANGLE, O_YW, O_YR, O_IT, O_FB = 17, 18, 19, 20, 21, 22, 23, 24, 25
 O_VREL, O_OMN, O_VREF, O_PENDOT, O_ACT = 26, 29, 30, 31, 32   # v_rel in the contact frame, omega_rel.n, V, rate
 O_A, O_B = 33, 34                                              # relative curvatures along t1, t2 (1/m)
-NO = 35
+O_NEFF = 35    # d ln N / d ln delta of the elastic load (1.5 Hertz; the conformal patches' own, contact.conformal)
+NO = 36
 #: scan memory per candidate (see solve_candidates): flag, conservative gap lower bound, tape-circle centre and
 #: axle direction in the rail frame at the time of the scan; [8:12] the flange set's second local minimum
 #: (ds, u_r, s_w, u_w) and [12] its flag (1 = remembered)
@@ -705,6 +706,7 @@ def solve_candidates(cf, ci, B, CY, CZ, q, warm, out, nsamp, sref, RV):
         # relative curvatures of the gap (Johnson eq 3.1-3.3 with aligned principal directions, rail k1 = 0)
         o[O_A] = 0.5 * kw1
         o[O_B] = 0.5 * (kw2 + kr2)
+        o[O_NEFF] = 1.5
         q[j] = qj
     # the tread and flange sets of a wheel (rows 2i, 2i+1) may find the same point in their overlap: keep one
     for j in range(0, n - 1, 2):
@@ -881,7 +883,7 @@ NPATCH = 2  # TEMPORARY until the 6-slot records land (then 3)
 #: below which a window of fine strips is evaluated, and the slot-matching distance (m)
 PP_HC, PP_HF, PP_GWIN, PP_MATCH = 0, 1, 2, 3
 NPP = 4
-#: largest number of fine strips per wheel (buffer size)
+#: largest number of evaluated fine strips per wheel (buffer size; the patches and their neighbours only)
 MAX_STRIPS = 1024
 
 
@@ -1024,47 +1026,83 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
     return jr, ur, nW
 
 
+#: per-wheel memory of :func:`wheel_strips` between calls: [0] valid flag, [1] unused, [2:8] the pose of the last
+#: coarse pass (tape-circle centre and axle direction in the rail frame, as _moved), [8] number of seeds, then per
+#: seed (fine index, u_r, n (3)); NSEED seeds at most
+NSEED = 8
+NMEM = 9 + 5 * NSEED
+
+
 @_jit
-def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S):
+def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     """The strips of one wheel (candidate row c of :func:`pack`) over [uw_lo, uw_hi] of its profile (m).
 
-    A coarse pass every prm[PP_HC] (m) of wheel-profile arc length; from every coarse local minimum with a gap
-    below prm[PP_GWIN] the fine grid ``uw_lo + i prm[PP_HF]`` is walked downhill to its local minimum and, where that
-    interpenetrates, outwards both ways to the first strip with a non-negative gap: only the strips of the patches
-    and their two closing neighbours are evaluated. Fills S (MAX_STRIPS, NSC) with the fine strips in increasing
-    u_w and returns their number; runs of consecutive grid indices are separated by a row with S_OK = -1."""
+    Seeds: every local minimum of a coarse pass (every prm[PP_HC] of wheel-profile arc length) with a gap below
+    prm[PP_GWIN]. From each seed the fine grid ``uw_lo + i prm[PP_HF]`` is walked downhill to its local minimum and,
+    where that interpenetrates, outwards both ways to the first strip with a non-negative gap: only the strips of
+    the patches and their two closing neighbours are evaluated. The seeds (moved to the fine minima found) and the
+    pose of the coarse pass are kept in ``mem`` (NMEM,); while the wheel has moved less than PP_GWIN / 2 relative to
+    the rail since that pass (:func:`_moved`, which bounds the displacement of any wheel point) the coarse pass is
+    skipped: a region that could interpenetrate now had a coarse gap below the motion plus the largest dip between
+    two coarse samples, i.e. below PP_GWIN, so it is one of the seeds. Fills S (MAX_STRIPS, NSC) with the fine strips
+    in increasing u_w and returns their number; runs of consecutive grid indices are separated by a row with
+    S_OK = -1."""
     hc = prm[PP_HC]
     hf = prm[PP_HF]
     gwin = prm[PP_GWIN]
-    nc = int((uw_hi - uw_lo) / hc) + 1
-    nf = min(int((uw_hi - uw_lo) / hf) + 1, MAX_STRIPS)
-    gc = np.empty(nc)
-    wur = np.empty(nc)
-    wjr = np.empty(nc, dtype=np.int64)
-    wn = np.empty((nc, 3))
+    nf = int((uw_hi - uw_lo) / hf) + 1
     F = np.empty((nf, NSC))
     done = np.zeros(nf, dtype=np.bool_)
     tmp = np.empty(NSC)
-    jr = -1
-    ur = np.nan
-    nW = _col(c, F_A0, 2)
-    for k in range(nc):
-        uw = min(uw_lo + k * hc, uw_hi)
-        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp, 1, 3)
-        gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
-        wur[k] = ur
-        wjr[k] = jr
-        for i in range(3):
-            wn[k, i] = nW[i]
-    for k in range(nc):
-        if gc[k] >= gwin or (k > 0 and gc[k - 1] < gc[k]) or (k + 1 < nc and gc[k + 1] < gc[k]):
+    xr, er_ = _scan_ref(c)
+    nseed = 0
+    si = np.empty(NSEED, dtype=np.int64)
+    sur = np.empty(NSEED)
+    sn = np.empty((NSEED, 3))
+    # the pose is compared in the current section's rail frame: lateral and vertical offsets from the rail are
+    # frame-independent for a rail that is straight over the few centimetres between sections; the longitudinal
+    # offset (which changes by the section spacing when the expansion is renewed) hardly matters (klong 1e-4)
+    if mem[0] == 1.0 and _moved(c, xr, er_, mem, 1e-4) < 0.5 * gwin:
+        nseed = int(mem[8])
+        for k in range(nseed):
+            si[k] = int(mem[9 + 5 * k])
+            sur[k] = mem[10 + 5 * k]
+            for i in range(3):
+                sn[k, i] = mem[11 + 5 * k + i]
+    else:
+        nc = int((uw_hi - uw_lo) / hc) + 1
+        gc = np.empty(nc)
+        wur = np.empty(nc)
+        wn = np.empty((nc, 3))
+        jr = -1
+        ur = np.nan
+        nW = _col(c, F_A0, 2)
+        for k in range(nc):
+            uw = min(uw_lo + k * hc, uw_hi)
+            jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp, 1, 3)
+            gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
+            wur[k] = ur
+            for i in range(3):
+                wn[k, i] = nW[i]
+        for k in range(nc):
+            if gc[k] >= gwin or (k > 0 and gc[k - 1] < gc[k]) or (k + 1 < nc and gc[k + 1] < gc[k]):
+                continue
+            if nseed < NSEED:
+                si[nseed] = min(max(int(round(k * hc / hf)), 0), nf - 1)
+                sur[nseed] = wur[k]
+                for i in range(3):
+                    sn[nseed, i] = wn[k, i]
+                nseed += 1
+        mem[0] = 1.0
+        _remember(mem, xr, er_)
+    kept = 0
+    for k in range(nseed):
+        i = si[k]
+        if i < 0 or i >= nf or done[i]:
             continue
-        i = min(max(int(round(k * hc / hf)), 0), nf - 1)
-        if done[i]:
-            continue
-        jr = wjr[k]
-        ur = wur[k]
-        nW = (wn[k, 0], wn[k, 1], wn[k, 2])
+        ur = sur[k]
+        jr = -1
+        nW = (sn[k, 0], sn[k, 1], sn[k, 2])
         jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, jr, ur, nW, F[i])
         done[i] = True
         # downhill to the fine local minimum
@@ -1084,6 +1122,12 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S):
             jr = _walk(B, ir[0], ir[1], jr, F[i, S_UR])
             ur = F[i, S_UR]
             nW = _vec(F[i], S_N)
+        # the seed follows its minimum
+        mem[9 + 5 * kept] = i
+        mem[10 + 5 * kept] = F[i, S_UR]
+        for q in range(3):
+            mem[11 + 5 * kept + q] = F[i, S_N + q]
+        kept += 1
         if F[i, S_OK] < 0.5 or F[i, S_G] >= 0.0:
             continue
         # outwards to the closing neighbours
@@ -1104,6 +1148,7 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S):
                     n2 = _vec(F[ii], S_N)
                 if F[ii, S_OK] < 0.5 or F[ii, S_G] >= 0.0:
                     break
+    mem[8] = kept
     n = 0
     prev = -2
     for i in range(nf):
@@ -1163,11 +1208,12 @@ def _seg_weights(h, p0, p1, w):
 
 
 @_jit
-def strip_patches(c, S, n, hf, tab, W, pat, prow, pds):
+def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds):
     """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
     strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] = (ja, jb, delta, I, A_eff,
-    B_eff, beta, wsum), its slot row prow[k] (:func:`_patch_row`) and centre offset pds[k]; W (MAX_STRIPS,) is
-    scratch for the nodal load weights. Returns the number of patches filled."""
+    B_eff, beta, wsum, n_eff), its slot row prow[k] (:func:`_patch_row`) and centre offset pds[k]; W (MAX_STRIPS,)
+    is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B (contact.conformal.hertz_dk_table).
+    Returns the number of patches filled."""
     npat = 0
     i = 0
     w2 = np.zeros(2)
@@ -1186,12 +1232,22 @@ def strip_patches(c, S, n, hf, tab, W, pat, prow, pds):
         # rigid interpenetration integral I = int pen+ ds and the A-weighted one
         I = 0.0
         IA = 0.0
+        Wd = 0.0
         kmax = i0
         for j in range(ja, jb):
             w2[0] = 0.0
             w2[1] = 0.0
             I += _seg_weights(hf, -S[j, S_G], -S[j + 1, S_G], w2)
             IA += w2[0] * S[j, S_A] + w2[1] * S[j + 1, S_A]
+            # width of the interpenetration (d I / d delta for a rigid approach): the segment's positive part
+            p0 = -S[j, S_G]
+            p1 = -S[j + 1, S_G]
+            if p0 > 0.0 and p1 > 0.0:
+                Wd += hf
+            elif p0 > 0.0:
+                Wd += hf * p0 / (p0 - p1)
+            elif p1 > 0.0:
+                Wd += hf * p1 / (p1 - p0)
         for j in range(i0, i1 + 1):
             if S[j, S_G] < S[kmax, S_G]:
                 kmax = j
@@ -1231,6 +1287,9 @@ def strip_patches(c, S, n, hf, tab, W, pat, prow, pds):
         p[5] = B_eff
         p[6] = beta
         p[7] = wsum
+        # d ln N / d ln delta = 1.5 + (d ln K_H / d ln B)(d ln B_eff / d ln delta), with d ln B_eff / d ln delta =
+        # 3 - 2 delta W / I (1.5 - 0 for a parabola: Hertz's 1.5; ~1.25 for a flat, conformal gap)
+        p[8] = 1.5 + _beta(math.log(A_eff / B_eff), dktab) * (3.0 - 2.0 * dl * Wd / I)
         pds[npat] = _patch_row(c, S, W, p, prow[npat])
         npat += 1
         if npat == pat.shape[0]:
@@ -1309,21 +1368,23 @@ def _patch_row(c, S, W, p, o):
     o[O_PENDOT] = -o[O_VREL + 2]
     o[O_A] = p[4]
     o[O_B] = p[5]
+    o[O_NEFF] = p[8]
     o[O_ACT] = 1.0
     return ds
 
 
 @_jit
 def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
-                     WTr, B, CY, CZ, prm, tab, ftab, prev_act, prev_v, prev_u, out, qd, delta, ddot, Ac, Bc, vrel,
-                     wrel, V, v_imp):
+                     WTr, B, CY, CZ, prm, tab, ftab, dktab, prev_act, prev_v, prev_u, smem, out, qd, delta, ddot,
+                     Ac, Bc, vrel, wrel, V, v_imp):
     """The conformal model's counterpart of :func:`pipeline_geometry` for m wheelsets: per wheel the strips over the
     whole profile (tread and flange together), its patches, and up to NPATCH slot rows; out (n = 2 NPATCH m, NO)
     rows (inactive zeroed), qd (n, 4) with qd[:, 0] the centre's centreline offset ds (m) for :func:`assemble`,
     and the force-law inputs as in pipeline_geometry. Slots keep their identity from call to call: a patch takes
     the previously active slot of the same wheel whose centre u_w (prev_u, m; updated in place) is nearest
     (within prm[PP_MATCH]), else the first free one, so that eq 16's impact velocity (prev_v) follows its patch.
-    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept."""
+    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept.
+    smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none; updated in place)."""
     m = p_S.shape[0]
     n = 2 * NPATCH * m
     cf = np.empty((4 * m, NF))
@@ -1332,7 +1393,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
          WTr, cf, ci)
     S = np.empty((MAX_STRIPS, NSC))
     W = np.empty(MAX_STRIPS)
-    pat = np.empty((16, 8))
+    pat = np.empty((16, 9))
     prow = np.empty((16, NO))
     pds = np.empty(16)
     rows = np.empty((NPATCH, NO))
@@ -1345,8 +1406,8 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
             c = cf[j4]
             uw_lo = flange[side, 0]
             uw_hi = tread[side, 1]
-            ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S)
-            npat = strip_patches(c, S, ns, prm[PP_HF], tab, W, pat, prow, pds)
+            ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S, smem[2 * i + side])
+            npat = strip_patches(c, S, ns, prm[PP_HF], tab, dktab, W, pat, prow, pds)
             # the NPATCH largest by interpenetration integral
             nk = 0
             for k in range(npat):

@@ -159,6 +159,21 @@ def hertz_floor_table(n: int = 801) -> np.ndarray:
     return np.concatenate([[lr[0], lr[1] - lr[0]], (K_u / K_f) ** (2.0 / 3.0)])
 
 
+@lru_cache(maxsize=1)
+def hertz_dk_table(n: int = 801) -> np.ndarray:
+    """d ln K_H / d ln B (-) at fixed A against ln(A/B) over |ln(A/B)| <= LR_MAX (the unfloored Hertz constant;
+    -1/4 for a circle, where K_H ~ (A B)^-1/4), in the layout of :func:`hertz_extent_table`: with it the kernel
+    forms a patch's stiffness exponent n_eff = d ln N / d ln delta = 1.5 + (d ln K_H / d ln B) (3 - 2 delta W / I)
+    (W the interpenetration width = d I / d delta), which the vehicle's contact linearization springs use
+    (k = n_eff N / delta: 1.5 for Hertz, ~1.25 on a flat conformal arc)."""
+    lr = np.linspace(-LR_MAX, LR_MAX, n)
+    A = np.exp(lr)
+    eps = 1e-4
+    K1 = hertz_unfloored(A, np.exp(-eps) * np.ones(n), 1.0e11)[2]
+    K2 = hertz_unfloored(A, np.exp(eps) * np.ones(n), 1.0e11)[2]
+    return np.concatenate([[lr[0], lr[1] - lr[0]], np.log(K2 / K1) / (2 * eps)])
+
+
 def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> np.ndarray:
     """The fine strips of one wheel (test and diagnostic entry): ``row`` a candidate row of
     :func:`contact._kernels.pack` (NF,), ``pack`` the model's SplinePack, ``side`` 0 left / 1 right.
@@ -167,21 +182,23 @@ def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> n
     iw = np.ascontiguousarray(pack.ranges[side])
     ir = np.ascontiguousarray(pack.ranges[2 + side])
     n = K.wheel_strips(row, pack.B, pack.CY, pack.CZ, iw, ir, float(pack.flange[side, 0]),
-                       float(pack.tread[side, 1]), packed_params(params), S)
+                       float(pack.tread[side, 1]), packed_params(params), S, np.zeros(K.NMEM))
     S = S[:n]
     return S[S[:, K.S_OK] >= 0.0].copy()
 
 
 def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tuple[np.ndarray, np.ndarray]:
     """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
-    (pat (k, 8): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2); rows (k, NO) the
+    (pat (k, 9): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the
+    elastic load's d ln N / d ln delta; rows (k, NO) the
     patches' slot rows in the layout of contact._kernels' output columns)."""
     S = np.ascontiguousarray(S, dtype=float).copy()
     W = np.empty(len(S) + 1)
-    pat = np.empty((16, 8))
+    pat = np.empty((16, 9))
     prow = np.empty((16, K.NO))
     pds = np.empty(16)
-    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), W, pat, prow, pds)
+    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
+                        pds)
     return pat[:k].copy(), prow[:k].copy()
 
 
@@ -194,6 +211,7 @@ class PatchWarm:
     active: np.ndarray
     v_impact: np.ndarray
     u_centre: np.ndarray
+    strip_memory: np.ndarray | None = None   # (2m, K.NMEM) the strip search's seeds (contact._kernels.wheel_strips)
     rigid: tuple | None = None
     geometry_id: int = 0
 
@@ -216,10 +234,14 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
         prev_act = np.zeros(n, dtype=np.bool_)
         prev_v = np.zeros(n)
         prev_u = np.zeros(n)
+        smem = np.zeros((2 * m, K.NMEM))
     else:
         prev_act = np.ascontiguousarray(warm.active).reshape(n).copy()
         prev_v = np.ascontiguousarray(warm.v_impact, dtype=float).reshape(n).copy()
         prev_u = np.ascontiguousarray(warm.u_centre, dtype=float).reshape(n).copy()
+        # the seeds hold poses in the rail frames of the warm state's geometry and expansions
+        same = warm.strip_memory is not None and warm.geometry_id == id(geometry)
+        smem = warm.strip_memory.copy() if same else np.zeros((2 * m, K.NMEM))
     cfg = model.config
     pk = model.pack
     e0, e1 = exps
@@ -229,8 +251,8 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     vrel, wrel, V, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
     K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
                        e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
-                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(), prev_act, prev_v,
-                       prev_u, out, qd,
+                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(), hertz_dk_table(),
+                       prev_act, prev_v, prev_u, smem, out, qd,
                        delta, ddot, Ac, Bc, vrel, wrel, V, v_imp)
     N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
     f_n = np.empty((n, 3))
@@ -254,7 +276,7 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
         N=N.reshape(m, ns), f_normal_W=f_n.reshape(m, ns, 3), f_tangent_W=f_t.reshape(m, ns, 3),
         f_tangent_C=ftc.reshape(m, ns, 2), force_W=force, moment_W=moment)
     new_warm = PatchWarm(active=act.reshape(m, ns), v_impact=v_imp.reshape(m, ns), u_centre=prev_u.reshape(m, ns),
-                         rigid=rigid, geometry_id=id(geometry))
+                         strip_memory=smem, rigid=rigid, geometry_id=id(geometry))
     _ = _polach_numba  # the force laws' backend is chosen in contact.wheelset._forces
     return batch, new_warm
 
