@@ -8,8 +8,15 @@ Entry points (import from the submodules; this package import stays light):
   ``evaluate_many`` / ``evaluate_arrays`` (the vehicle's API), ``ContactPoint``, ``WheelsetContact``, ``ContactBatch``,
   ``ContactWarm``
 * :mod:`contact.geometry_table` -- contact geometry functions and equivalent conicity (``railcosim contact-table``)
+* :mod:`contact.slots` -- the record layout every model writes (re-exported here and from ``contact.wheelset``):
+  ``NPATCH`` patches per wheel, ``NSLOT = 2 * NPATCH`` slots per wheelset (slot k: side ``k // NPATCH``, patch
+  ``k % NPATCH``), ``SLOT_SIDE``, ``SLOT_PATCH``, ``slot_index``, ``slot_name``, ``FLANGE_ANGLE``
 
 Never imports exudyn or zenoh. numba (``railcosim[fast]``) compiles the search and force kernels when installed
 (first use compiles for ~20 s, then cached); ``RAILCOSIM_NUMBA=0`` forces the pure-Python/numpy path (same results,
 ~40x slower; ``benchmarks/bench_contact.py`` prints both).
 """
+
+from .slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE, slot_index, slot_name, slot_names
+
+__all__ = ["NPATCH", "NSLOT", "SLOT_SIDE", "SLOT_PATCH", "FLANGE_ANGLE", "slot_index", "slot_name", "slot_names"]

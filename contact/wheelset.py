@@ -7,8 +7,10 @@ Typical use (the vehicle calls this every force evaluation)::
     batch.force_W[i], batch.moment_W[i]      # (3,) total force / moment ON wheelset i about its centre (N, N m)
 
 :func:`evaluate_arrays` is the same on stacked arrays (no per-wheelset objects; the fastest entry).
-Each wheel has two candidate contact points (tread set, flange set), so a wheelset has four slots ordered
-``[left tread, left flange, right tread, right flange]`` (side 0 = left). Inactive slots carry zeros, never NaN.
+Results use the patch-slot layout of :mod:`contact.slots`: ``NSLOT = 2 * NPATCH`` slots per wheelset, slot ``k``
+on side ``k // NPATCH`` (0 left) holding patch ``k % NPATCH`` of that wheel. This rigid-point Hertz model has two
+candidate contact points per wheel (tread set, flange set of the wheel profile): patch 0 is the tread-set point,
+patch 1 the flange-set point, patch 2 is always inactive. Inactive slots carry zeros, never NaN.
 
 Per active point (all W unless stated): the wheel material point moves with ``v_w = v_S + omega_S x (p_w - p_S)``,
 the rail material point with ``v_r = v_W + omega_W x (p_r - r_centroid)`` (rail section rates of the
@@ -40,12 +42,15 @@ from .normal import NormalContactParams, impact_velocity
 from .polach import PolachParams
 from .profiles import RailProfile, WheelProfile, load_rail_profile, load_wheel_profile
 from .search import search
+from .slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE, slot_index, slot_name, slot_names
 from .surfaces import SplinePack, apply_rail_state, rigid_expansion
 
 __all__ = ["ContactConfig", "WheelsetContactModel", "WheelsetKinematics", "ContactPoint", "WheelsetContact",
-           "ContactBatch", "ContactWarm", "evaluate_wheelset", "evaluate_many", "evaluate_arrays", "SLOT_NAMES"]
+           "ContactBatch", "ContactWarm", "evaluate_wheelset", "evaluate_many", "evaluate_arrays", "NPATCH",
+           "NSLOT", "SLOT_SIDE", "SLOT_PATCH", "FLANGE_ANGLE", "slot_index", "slot_name", "slot_names"]
 
-SLOT_NAMES = ("left tread", "left flange", "right tread", "right flange")
+#: Hertz model: patch of each candidate set (0 tread set, 1 flange set); patches NSETS..NPATCH-1 stay inactive
+NSETS = 2
 
 
 @dataclass(frozen=True)
@@ -118,8 +123,9 @@ class WheelsetKinematics:
 
 @dataclass(frozen=True, eq=False)
 class ContactWarm:
-    """Warm-start and history state between calls (per wheelset, side, set): q (m,2,2,4) search parameters,
-    valid (m,2,2) int, active (m,2,2) bool, v_impact (m,2,2) m/s (eq 16 reference velocity)."""
+    """The Hertz model's warm-start and history state between calls, per wheelset, side and candidate set (0 tread,
+    1 flange; its own layout, not the patch slots): q (m,2,2,4) search parameters, valid (m,2,2) int, active
+    (m,2,2) bool, v_impact (m,2,2) m/s (eq 16 reference velocity)."""
 
     q: np.ndarray
     valid: np.ndarray
@@ -132,9 +138,11 @@ class ContactWarm:
 
 @dataclass(frozen=True)
 class ContactPoint:
-    """One wheel-rail contact point (docs/interfaces.md). Units: m, rad, N; vectors (3,) in W.
+    """One wheel-rail contact patch (docs/interfaces.md; for the Hertz model its rigid contact point). Units: m,
+    rad, N; vectors (3,) in W.
 
-    kind 'tread' or 'flange'; side 0 left / 1 right; A_contact_W (3,3) columns t1, t2, n (n from rail into
+    patch: index 0 .. NPATCH-1 of the patch on its wheel (Hertz: 0 tread set, 1 flange set); side 0 left / 1
+    right; ``is_flange``: classified as flange contact (contact_angle > :data:`contact.slots.FLANGE_ANGLE`); A_contact_W (3,3) columns t1, t2, n (n from rail into
     wheel); u_wheel (m) wheel profile lateral coordinate (from the tape circle, field side positive); u_rail (m)
     rail profile lateral coordinate (from the crown, field side positive); nu_x, nu_y (-), phi (1/m);
     contact_angle (rad) of n in the axle's lateral plane, positive towards the track centre (flange side);
@@ -142,7 +150,7 @@ class ContactPoint:
     """
 
     active: bool
-    kind: str
+    patch: int
     side: int
     s_rail: float
     p_wheel_W: np.ndarray
@@ -163,11 +171,16 @@ class ContactPoint:
     normal_force: float
     f_tangent_C: np.ndarray
 
+    @property
+    def is_flange(self) -> bool:
+        """Active and classified as flange contact (contact_angle > FLANGE_ANGLE, :mod:`contact.slots`)."""
+        return bool(self.active and self.contact_angle > FLANGE_ANGLE)
+
 
 @dataclass(frozen=True)
 class WheelsetContact:
-    """Up to four contact points of one wheelset (slots of :data:`SLOT_NAMES`) and the resultant ON the wheelset:
-    force_W (3,) N and moment_W (3,) N m about the wheelset centre."""
+    """The NSLOT contact slots of one wheelset (:func:`contact.slots.slot_name`; inactive ones included) and the
+    resultant ON the wheelset: force_W (3,) N and moment_W (3,) N m about the wheelset centre."""
 
     points: tuple[ContactPoint, ...]
     force_W: np.ndarray
@@ -180,10 +193,10 @@ class WheelsetContact:
 
 @dataclass(frozen=True, eq=False)
 class ContactBatch:
-    """Results for m wheelsets as arrays (slot axis of length 4 = :data:`SLOT_NAMES`). Shapes:
-    active (m,4) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
-    u_rail, N (m,4); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,4,3); A_contact_W (m,4,3,3);
-    f_tangent_C (m,4,2); force_W, moment_W (m,3) totals ON each wheelset about its centre."""
+    """Results for m wheelsets as arrays (slot axis of length NSLOT, :mod:`contact.slots`). Shapes:
+    active (m,NSLOT) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
+    u_rail, N (m,NSLOT); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,NSLOT,3); A_contact_W (m,NSLOT,3,3);
+    f_tangent_C (m,NSLOT,2); force_W, moment_W (m,3) totals ON each wheelset about its centre."""
 
     active: np.ndarray
     s_rail: np.ndarray
@@ -210,9 +223,9 @@ class ContactBatch:
     def wheelset(self, i: int) -> WheelsetContact:
         """The i-th wheelset's result as :class:`WheelsetContact` objects."""
         pts = []
-        for k in range(4):
+        for k in range(NSLOT):
             pts.append(ContactPoint(
-                active=bool(self.active[i, k]), kind="flange" if k % 2 else "tread", side=k // 2,
+                active=bool(self.active[i, k]), patch=int(SLOT_PATCH[k]), side=int(SLOT_SIDE[k]),
                 s_rail=float(self.s_rail[i, k]), p_wheel_W=self.p_wheel_W[i, k], p_rail_W=self.p_rail_W[i, k],
                 A_contact_W=self.A_contact_W[i, k], u_wheel=float(self.u_wheel[i, k]),
                 u_rail=float(self.u_rail[i, k]), penetration=float(self.penetration[i, k]),
@@ -358,20 +371,31 @@ def evaluate_arrays(model: WheelsetContactModel, geometry, p_S, A_S, v_S, w_S, s
 _AC_COLS = np.array([[K.O_T1 + i, K.O_T2 + i, K.O_N + i] for i in range(3)])
 
 
+def _slots(x: np.ndarray, m: int) -> np.ndarray:
+    """Kernel rows (4m, ...) ordered (wheelset, side, set) -> patch slots (m, NSLOT, ...): set j of side s goes to
+    slot s NPATCH + j (patch j), the slots without a set stay zero (inactive)."""
+    tail = x.shape[1:]
+    out = np.zeros((m, 2, NPATCH) + tail, dtype=x.dtype)
+    out[:, :, :NSETS] = x.reshape((m, 2, NSETS) + tail)
+    return out.reshape((m, NSLOT) + tail)
+
+
 def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment, s_rail) -> ContactBatch:
+    """ContactBatch in the patch-slot layout from the Hertz kernels' rows (4m = wheelset, side, set); the totals
+    force, moment (m,3) are the kernels' own (the empty patch slots add nothing)."""
     A_C = oz[:, _AC_COLS]                                  # (4m, 3, 3), the same values as stacking t1, t2, n
     ftc = np.empty((Fx.shape[0], 2))
     ftc[:, 0] = Fx
     ftc[:, 1] = Fy
     return ContactBatch(
-        active=act.reshape(m, 4), s_rail=s_rail.reshape(m, 4), p_wheel_W=oz[:, K.O_PW:K.O_PW + 3].reshape(m, 4, 3),
-        p_rail_W=oz[:, K.O_PR:K.O_PR + 3].reshape(m, 4, 3), A_contact_W=A_C.reshape(m, 4, 3, 3),
-        u_wheel=oz[:, K.O_YW].reshape(m, 4), u_rail=oz[:, K.O_YR].reshape(m, 4),
-        penetration=oz[:, K.O_PEN].reshape(m, 4), a=a.reshape(m, 4), b=b.reshape(m, 4),
-        nu_x=nu_x.reshape(m, 4), nu_y=nu_y.reshape(m, 4), phi=phi.reshape(m, 4),
-        contact_angle=oz[:, K.O_ANGLE].reshape(m, 4), rolling_radius=oz[:, K.O_RHO].reshape(m, 4),
-        N=N.reshape(m, 4), f_normal_W=f_n.reshape(m, 4, 3), f_tangent_W=f_t.reshape(m, 4, 3),
-        f_tangent_C=ftc.reshape(m, 4, 2), force_W=force, moment_W=moment)
+        active=_slots(act, m), s_rail=_slots(s_rail, m), p_wheel_W=_slots(oz[:, K.O_PW:K.O_PW + 3], m),
+        p_rail_W=_slots(oz[:, K.O_PR:K.O_PR + 3], m), A_contact_W=_slots(A_C, m),
+        u_wheel=_slots(oz[:, K.O_YW], m), u_rail=_slots(oz[:, K.O_YR], m),
+        penetration=_slots(oz[:, K.O_PEN], m), a=_slots(a, m), b=_slots(b, m),
+        nu_x=_slots(nu_x, m), nu_y=_slots(nu_y, m), phi=_slots(phi, m),
+        contact_angle=_slots(oz[:, K.O_ANGLE], m), rolling_radius=_slots(oz[:, K.O_RHO], m),
+        N=_slots(N, m), f_normal_W=_slots(f_n, m), f_tangent_W=_slots(f_t, m),
+        f_tangent_C=_slots(ftc, m), force_W=force, moment_W=moment)
 
 
 def _evaluate_fused(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm):

@@ -68,7 +68,7 @@ def _sweep(curve, ys, zs, phis, warm=None):
         for p in wc.points:
             if p.active:
                 N[p.side] += p.normal_force
-                if p.kind == "flange" and p.side == 0:
+                if p.patch == 1 and p.side == 0:
                     ang = max(ang, p.contact_angle)
         rows.append((y, *_max_pen(wc), *N, f_T[1], f_T[2], ang))
     return np.array(rows), warm

@@ -35,7 +35,7 @@ def test_centred_symmetric_and_resultants(setup):
     model = setup[0]
     wc, _ = evaluate_wheelset(model, setup[1], _kin(setup))
     pts = wc.active_points
-    assert len(pts) == 2 and {p.side for p in pts} == {0, 1} and all(p.kind == "tread" for p in pts)
+    assert len(pts) == 2 and {p.side for p in pts} == {0, 1} and all(p.patch == 0 for p in pts)
     f = sum(p.f_normal_W + p.f_tangent_W for p in pts)
     assert np.allclose(wc.force_W, f)
     p_S = _kin(setup).p_S_W
@@ -220,7 +220,7 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
     p = r_c[0] + A_T[:, 2] * (dz + model.r0 + 2e-4) - 0.0075 * A_T[:, 1]
     kin = WheelsetKinematics(p, A, 20.0 * A[:, 0], 20.0 / model.r0 * A[:, 1], s0)
     wc, _ = evaluate_wheelset(model, geo, kin)
-    flange = [pt for pt in wc.points if pt.active and pt.kind == "flange"]
+    flange = [pt for pt in wc.points if pt.active and pt.patch == 1]
     assert flange and flange[0].side == 1 and flange[0].contact_angle > 0.8
     for pt in wc.active_points:
         s_c = geo.s_from_rail(pt.side, np.array([pt.s_rail]))
