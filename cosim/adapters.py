@@ -2,11 +2,14 @@
 
 * :class:`VehicleAdapter` wraps ``vehicle_mbs.simulation.VehicleSimulation`` running in ``FlexibleTrack`` mode:
   the rail state it reads comes from the current :class:`~cosim.fields.RailStateField` (None = rigid rails, used
-  by the extraction mode). Its 16 contact slots (4 wheelsets x left tread, left flange, right tread, right flange;
-  ``wheel = 2 * wheelset + side``) are the contact points of :class:`~cosim.signals.ContactLoads`; the vehicle
-  evaluates contact once per step (at the pose predicted for the step's middle, ``solver.contact_sampling``) and
-  holds it over the step (zero-order hold); a sample is labelled with its step's start, so the load samples of a
-  macro step [t_k, t_k+1] sit at t_k, t_k + dt, ..., t_k+1 - dt.
+  by the extraction mode). Its :data:`N_SLOTS` = 4 wheelsets x NSLOT contact slots (the patch layout of
+  :mod:`contact.slots`: per wheelset slot j on side j // NPATCH holding patch j % NPATCH; ``wheel = 2 *
+  wheelset + side``) are the contact points of :class:`~cosim.signals.ContactLoads` (``patch`` = the patch index
+  on its wheel); the vehicle evaluates contact once per step (at the pose predicted for the step's middle,
+  ``solver.contact_sampling``) and holds it over the step (zero-order hold); a sample is labelled with its step's
+  start, so the load samples of a macro step [t_k, t_k+1] sit at t_k, t_k + dt, ..., t_k+1 - dt. With
+  ``sample_every`` = N > 1 (the extraction's ``[cosim] extract_interval``) a sample labelled t is the MEAN over
+  the N steps t, t + dt, ..., t + (N-1) dt, not the sample of one step (anti-aliasing, :func:`mean_sample`).
 * :class:`TrackAdapter` wraps ``track_fe.simulation.TrackSimulation`` (equations 20 and 22 per contact point,
   trapezoidal steps of the track step, equation 10 at the stations).
 * :class:`RealCase` is the picklable scenario handed to both processes; :func:`make_vehicle` / :func:`make_track`
@@ -22,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from contact.slots import NSLOT, SLOT_PATCH, SLOT_SIDE
+
 from .config import CosimConfig
 from .errors import CosimError
 from .fields import LoadField, RailStateField
@@ -30,9 +35,34 @@ from .signals import ContactLoads, RailStates, Stations
 __all__ = ["RealCase", "VehicleAdapter", "TrackAdapter", "make_vehicle", "make_coupled_vehicle", "make_track",
            "FieldProvider", "static_rail_field", "case_from_scenario"]
 
-N_SLOTS = 16
-_SLOT_SIDE = np.tile([0, 0, 1, 1], 4)
-_SLOT_WHEEL = np.repeat(np.arange(4) * 2, 4) + _SLOT_SIDE
+#: contact slots of the car: 4 wheelsets x NSLOT (contact.slots)
+N_SLOTS = 4 * NSLOT
+_SLOT_SIDE = np.tile(SLOT_SIDE, 4)
+_SLOT_WHEEL = np.repeat(np.arange(4) * 2, NSLOT) + _SLOT_SIDE
+_SLOT_PATCH = np.tile(SLOT_PATCH, 4)
+
+
+def mean_sample(samples: list[tuple]) -> tuple:
+    """One load sample from the per-step samples ``(s_rail (n,), p_rail_W (n,3), f_W (n,3), active (n,)
+    [, c_W (n,3,3), v_ref_W (n,3)])`` of an interval (anti-aliasing of the decimated extraction).
+
+    Rule, per contact point: ``active`` = active at any step; the force ``f_W`` and the damper ``c_W`` = their
+    means over all steps (an inactive step counts as zero, so the interval's impulse is kept); the position of the
+    moving point load (``s_rail``, ``p_rail_W``) and ``v_ref_W`` = the means over its active steps weighted by
+    |f_W| (:func:`vehicle_mbs.outputs.weighted_mean`: exact for one active step). One sample is returned as is."""
+    if len(samples) == 1:
+        return samples[0]
+    from vehicle_mbs.outputs import weighted_mean
+
+    cols = [np.stack([x[i] for x in samples]) for i in range(len(samples[0]))]
+    act = cols[3]
+    n = act.shape[0]
+    f = np.where(act[..., None], cols[2], 0.0)
+    wgt = np.sqrt((f * f).sum(axis=-1))
+    out = [weighted_mean(cols[0], wgt, act), weighted_mean(cols[1], wgt, act), f.sum(axis=0) / n, act.any(axis=0)]
+    if len(cols) == 6:
+        out += [np.where(act[..., None, None], cols[4], 0.0).sum(axis=0) / n, weighted_mean(cols[5], wgt, act)]
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -148,7 +178,8 @@ class VehicleAdapter:
         is the state the car settled on. Without it the car settles on rigid rails (extraction)."""
         self.sim, self.provider = sim, provider
         self.half_width, self.spacing = half_width, spacing
-        self.sample_every = 1  # advance() returns the loads of every N-th vehicle step (extract decimates)
+        self.sample_every = 1  # advance() returns one load sample per N vehicle steps (extract decimates)
+        self._acc: list = []  # the open sampling interval: [t of its first step, per-step samples...]
         #: send each contact point's rail-velocity damper (contact.rail_damping) and the rail point velocity the
         #: contact used with the loads, so that the track integrates the velocity-dependent forces implicitly
         self.dampers = False
@@ -177,8 +208,9 @@ class VehicleAdapter:
         return float(self.sim.dt)
 
     def _sample(self, batch, t: float = 0.0) -> tuple:
-        """(s_rail (16,), p_rail_W (16,3), f_W (16,3) on the rail, active (16,)) of a contact batch, plus with
-        :attr:`dampers` (c_W (16,3,3), v_ref_W (16,3)) evaluated at run time ``t`` (s) of the batch."""
+        """(s_rail (N_SLOTS,), p_rail_W (N_SLOTS,3), f_W (N_SLOTS,3) on the rail, active (N_SLOTS,)) of a contact
+        batch, plus with :attr:`dampers` (c_W (N_SLOTS,3,3), v_ref_W (N_SLOTS,3)) evaluated at run time ``t`` (s)
+        of the batch."""
         from vehicle_mbs.outputs import points_to_records
 
         if batch is None:
@@ -193,8 +225,8 @@ class VehicleAdapter:
         return (s, p, f, act) + self._dampers(batch, s, p, act, t)
 
     def _dampers(self, batch, s, p, act, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """c_W (16,3,3) N s/m = -d f_rail / d v_rail of every active point (contact.rail_damping) and v_ref_W
-        (16,3) m/s, the rail material point velocity the contact was evaluated with: v + omega x (p - r_c) of the
+        """c_W (N_SLOTS,3,3) N s/m = -d f_rail / d v_rail of every active point (contact.rail_damping) and v_ref_W
+        (N_SLOTS,3) m/s, the rail material point velocity the contact was evaluated with: v + omega x (p - r_c) of the
         rail state field at (side, s_rail, t), r_c the displaced section centroid (equation 20's reference)."""
         from contact.rail_damping import rail_damping_W
 
@@ -230,7 +262,7 @@ class VehicleAdapter:
     def _loads(self, ts, samples) -> ContactLoads:
         arrs = [np.stack([x[i] for x in samples]) for i in range(len(samples[0]))]
         damp = {"c_W": arrs[4], "v_ref_W": arrs[5]} if len(arrs) == 6 else {}
-        return ContactLoads(np.asarray(ts, float), _SLOT_SIDE, _SLOT_WHEEL, *arrs[:4], **damp)
+        return ContactLoads(np.asarray(ts, float), _SLOT_SIDE, _SLOT_WHEEL, *arrs[:4], patch=_SLOT_PATCH, **damp)
 
     def initial_loads(self) -> ContactLoads:
         """Loads of the settled car (normal forces only: creep is undefined at rest) at the current time."""
@@ -259,21 +291,32 @@ class VehicleAdapter:
         return Stations(np.concatenate(sides), np.concatenate(ss))
 
     def advance(self, t_end: float, rail: RailStateField | None) -> ContactLoads:
-        """Step the car to ``t_end`` (s) on ``rail``; the loads of every ``sample_every``-th step (the loads
-        applied over the step starting at t, sampled at the run-clock times t = k dt with k a multiple of
-        ``sample_every``). A :class:`vehicle_mbs.simulation.Derailment` is re-raised with the loads sampled up to
-        the stop as its ``partial_loads`` (None if there were none)."""
+        """Step the car to ``t_end`` (s) on ``rail``; one load sample per ``sample_every`` = N steps: labelled with
+        the run-clock time t = k dt of its first step (k a multiple of N), the mean over the steps t ... t + (N-1)
+        dt (:func:`mean_sample`; N = 1: the loads applied over the step starting at t). An interval left open at
+        ``t_end`` is completed by the next call. A :class:`vehicle_mbs.simulation.Derailment` is re-raised with the
+        samples completed up to the stop as its ``partial_loads`` (None if there were none)."""
         self.provider.field = rail
         t0, dt = self.t, self.dt
         m = self.sample_every
         ts, samples, n = [], [], [0]
+        acc = self._acc
 
         def on_step(sim) -> None:
             t = t0 + n[0] * dt
             n[0] += 1
-            if m == 1 or round(t / dt) % m == 0:
+            if m == 1:
                 ts.append(t)
                 samples.append(self._sample(sim.last_batch, t))
+                return
+            if round(t / dt) % m == 0:
+                acc[:] = [t]
+            if acc:
+                acc.append(self._sample(sim.last_batch, t))
+                if len(acc) == m + 1:
+                    ts.append(acc[0])
+                    samples.append(mean_sample(acc[1:]))
+                    acc.clear()
 
         try:
             self.sim.advance(t_end, on_step=on_step)
@@ -290,19 +333,25 @@ class VehicleAdapter:
         return self._loads(ts, samples)
 
     def checkpoint(self):
-        return self.sim.checkpoint()
+        return (self.sim.checkpoint(), list(self._acc))
 
     def restore(self, cp) -> None:
-        self.sim.restore(cp)
+        self.sim.restore(cp[0])
+        self._acc[:] = cp[1]
 
     def observe(self) -> dict[str, np.ndarray]:
+        """The last vehicle record (interval means, vehicle_mbs.outputs): body states, wheel Q, Y, Y/Q and flange
+        flag (8,), and per contact slot (N_SLOTS,) its side, patch, flange flag, contact angle and point data."""
         last = self.sim.last
         if last is None:
             return {}
         b, w, p = last.bodies, last.wheels, last.points
         return {"t_record": np.array([last.t]), "speed": np.array([last.speed]), "p_W": b["p_W"], "v_W": b["v_W"],
                 "omega_W": b["omega_W"], "s": b["s"], "Q": w["Q"], "Y": w["Y"], "YQ": w["YQ"],
-                "point_active": p["active"].ravel(), "point_penetration": p["penetration"].ravel(),
+                "wheel_flange": w["flange"],
+                "point_active": p["active"].ravel(), "point_side": p["side"].ravel(), "point_patch": p["patch"].ravel(),
+                "point_flange": p["flange"].ravel(), "point_contact_angle": p["contact_angle"].ravel(),
+                "point_penetration": p["penetration"].ravel(),
                 "point_a": p["a"].ravel(), "point_b": p["b"].ravel(), "point_nu_x": p["nu_x"].ravel(),
                 "point_nu_y": p["nu_y"].ravel(), "point_phi": p["phi"].ravel(),
                 "point_f_normal_W": p["f_normal_W"].reshape(-1, 3), "point_f_tangent_W": p["f_tangent_W"].reshape(-1, 3)}

@@ -279,4 +279,5 @@ class LoadField:
         s, p, f, act = self.arrays_at(t)
         d = self.dampers_at(t)
         damp = {} if d is None else {"c_W": d[0][None], "v_ref_W": d[1][None]}
-        return ContactLoads(np.array([t]), self.h.side, self.h.wheel, s[None], p[None], f[None], act[None], **damp)
+        return ContactLoads(np.array([t]), self.h.side, self.h.wheel, s[None], p[None], f[None], act[None],
+                            patch=self.h.patch, **damp)

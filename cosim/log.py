@@ -4,12 +4,14 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 
 =====================  ======================================================================================
 ``/cosim/loads``        every contact-load sample exchanged (or extracted): t, step, iter, side[], wheel[],
-                        s_rail[] (m), p_contact_W[][3] (m), f_W[][3] (N, on the rail), active[]
+                        patch[] (patch index on the wheel, contact.slots), s_rail[] (m), p_contact_W[][3] (m),
+                        f_W[][3] (N, on the rail), active[] (an extracted sample: the interval mean)
 ``/cosim/rail_state``   rail state at the stations after every macro step: side[], s_rail[], u_W, theta_W,
                         du_W, dtheta_W (m, rad, m/s, rad/s)
 ``/cosim/coupling``     step, t, iterations, residuals[] (relative residual of each implicit iteration)
 ``/cosim/timing``       per macro step wall-clock seconds: vehicle, track, exchange, logging
-``/vehicle/state``      the vehicle's ``observe()`` arrays (body states, contact-point data)
+``/vehicle/state``      the vehicle's ``observe()`` arrays (body states, wheel loads, per contact slot its side,
+                        patch, flange flag and point data; interval means, vehicle_mbs.outputs)
 ``/track/observation``  the track's ``observe()`` arrays (rail displacements at observation points)
 =====================  ======================================================================================
 
@@ -160,7 +162,7 @@ class CosimRecorder:
     @staticmethod
     def _loads_msg(loads, i: int, step: int, it: int) -> dict:
         msg = {"t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
-               "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
+               "patch": loads.patch, "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
                "active": loads.active[i]}
         if getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
             msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]

@@ -164,18 +164,23 @@ def topic_arrays(log: LogData, topic: str, name: str) -> np.ndarray:
 
 
 def loads_from_messages(msgs: list[dict]) -> ContactLoads:
-    """ContactLoads from decoded ``/cosim/loads`` messages (one per sample time, in time order)."""
+    """ContactLoads from decoded ``/cosim/loads`` messages (one per sample time, in time order).
+
+    Logs written before the patch-slot layout (protocol version 2: 16 points, tread and flange slot of every
+    wheel, no ``patch`` field) are read too: their points get the patch index of their order on the wheel
+    (tread 0, flange 1), which is what the Hertz model's patch layout assigns."""
     first = msgs[0]
     m, n = len(msgs), len(first["side"])
     damp = {}
     if all("c_W" in x and "v_ref_W" in x for x in msgs):  # the coupled run's contact dampers
         damp = {"c_W": np.array([x["c_W"] for x in msgs], dtype=float).reshape(m, n, 3, 3),
                 "v_ref_W": np.array([x["v_ref_W"] for x in msgs], dtype=float).reshape(m, n, 3)}
+    patch = first.get("patch")  # absent in version-2 logs: ContactLoads numbers the points of each wheel
     return ContactLoads(np.array([x["t"] for x in msgs]), first["side"], first["wheel"],
                         np.array([x["s_rail"] for x in msgs], dtype=float).reshape(m, n),
                         np.array([x["p_contact_W"] for x in msgs], dtype=float).reshape(m, n, 3),
                         np.array([x["f_W"] for x in msgs], dtype=float).reshape(m, n, 3),
-                        np.array([x["active"] for x in msgs], dtype=bool).reshape(m, n), **damp)
+                        np.array([x["active"] for x in msgs], dtype=bool).reshape(m, n), patch=patch, **damp)
 
 
 def loads_history(log: LogData) -> ContactLoads:

@@ -29,7 +29,10 @@ The receiver rejects (raises :class:`~cosim.errors.ProtocolError`, never uses) a
 lengths, sequence number, array descriptor, array sizes or required arrays are wrong. Arrays are raw
 float64/int64/bool bytes, so values cross the wire bit for bit (an in-process and a zenoh run give identical
 results). Version history: 1 had one JSON header ``{"meta": ..., "arrays": ...}`` at offset 44; 2 splits it into
-descriptor and meta and aligns the payload.
+descriptor and meta and aligns the payload; 3 (the patch-slot layout of :mod:`contact.slots`) adds the required
+LOADS array ``patch`` (n,) int, the patch index of every contact point on its wheel, and the real vehicle sends
+4 x NSLOT = 24 contact points instead of 16 tread/flange slots. A peer or frame of another version is refused
+(HELLO: ``HandshakeError`` naming both versions; any frame: ``ProtocolError``).
 
 Message kinds: HELLO (handshake: role, protocol version, scenario hash, units, coupling setup), LOADS
 (:class:`~cosim.signals.ContactLoads` + the stations where the vehicle wants the rail state), RAIL_STATE
@@ -58,7 +61,7 @@ __all__ = [
     "scenario_hash",
 ]
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 MAGIC = b"RCSM"
 _FIXED = struct.Struct("<4sHHIIIIQdQ")  # 48 bytes, see the module docstring
 _ALIGN = 8
@@ -323,12 +326,12 @@ def _need(msg: Message, kind: Kind, names: tuple[str, ...]) -> None:
 
 
 def parse_loads(msg: Message) -> tuple[ContactLoads, Stations]:
-    _need(msg, Kind.LOADS, ("t", "side", "wheel", "s_rail", "p_contact_W", "f_W", "active",
+    _need(msg, Kind.LOADS, ("t", "side", "wheel", "patch", "s_rail", "p_contact_W", "f_W", "active",
                             "station_side", "station_s"))
     a = msg.arrays
     damp = {k: a[k] for k in ("c_W", "v_ref_W") if k in a}  # optional contact dampers (both or neither)
     loads = ContactLoads(a["t"], a["side"], a["wheel"], a["s_rail"], a["p_contact_W"], a["f_W"], a["active"],
-                         **damp)
+                         patch=a["patch"], **damp)
     if loads.t[-1] != msg.t:
         raise ProtocolError(f"LOADS header time {msg.t} differs from its last sample time {loads.t[-1]}")
     return loads, Stations(a["station_side"], a["station_s"])

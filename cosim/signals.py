@@ -1,7 +1,8 @@
 """Plain data exchanged between the vehicle and the track (frozen dataclasses of numpy arrays, SI units).
 
-``ContactLoads`` is what the vehicle sends: the wheel-rail loads of all its contact points (a fixed set: e.g. tread
-and flange point of every wheel, inactive points carry zero force) at ``m`` sample times inside one macro step.
+``ContactLoads`` is what the vehicle sends: the wheel-rail loads of all its contact points (a fixed set: the
+``NPATCH`` patch slots of every wheel, :mod:`contact.slots`; inactive points carry zero force) at ``m`` sample
+times inside one macro step.
 It carries what the track needs for equations 20-22 of the paper: the rail ``side``, the rail arc length
 ``s_rail`` of the contact point (equation 10 natural coordinate), the point on the rail surface ``p_contact_W`` (so the
 track forms the lever arm s = p_contact_W - r_centroid_W of equation 20) and the force on the rail ``f_W``.
@@ -22,7 +23,7 @@ import numpy as np
 
 from .errors import ProtocolError
 
-__all__ = ["ContactLoads", "RailStates", "Stations", "all_finite"]
+__all__ = ["ContactLoads", "RailStates", "Stations", "all_finite", "order_in_wheel"]
 
 _ZEROS: dict[int, np.ndarray] = {}  # read-only zero vectors by length, for all_finite
 # 0 * inf in all_finite sets the invalid flag: that is how it detects infinity, not something to warn about
@@ -48,6 +49,17 @@ def all_finite(a: np.ndarray) -> bool:
         return math.isfinite(a.ravel().dot(z))
     except (FloatingPointError, RuntimeWarning):  # 0 * inf under np.seterr(invalid="raise") or -W error
         return False
+
+
+def order_in_wheel(wheel: np.ndarray) -> np.ndarray:
+    """(n,) int: the rank of every point among the points of its wheel, in array order (0, 1, ... per wheel)."""
+    wheel = np.asarray(wheel, dtype=np.int64).reshape(-1)
+    out = np.zeros(wheel.shape, np.int64)
+    seen: dict[int, int] = {}
+    for i, w in enumerate(wheel.tolist()):
+        out[i] = seen.get(w, 0)
+        seen[w] = out[i] + 1
+    return out
 
 
 def _increasing(t: np.ndarray) -> bool:
@@ -91,6 +103,8 @@ class ContactLoads:
     """Loads ON THE RAILS at ``m`` times for ``n`` contact points.
 
     Fields: ``t (m,)`` s; ``side (n,)`` int 0 left / 1 right; ``wheel (n,)`` int wheel index (for logs);
+    ``patch (n,)`` int the point's patch index on its wheel (default None: the order of the wheel's points,
+    0, 1, ...; equations 20-22 treat every point alike, the index is for records and figures);
     ``s_rail (m,n)`` m rail arc length of the contact point; ``p_contact_W (m,n,3)`` m contact point on the rail
     surface; ``f_W (m,n,3)`` N force on the rail; ``active (m,n)`` bool (inactive points have zero force).
     Optional, together (the implicit contact dampers of :mod:`track_fe.contact_damping`): ``c_W (m,n,3,3)``
@@ -107,6 +121,7 @@ class ContactLoads:
     active: np.ndarray
     c_W: np.ndarray | None = None
     v_ref_W: np.ndarray | None = None
+    patch: np.ndarray | None = None
 
     def __post_init__(self):
         t = np.atleast_1d(np.ascontiguousarray(self.t, dtype=np.float64))
@@ -114,6 +129,10 @@ class ContactLoads:
         wheel = np.ascontiguousarray(self.wheel, dtype=np.int64)
         if t.ndim != 1 or side.ndim != 1 or wheel.shape != side.shape:
             raise ProtocolError(f"ContactLoads: t {t.shape}, side {side.shape}, wheel {wheel.shape} inconsistent")
+        patch = order_in_wheel(wheel) if self.patch is None else np.ascontiguousarray(self.patch, dtype=np.int64)
+        if patch.shape != side.shape:
+            raise ProtocolError(f"ContactLoads: patch {patch.shape} and side {side.shape} inconsistent")
+        object.__setattr__(self, "patch", patch)
         m, n = t.shape[0], side.shape[0]
         if not all_finite(t):
             raise ProtocolError(f"ContactLoads.t contains NaN or infinity; refusing to use it (t = {t})")
@@ -152,7 +171,7 @@ class ContactLoads:
         sl = slice(i, i + 1) if i >= 0 else slice(self.m + i, self.m + i + 1)
         damp = {} if self.c_W is None else {"c_W": self.c_W[sl], "v_ref_W": self.v_ref_W[sl]}
         return ContactLoads(self.t[sl], self.side, self.wheel, self.s_rail[sl], self.p_contact_W[sl],
-                            self.f_W[sl], self.active[sl], **damp)
+                            self.f_W[sl], self.active[sl], patch=self.patch, **damp)
 
     @staticmethod
     def concat(parts: list["ContactLoads"]) -> "ContactLoads":
@@ -165,11 +184,12 @@ class ContactLoads:
         return ContactLoads(
             np.concatenate([p.t for p in parts]), first.side, first.wheel,
             np.concatenate([p.s_rail for p in parts]), np.concatenate([p.p_contact_W for p in parts]),
-            np.concatenate([p.f_W for p in parts]), np.concatenate([p.active for p in parts]), **damp,
+            np.concatenate([p.f_W for p in parts]), np.concatenate([p.active for p in parts]), patch=first.patch,
+            **damp,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: getattr(self, k) for k in ("t", "side", "wheel", "s_rail", "p_contact_W", "f_W", "active")}
+        out = {k: getattr(self, k) for k in ("t", "side", "wheel", "patch", "s_rail", "p_contact_W", "f_W", "active")}
         if self.c_W is not None:
             out["c_W"], out["v_ref_W"] = self.c_W, self.v_ref_W
         return out

@@ -196,17 +196,20 @@ def simplified_records(run_dir, geometry, cfg, label: str = "simplified"
 # ---------------------------------------------------------------------------------------------- vehicle
 def wheel_forces_from_vehicle(results: dict[str, Any], geometry, label: str = "realistic") -> WheelForceHistory:
     """From ``vehicle_mbs.simulation.VehicleSimulation.results()`` (``vehicle_mbs.outputs.Recorder.arrays()``):
-    ``t (n,)`` s, ``wheels (n, 8)`` WHEEL_DTYPE (field ``s_rail`` m), ``points (n, 4, 4)`` POINT_DTYPE (slots
-    ``2 * side + flange`` per wheelset, ``f_normal_W + f_tangent_W`` N ON THE WHEEL).
+    ``t (n,)`` s, ``wheels (n, 8)`` WHEEL_DTYPE (field ``s_rail`` m), ``points (n, 4, NSLOT)`` POINT_DTYPE (the
+    patch slots of ``contact.slots`` per wheelset: side ``k // NPATCH``, patch ``k % NPATCH``; ``f_normal_W +
+    f_tangent_W`` N ON THE WHEEL).
 
-    Force on the rail of wheel ``2 ws + side`` = ``-(f_n + f_t)`` summed over its active points (Newton III); its
-    arc length = ``geometry.s_from_rail(side, wheels.s_rail)``.
+    Force on the rail of wheel ``2 ws + side`` = ``-(f_n + f_t)`` summed over its active patches (Newton III);
+    its arc length = ``geometry.s_from_rail(side, wheels.s_rail)`` (the load-weighted mean of its patches).
     """
+    from contact.slots import NPATCH
+
     t = np.asarray(results["t"], dtype=float)
     pts = results["points"]
     n = t.size
-    act = np.asarray(pts["active"], dtype=bool).reshape(n, 4, 2, 2)
-    f_wheel = (np.asarray(pts["f_normal_W"]) + np.asarray(pts["f_tangent_W"])).reshape(n, 4, 2, 2, 3)
+    act = np.asarray(pts["active"], dtype=bool).reshape(n, 4, 2, NPATCH)
+    f_wheel = (np.asarray(pts["f_normal_W"]) + np.asarray(pts["f_tangent_W"])).reshape(n, 4, 2, NPATCH, 3)
     f_rail = -np.where(act[..., None], f_wheel, 0.0).sum(axis=3).reshape(n, N_WHEELS, 3)
     s_rail = np.asarray(results["wheels"]["s_rail"], dtype=float).reshape(n, N_WHEELS)
     side = np.tile([0, 1], 4)[None, :].repeat(n, axis=0)
@@ -238,7 +241,7 @@ def wheel_forces_from_contact_loads(loads, geometry, label: str = "coupled") -> 
     ``side``, ``wheel`` index, ``s_rail (m, p)``, ``f_W (m, p, 3)`` ON THE RAIL, ``active (m, p)``): per wheel the
     sum over its active points.
 
-    A wheel's arc length is that of its active point carrying the largest force (the tread point in normal
+    A wheel's arc length is that of its active point (patch) carrying the largest force (the tread patch in normal
     running), else of its first point (inactive points keep their candidate position).
     """
     t = np.asarray(loads.t, dtype=float)

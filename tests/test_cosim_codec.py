@@ -1,4 +1,4 @@
-"""Wire format version 2 against hand-built frames (an oracle independent of ``encode``), every truncation and
+"""Wire format version 3 (PROTOCOL_VERSION) against hand-built frames (an oracle independent of ``encode``), every truncation and
 malformation rejected by name, the caches keep no state between messages, and the finiteness check used by the
 signals agrees with ``np.isfinite`` everywhere."""
 

@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from contact.slots import NSLOT, SLOT_PATCH
 from cosim.adapters import RealCase, make_vehicle
 from cosim.config import cosim_section_from_mapping
 from cosim.logread import loads_from_messages, read_log
@@ -47,13 +48,15 @@ def extracted(tmp_path_factory):
 def test_extracted_loads_are_physical(extracted):
     res, _ = extracted
     L = res.loads
-    assert L.m == round(DURATION / 1e-4) and L.n == 16  # every step of the vehicle (dt = 0.1 ms)
+    assert L.m == round(DURATION / 1e-4) and L.n == 4 * NSLOT  # every step of the vehicle (dt = 0.1 ms)
+    np.testing.assert_array_equal(L.patch, np.tile(SLOT_PATCH, 4))
     fz = np.where(L.active[..., None], L.f_W, 0.0).sum(axis=1)[:, 2]
     # the rails carry the weight of the car (44.5 t) within the dynamic wobble of a freshly started run
     assert np.all(np.abs(-fz / (44482.0 * 9.81) - 1.0) < 0.05)
 
 
-def test_extract_interval_keeps_every_nth_step_of_the_same_run(extracted, tmp_path):
+def test_extract_interval_keeps_the_interval_means_of_the_same_run(extracted, tmp_path):
+    """A decimated sample is the mean over the steps of its interval (anti-aliasing, issue 14), not one step."""
     res, _ = extracted
     dec = extract(_case(extract_interval=5e-4), tmp_path, duration=DURATION, progress=False)
     L, D = res.loads, dec.loads
@@ -61,8 +64,15 @@ def test_extract_interval_keeps_every_nth_step_of_the_same_run(extracted, tmp_pa
     idx = np.searchsorted(L.t, D.t - 1e-12)
     np.testing.assert_allclose(L.t[idx], D.t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.diff(D.t), 5e-4, rtol=1e-9)
-    # the same deterministic run, sampled: the kept samples are the every-step samples bit for bit
-    assert D.f_W.tobytes() == L.f_W[idx].tobytes() and D.p_contact_W.tobytes() == L.p_contact_W[idx].tobytes()
+    # the same deterministic run: every kept sample is the mean of the 5 every-step samples from its label on
+    k = 5
+    assert idx[-1] + k <= L.m
+    f = np.where(L.active[..., None], L.f_W, 0.0)
+    ref = np.stack([f[i:i + k].mean(axis=0) for i in idx])
+    np.testing.assert_allclose(D.f_W, ref, rtol=1e-12, atol=1e-8)
+    np.testing.assert_array_equal(D.active, np.stack([L.active[i:i + k].any(axis=0) for i in idx]))
+    # and it differs from the plain sample of the step it is labelled with (what aliased)
+    assert np.abs(D.f_W - L.f_W[idx]).max() > 1.0
 
 
 def test_extract_interval_must_be_a_multiple_of_the_vehicle_step(tmp_path):

@@ -70,6 +70,36 @@ def test_wrong_version_is_rejected():
         decode(bytes(frame))
 
 
+def test_version_2_peers_and_frames_are_refused():
+    """Version 3 (patch slots) refuses a version-2 peer at the handshake, a version-2 frame, and a LOADS
+    message without the ``patch`` array, each naming what is wrong."""
+    assert PROTOCOL_VERSION == 3
+    h = scenario_hash({"track": {"length": 100.0}})
+    v = hello("vehicle", h, {})
+    old = Message(Kind.HELLO, meta={**hello("track", h, {}).meta, "protocol": 2})
+    with pytest.raises(HandshakeError, match="protocol: here 3, peer 2"):
+        check_hello(v, old)
+    frame = bytearray(encode(loads_message(_loads(), Stations([0], [0.0]), 1), 0))
+    struct.pack_into("<H", frame, 4, 2)
+    with pytest.raises(ProtocolError, match="version 2 received"):
+        decode(bytes(frame))
+    msg = loads_message(_loads(), Stations([0], [0.0]), 1)
+    arrays = {k: a for k, a in msg.arrays.items() if k != "patch"}
+    with pytest.raises(ProtocolError, match="patch"):
+        parse_loads(decode(encode(Message(Kind.LOADS, msg.t, msg.step, msg.iter, {}, arrays), 0)))
+
+
+def test_patch_index_defaults_to_the_order_on_the_wheel_and_crosses_the_wire():
+    L = ContactLoads([1e-3], [0, 0, 1, 1, 1], [3, 3, 4, 4, 4], np.zeros((1, 5)), np.zeros((1, 5, 3)),
+                     np.zeros((1, 5, 3)), np.ones((1, 5), bool))
+    np.testing.assert_array_equal(L.patch, [0, 1, 0, 1, 2])
+    L2 = ContactLoads(L.t, L.side, L.wheel, L.s_rail, L.p_contact_W, L.f_W, L.active, patch=[2, 0, 1, 2, 0])
+    back, _ = parse_loads(decode(encode(loads_message(L2, Stations([0], [0.0]), 1), 0)))
+    np.testing.assert_array_equal(back.patch, [2, 0, 1, 2, 0])
+    with pytest.raises(ProtocolError, match="patch"):
+        ContactLoads(L.t, L.side, L.wheel, L.s_rail, L.p_contact_W, L.f_W, L.active, patch=[0, 1])
+
+
 def test_truncated_padded_and_garbage_frames_are_rejected():
     frame = encode(loads_message(_loads(), Stations([0], [0.0]), 1), 0)
     with pytest.raises(ProtocolError, match="frame size"):

@@ -163,17 +163,21 @@ def test_vehicle_and_contact_loads_converters(two_curves, tmp_path):
     """Known forces ON THE WHEEL on the straight along +x -> forces on the rail by Newton III."""
     from vehicle_mbs.outputs import POINT_DTYPE, WHEEL_DTYPE
 
+    from contact.slots import NSLOT, slot_index
+
     n = 3
-    pts = np.zeros((n, 4, 4), dtype=POINT_DTYPE)
+    pts = np.zeros((n, 4, NSLOT), dtype=POINT_DTYPE)
     wheels = np.zeros((n, 8), dtype=WHEEL_DTYPE)
     for ws in range(4):
         for side in (0, 1):
             w = 2 * ws + side
-            pts["active"][:, ws, 2 * side] = True
-            pts["f_normal_W"][:, ws, 2 * side] = [0.0, 0.0, 50e3 + w]
-            pts["f_tangent_W"][:, ws, 2 * side] = [0.0, 1e3 * (w + 1), 0.0]
-            # inactive flange point with a stale force: must be ignored
-            pts["f_normal_W"][:, ws, 2 * side + 1] = [9e9, 9e9, 9e9]
+            # patch 0 carries the vertical load, patch 2 the lateral one: the wheel's force is their sum
+            pts["active"][:, ws, slot_index(side, 0)] = True
+            pts["f_normal_W"][:, ws, slot_index(side, 0)] = [0.0, 0.0, 50e3 + w]
+            pts["active"][:, ws, slot_index(side, 2)] = True
+            pts["f_tangent_W"][:, ws, slot_index(side, 2)] = [0.0, 1e3 * (w + 1), 0.0]
+            # inactive patch with a stale force: must be ignored
+            pts["f_normal_W"][:, ws, slot_index(side, 1)] = [9e9, 9e9, 9e9]
             wheels["s_rail"][:, w] = two_curves.s_rail(side, np.array([50.0 - 2 * ws]))[0]
     rec = wheel_forces_from_vehicle({"t": np.arange(n) * 1e-3, "points": pts, "wheels": wheels}, two_curves)
     w = np.arange(8)

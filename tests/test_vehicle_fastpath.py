@@ -21,6 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from contact.slots import NPATCH, NSLOT, SLOT_SIDE
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs import _prestep_nb
 from vehicle_mbs.config import load_vehicle_config
@@ -66,33 +67,35 @@ def random_case(sim, rng, *, settling=False, bump=False, rail_v=False):
         c = sim.vehicle.bump_stop.clearance
         p[1] += (c + 5e-3) * A[0][:, 1]
         p[2] -= (c + 2e-3) * A[0][:, 1]
-    act = rng.random((4, 4)) < 0.7
-    act[0] = [True, True, True, False]     # a flange point on the leading wheelset
-    act[1] = [False, False, True, False]   # a wheel without contact
-    pen = np.where(rng.random((4, 4)) < 0.9, rng.uniform(2e-5, 2e-4, (4, 4)), 0.0)  # some not penetrating
-    n = np.empty((4, 4, 3))
+    S = (4, NSLOT)
+    act = rng.random(S) < 0.7
+    # slots [left patch 0..2, right patch 0..2]: three patches on one wheel of the leading wheelset
+    act[0] = [True, True, True, True, False, False]
+    act[1] = [False, False, False, True, False, False]   # a wheel without contact
+    pen = np.where(rng.random(S) < 0.9, rng.uniform(2e-5, 2e-4, S), 0.0)  # some not penetrating
+    n = np.empty(S + (3,))
     for k in range(4):
-        for c in range(4):
-            ang = rng.uniform(-0.1, 1.2) * (1 if c < 2 else -1)
+        for c in range(NSLOT):
+            ang = rng.uniform(-0.1, 1.2) * (1 if SLOT_SIDE[c] == 0 else -1)
             n[k, c] = A[3 + k] @ np.array([0.0, -math.sin(ang), math.cos(ang)])
-    N = rng.uniform(1e4, 8e4, (4, 4))
+    N = rng.uniform(1e4, 8e4, S)
     N[2, 0] = 0.0                          # an active point without load
     N[3, 1] = 4e6                          # a hard flange impact: the stiffness cap acts
     fn = np.where(act[..., None], N[..., None] * n, 0.0)
-    ft = np.where(act[..., None], rng.normal(0, 5e3, (4, 4, 3)), 0.0)
-    pw = np.empty((4, 4, 3))
+    ft = np.where(act[..., None], rng.normal(0, 5e3, S + (3,)), 0.0)
+    pw = np.empty(S + (3,))
     for k in range(4):
-        for c in range(4):
-            y = (0.8 if c < 2 else -0.8) + rng.normal(0, 0.01)
+        for c in range(NSLOT):
+            y = (0.8 if SLOT_SIDE[c] == 0 else -0.8) + rng.normal(0, 0.01)
             pw[k, c] = p[3 + k] + A[3 + k] @ np.array([rng.normal(0, 0.01), y, -0.46])
     pw = np.where(act[..., None], pw, 0.0)
     f = fn + ft
     force = f.sum(axis=1)
     moment = np.cross(pw - p[3:, None], f).sum(axis=1)
-    a = np.where(act, rng.uniform(2e-3, 8e-3, (4, 4)), 0.0)
-    b = np.where(act, rng.uniform(2e-3, 8e-3, (4, 4)), 0.0)
-    rr = np.where(act, rng.uniform(0.44, 0.48, (4, 4)), 0.0)
-    s_rail = np.where(act, 310.0 + rng.random((4, 4)), 0.0)
+    a = np.where(act, rng.uniform(2e-3, 8e-3, S), 0.0)
+    b = np.where(act, rng.uniform(2e-3, 8e-3, S), 0.0)
+    rr = np.where(act, rng.uniform(0.44, 0.48, S), 0.0)
+    s_rail = np.where(act, 310.0 + rng.random(S), 0.0)
     batch = SimpleNamespace(active=act, penetration=np.where(act, pen, 0.0), f_normal_W=fn, f_tangent_W=ft,
                             p_wheel_W=pw, a=a, b=b, rolling_radius=rr, force_W=force, moment_W=moment,
                             s_rail=s_rail)
@@ -122,7 +125,7 @@ def oracle(sim, p, A, v, w, batch, rs, settling, K_set):
     for k in range(4):
         i = 3 + k
         if settling:  # normal forces only
-            for c in range(4):
+            for c in range(NSLOT):
                 if batch.active[k, c]:
                     fn = batch.f_normal_W[k, c]
                     FT[0, i] += fn
@@ -136,7 +139,7 @@ def oracle(sim, p, A, v, w, batch, rs, settling, K_set):
             pts[wh] = p[i] + arm
             Kc = np.zeros((3, 3))
             terms = []
-            for c in (2 * side, 2 * side + 1):
+            for c in range(NPATCH * side, NPATCH * (side + 1)):   # the wheel's patches
                 fn = batch.f_normal_W[k, c]
                 N = float(np.linalg.norm(fn))
                 delta = batch.penetration[k, c]
@@ -146,7 +149,7 @@ def oracle(sim, p, A, v, w, batch, rs, settling, K_set):
                     Kc += kc * np.outer(nv, nv)
                     v_rel = -(v[i] + np.cross(w[i], batch.p_wheel_W[k, c] - p[i]))
                     if rs is not None:
-                        st = rs(c // 2, float(batch.s_rail[k, c]))
+                        st = rs(int(SLOT_SIDE[c]), float(batch.s_rail[k, c]))
                         if st is not None:
                             v_rel = v_rel + st.v_W
                     terms.append((kc, nv, float(nv @ v_rel)))
@@ -169,7 +172,7 @@ def oracle(sim, p, A, v, w, batch, rs, settling, K_set):
         if settling:
             continue
         tot = 0.0
-        for c in range(4):
+        for c in range(NSLOT):
             if batch.active[k, c] and batch.a[k, c] > 0 and batch.b[k, c] > 0:
                 a, b = batch.a[k, c], batch.b[k, c]
                 r = batch.rolling_radius[k, c] if batch.rolling_radius[k, c] > 0 else lin.r0
@@ -242,6 +245,7 @@ import numpy as np
 from vehicle_mbs import _prestep_nb
 assert not _prestep_nb.AVAILABLE
 import test_vehicle_fastpath as T
+from contact.slots import NPATCH, NSLOT, SLOT_SIDE
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.simulation import VehicleSimulation
 geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))

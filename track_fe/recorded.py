@@ -1,7 +1,8 @@
 """The FE track under a recorded contact-load history: the paper's realistic loading (sections 3.2-3.3).
 
 A :class:`LoadHistory` holds the wheel-rail contact loads at ``m`` sample times for ``k`` contact-point slots
-(padded: e.g. tread and flange point of every wheel, with an ``active`` flag). :func:`run_recorded` integrates the
+(padded: e.g. the contact-patch slots of every wheel, ``contact.slots``, with an ``active`` flag; equations
+20-22 take any number of points per rail and wheel). :func:`run_recorded` integrates the
 FE track (:class:`track_fe.simulation.TrackSimulation`, the ``[track.integration]`` method and step) loaded by it,
 starting from the static equilibrium under the first sample, and records the rail displacements at observation
 points and under every wheel.

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from contact.slots import NPATCH, NSLOT
 from track_fe.numba_opt import AVAILABLE
 from track_fe.numba_opt import njit as _njit
 
@@ -35,8 +36,10 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
                    c_lin, c_rot, prm, K_set, upd, pts, d, om_rel, F, T):
     """One step's frozen loads and linearization parameters (module doc); all arguments float64 unless stated.
 
-    In: body states p, v, w (7,3) (m, m/s, rad/s, W), A (7,3,3); contact batch act (4,4) bool, pen, a, b, rr
-    (4,4) m, fn, pw (4,4,3) N, m; vrail (4,4,3) m/s rail velocity at the points (used if prm[P_RAILV] > 0);
+    In: body states p, v, w (7,3) (m, m/s, rad/s, W), A (7,3,3); contact batch in the patch slots of
+    :mod:`contact.slots` (slot c of wheelset k: side c // NPATCH, patch c % NPATCH) act (4,NSLOT) bool, pen, a, b,
+    rr (4,NSLOT) m, fn, pw (4,NSLOT,3) N, m; vrail (4,NSLOT,3) m/s rail velocity at the points (used if
+    prm[P_RAILV] > 0);
     force_W, moment_W (4,3) N, N m; ml2 (2,3) m axle points of the springs; lg, tab the Kalker C11 table over
     log(a/b); bc, bb (2,3) m bump-stop points in the car body and bogie frames; c_lin (7,) N s/m, c_rot (7,3)
     N m s settling dashpots; prm (NPRM,) see P_*. In/out: K_set (8,3,3) N/m the springs' stiffnesses (rows with
@@ -47,8 +50,8 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
     settling = prm[P_SETTLE] > 0.0
     F[:, :] = 0.0
     T[:, :] = 0.0
-    kn = np.empty((4, 4, 3))
-    nv = np.empty((4, 4, 3))
+    kn = np.empty((4, NSLOT, 3))
+    nv = np.empty((4, NSLOT, 3))
     scale = np.empty(8)
     Kw = np.empty((3, 3))
     arm = np.empty((4, 2, 3))
@@ -56,8 +59,8 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
     for k in range(4):
         for s in range(2):
             wh = 2 * k + s
-            for j in range(2):
-                c = 2 * s + j
+            for j in range(NPATCH):
+                c = NPATCH * s + j
                 f0, f1, f2 = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
                 N = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
                 kk = 0.0
@@ -67,10 +70,14 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
                 for i in range(3):
                     nv[k, c, i] = fn[k, c, i] / den
                     kn[k, c, i] = kk * nv[k, c, i]
-            c0, c1 = 2 * s, 2 * s + 1
+            # the wheel's stiffness: the sum over its patches, in patch order (the numpy path's order)
+            c0 = NPATCH * s
             for i in range(3):
                 for jj in range(3):
-                    Kw[i, jj] = kn[k, c0, i] * nv[k, c0, jj] + kn[k, c1, i] * nv[k, c1, jj]
+                    acc = kn[k, c0, i] * nv[k, c0, jj] + kn[k, c0 + 1, i] * nv[k, c0 + 1, jj]
+                    for j in range(2, NPATCH):
+                        acc = acc + kn[k, c0 + j, i] * nv[k, c0 + j, jj]
+                    Kw[i, jj] = acc
             tr = Kw[0, 0] + Kw[1, 1] + Kw[2, 2]
             sc = min(1.0, k_cap / max(tr, 1e-30))
             scale[wh] = sc
@@ -108,8 +115,8 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
             va[2] = v[3 + k, 2] + (wx * ay - wy * ax)
             for i in range(3):
                 Fw[i] = K_set[wh, i, 0] * va[0] + K_set[wh, i, 1] * va[1] + K_set[wh, i, 2] * va[2]
-            for j in range(2):
-                c = 2 * s + j
+            for j in range(NPATCH):
+                c = NPATCH * s + j
                 rx = pw[k, c, 0] - p[3 + k, 0]
                 ry = pw[k, c, 1] - p[3 + k, 1]
                 rz = pw[k, c, 2] - p[3 + k, 2]
@@ -146,7 +153,7 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
             mx = 0.0
             my = 0.0
             mz = 0.0
-            for c in range(4):
+            for c in range(NSLOT):
                 if act[k, c]:
                     gx, gy, gz = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
                 else:
@@ -183,7 +190,7 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
             d[k] = 0.0
             continue
         tot = 0.0
-        for c in range(4):
+        for c in range(NSLOT):
             r = rr[k, c] if act[k, c] else 0.0
             if not r > 0:
                 r = prm[P_R0]

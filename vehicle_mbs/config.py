@@ -195,7 +195,8 @@ class SolverParams:
                                         ge=0.0, le=5.0)
     speed_gain: float = param(2.0, "1/s", "proportional gain of the speed controller (per unit mass)", gt=0.0)
     speed_integral_gain: float = param(1.0, "1/s^2", "integral gain of the speed controller", ge=0.0)
-    record_every: int = param(1, "-", "store outputs every N steps", ge=1)
+    record_every: int = param(1, "-", "store outputs every N steps, each record the mean over its N steps "
+                              "(body states: the sample at its first step)", ge=1)
     derailment: DerailmentParams = param(default_factory=DerailmentParams, unit="-", doc="derailment detection")
 
 

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from contact.slots import NPATCH
 from track_fe.strict import ConfigError
 
 from .config import VehicleConfig
@@ -124,15 +125,19 @@ def spring_terms(p, A, v, w, act, pen, fn, pw, v_rail, K_set, marker_local2, h, 
 
     Returns (K_new (8,3,3) N/m: K_set with the rows in upd replaced, upd (8,) bool: stiffness changed by > 2 %
     (or to zero), pts (8,3) m: the springs' offsets = axle points now, F_c (4,3) N, M_c (4,3) N m: the frozen
-    bias correction per wheelset). ``v_rail`` (4,4,3) m/s rail velocity at the contact points or None (rigid)."""
+    bias correction per wheelset). Contact arrays in the patch slots of :mod:`contact.slots`: act, pen (4,NSLOT),
+    fn, pw (4,NSLOT,3); ``v_rail`` (4,NSLOT,3) m/s rail velocity at the contact points or None (rigid)."""
     N = np.sqrt((fn * fn).sum(axis=-1))
     ok = act & (pen > 1e-9) & (N > 0.0)
     k = np.zeros_like(N)
     k[ok] = 1.5 * N[ok] / pen[ok]
     n = fn / np.where(N > 0, N, 1.0)[..., None]
-    kn = k[..., None] * n                                             # (4, 4, 3)
-    kn8, n8 = kn.reshape(8, 2, 3), n.reshape(8, 2, 3)
+    kn = k[..., None] * n                                             # (4, NSLOT, 3)
+    kn8, n8 = kn.reshape(8, NPATCH, 3), n.reshape(8, NPATCH, 3)
+    # per wheel the sum over its patches, in patch order
     Kw = kn8[:, 0, :, None] * n8[:, 0, None, :] + kn8[:, 1, :, None] * n8[:, 1, None, :]  # (8, 3, 3)
+    for j in range(2, NPATCH):
+        Kw = Kw + kn8[:, j, :, None] * n8[:, j, None, :]
     # the springs are integrated by the explicit RK: keep h omega <= 2 (RK4 limit 2.8) on a wheelset
     tr = Kw[:, 0, 0] + Kw[:, 1, 1] + Kw[:, 2, 2]
     scale = np.minimum(1.0, k_cap / np.maximum(tr, 1e-30))
@@ -150,14 +155,17 @@ def spring_terms(p, A, v, w, act, pen, fn, pw, v_rail, K_set, marker_local2, h, 
     v_rel = -(v[3:, None, :] + cross3(w[3:, None, :], pw - p[3:, None, :]))  # v_rail - v_wheel (rigid)
     if v_rail is not None:
         v_rel = v_rel + np.where(ok[..., None], v_rail, 0.0)
-    ddelta = (n * v_rel).sum(axis=-1)                                 # (4, 4)
-    kd = (kn * (ddelta * np.repeat(scale.reshape(4, 2), 2, axis=1))[..., None]).reshape(4, 2, 2, 3)
-    Fw = 0.5 * h * (Fw + kd[:, :, 0] + kd[:, :, 1])
+    ddelta = (n * v_rel).sum(axis=-1)                                 # (4, NSLOT)
+    kd = (kn * (ddelta * np.repeat(scale.reshape(4, 2), NPATCH, axis=1))[..., None]).reshape(4, 2, NPATCH, 3)
+    Fk = Fw
+    for j in range(NPATCH):
+        Fk = Fk + kd[:, :, j]
+    Fw = 0.5 * h * Fk
     return K_new, upd, pts, Fw.sum(axis=1), cross3(arm, Fw).sum(axis=1)
 
 
 def rail_velocities(batch, rail_state):
-    """Rail velocities v_W (4,4,3) m/s at the contact points the springs use (active, penetrating, loaded),
+    """Rail velocities v_W (4,NSLOT,3) m/s at the contact points the springs use (active, penetrating, loaded),
     from the flexible-track ``rail_state(side, s_rail)`` callable; None on a rigid track (rail_state None)."""
     if rail_state is None:
         return None
@@ -171,9 +179,9 @@ def rail_velocities(batch, rail_state):
     s_r = np.asarray(batch.s_rail, dtype=float)
     out = np.zeros(fn.shape)
     for side in (0, 1):  # one query per rail (contact.surfaces.section_states)
-        kk, j = np.nonzero(ok[:, 2 * side:2 * side + 2])
+        kk, j = np.nonzero(ok[:, NPATCH * side:NPATCH * (side + 1)])
         if kk.size:
-            out[kk, 2 * side + j] = section_states(rail_state, side, s_r[kk, 2 * side + j])[2]
+            out[kk, NPATCH * side + j] = section_states(rail_state, side, s_r[kk, NPATCH * side + j])[2]
     return out
 
 

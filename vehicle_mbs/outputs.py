@@ -1,51 +1,49 @@
 """Per-step outputs of the vehicle as plain data: frozen dataclasses and numpy record arrays.
 
 Wheels are numbered ``w = 2 * wheelset + side`` (wheelsets 0..3 front to rear, side 0 left, 1 right).
-Contact slots per wheelset: ``2 * side + (kind == "flange")`` (left tread, left flange, right tread, right flange).
+Contact slots per wheelset: the patch layout of :mod:`contact.slots`, ``NSLOT = 2 * NPATCH`` slots, slot ``k`` on
+side ``k // NPATCH`` holding patch ``k % NPATCH`` of that wheel (the Hertz model: patch 0 tread-set point, patch 1
+flange-set point, patch 2 inactive). A point record's ``flange`` flag says that the patch is classified as flange
+contact: active and ``contact_angle > FLANGE_ANGLE`` (0.35 rad, :data:`contact.slots.FLANGE_ANGLE`).
 
-Wheel loads in the track frame (xi_c, eta_c, zeta_c incl. cant) at the wheelset's arc length:
-``Q = sum f_wheel . zeta_c`` (N, > 0 pressing the wheel on the rail); ``Y`` (N) the lateral force of the wheel ON
-THE RAIL, positive towards the outside of that rail (left wheel: +eta_c, right wheel: -eta_c), so flange
-contact on either side gives Y > 0 and ``Y/Q`` is the flange-climb ratio compared with Nadal's limit.
-``Y_eta`` (N) is the signed lateral force on the wheel along +eta_c (left positive), for force balances.
+Wheel loads in the track frame (xi_c, eta_c, zeta_c incl. cant) at the wheelset's arc length, summed over the
+wheel's active patches: ``Q = sum f_wheel . zeta_c`` (N, > 0 pressing the wheel on the rail); ``Y`` (N) the
+lateral force of the wheel ON THE RAIL, positive towards the outside of that rail (left wheel: +eta_c, right
+wheel: -eta_c), so flange contact on either side gives Y > 0 and ``Y/Q`` is the flange-climb ratio compared with
+Nadal's limit. ``Y_eta`` (N) is the signed lateral force on the wheel along +eta_c (left positive), for force
+balances. ``s_rail`` (m) is the normal-load-weighted mean rail arc length of the wheel's active patches;
+``flange``: any of its patches is a flange contact.
 
-``RailLoad`` (docs/interfaces.md): per active contact point the force ON THE RAIL ``f_W = -(f_n + f_t)`` (N) at
-the rail surface point ``p_contact_W`` (m), on ``side`` at ``s_rail`` (m) - what track_fe needs for eq 20-22.
+Recording rule (anti-aliasing): the vehicle records every ``solver.record_every``-th step, and a record holds the
+MEAN over the steps of its interval, not a sample of one step (a contact that switches every ~0.7 ms would alias
+in a 1 ms sample). A record labelled ``t`` covers the steps ``t, t + dt, ..., t + (N-1) dt`` (the loads applied
+over ``[t, t + N dt)``, N = record_every); :func:`interval_points` and :func:`interval_wheel_loads` state the rule
+per quantity: forces and Q, Y the plain means (an inactive step counts as zero force), the point's position and
+the other per-point quantities the force-weighted means over its active steps. Body states are the sample at t.
+
+``RailLoad`` (``track_fe.loads.RailLoad``, docs/interfaces.md): per active contact patch the force ON THE RAIL
+``f_W = -(f_n + f_t)`` (N) at the rail surface point ``p_contact_W`` (m), on ``side`` at ``s_rail`` (m) - what
+track_fe needs for eq 20-22.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
-__all__ = ["RailLoad", "StepOutput", "Recorder", "POINT_DTYPE", "WHEEL_DTYPE", "BODY_DTYPE", "rail_load_class"]
+from contact.slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE
+from track_fe.loads import RailLoad
 
-
-@dataclass(frozen=True)
-class RailLoad:
-    """One contact point's load on the rail: side (0 left, 1 right), s_rail (m), p_contact_W (3,) m, f_W (3,) N."""
-
-    side: int
-    s_rail: float
-    p_contact_W: np.ndarray
-    f_W: np.ndarray
-
-
-def rail_load_class():
-    """``track_fe``'s RailLoad if it exists (same fields), else the local :class:`RailLoad`."""
-    for mod in ("track_fe.loads", "track_fe.loading", "track_fe.equivalent_loads"):
-        try:
-            m = __import__(mod, fromlist=["RailLoad"])
-            return m.RailLoad
-        except (ImportError, AttributeError):
-            continue
-    return RailLoad
+__all__ = ["RailLoad", "StepOutput", "Recorder", "POINT_DTYPE", "WHEEL_DTYPE", "BODY_DTYPE", "FLANGE_ANGLE",
+           "points_to_records", "records_of_batches", "wheel_loads", "rail_loads", "interval_points", "interval_wheel_loads",
+           "weighted_mean"]
 
 
 POINT_DTYPE = np.dtype([
-    ("active", "?"), ("flange", "?"), ("side", "i1"), ("s_rail", "f8"),
+    ("active", "?"), ("patch", "i1"), ("flange", "?"), ("side", "i1"), ("s_rail", "f8"),
     ("p_wheel_W", "f8", 3), ("p_rail_W", "f8", 3), ("penetration", "f8"), ("a", "f8"), ("b", "f8"),
     ("nu_x", "f8"), ("nu_y", "f8"), ("phi", "f8"), ("u_wheel", "f8"), ("u_rail", "f8"), ("contact_angle", "f8"),
     ("rolling_radius", "f8"),
@@ -56,63 +54,155 @@ WHEEL_DTYPE = np.dtype([("Q", "f8"), ("Y", "f8"), ("Y_eta", "f8"), ("YQ", "f8"),
 BODY_DTYPE = np.dtype([("p_W", "f8", 3), ("A_W", "f8", (3, 3)), ("v_W", "f8", 3), ("omega_W", "f8", 3),
                        ("s", "f8")])
 
+#: per-point quantities that are averaged with the force weights over the active steps (interval_points)
+_STATE_FIELDS = ("s_rail", "p_wheel_W", "p_rail_W", "penetration", "a", "b", "nu_x", "nu_y", "phi", "u_wheel",
+                 "u_rail", "contact_angle", "rolling_radius")
+_FORCE_FIELDS = ("f_normal_W", "f_tangent_W")
 
-_SLOT_SIDE = np.array([0, 0, 1, 1])
-_SLOT_FLANGE = np.array([False, True, False, True])
 
-
-def points_to_records(batch: Any) -> np.ndarray:
-    """(m, 4) POINT_DTYPE array from a ContactBatch-like (slots left tread, left flange, right tread, right
-    flange); inactive slots carry zeros."""
-    act = np.asarray(batch.active, dtype=bool)
-    rec = np.zeros(act.shape, dtype=POINT_DTYPE)
-    rec["active"] = act
-    rec["flange"] = _SLOT_FLANGE[None, :]
-    rec["side"] = _SLOT_SIDE[None, :]
-    for name in ("s_rail", "p_wheel_W", "p_rail_W", "penetration", "a", "b", "nu_x", "nu_y", "phi", "u_wheel",
-                 "u_rail", "contact_angle", "rolling_radius", "f_normal_W", "f_tangent_W"):
-        rec[name] = getattr(batch, name)
+def _finish(rec: np.ndarray) -> np.ndarray:
+    """Fill the layout fields (patch, side) and the derived flange flag of point records (..., NSLOT)."""
+    rec["patch"] = SLOT_PATCH
+    rec["side"] = SLOT_SIDE
+    rec["flange"] = rec["active"] & (rec["contact_angle"] > FLANGE_ANGLE)
     return rec
 
 
-def wheel_loads(rec: np.ndarray, A_track_ws: np.ndarray, s_rail_ws: np.ndarray) -> np.ndarray:
-    """(8,) WHEEL_DTYPE from point records (4,4) and the track frames (4,3,3) at the wheelsets (see module doc).
+def points_to_records(batch: Any) -> np.ndarray:
+    """(m, NSLOT) POINT_DTYPE array from a ContactBatch-like (patch slots of :mod:`contact.slots`); inactive
+    slots carry zeros."""
+    act = np.asarray(batch.active, dtype=bool)
+    rec = np.zeros(act.shape, dtype=POINT_DTYPE)
+    rec["active"] = act
+    for name in _STATE_FIELDS + _FORCE_FIELDS:
+        rec[name] = getattr(batch, name)
+    return _finish(rec)
 
-    ``s_rail_ws`` (4, 2): rail arc length under each wheel from the geometry (used where no point is active).
-    """
-    act = rec["active"].reshape(4, 2, 2)
-    f = np.where(act[..., None], (rec["f_normal_W"] + rec["f_tangent_W"]).reshape(4, 2, 2, 3), 0.0).sum(axis=2)
-    Q = np.einsum("ksi,ki->ks", f, A_track_ws[:, :, 2])
-    Ye = np.einsum("ksi,ki->ks", f, A_track_ws[:, :, 1])
-    out = np.zeros(8, dtype=WHEEL_DTYPE)
+
+def records_of_batches(batches) -> np.ndarray:
+    """(N, m, NSLOT) POINT_DTYPE of N ContactBatch-likes (one stack per field: cheaper than N conversions)."""
+    if len(batches) == 1:
+        return points_to_records(batches[0])[None]
+    names = ("active",) + _STATE_FIELDS + _FORCE_FIELDS
+    return points_to_records(SimpleNamespace(**{k: np.stack([np.asarray(getattr(b, k)) for b in batches])
+                                                for k in names}))
+
+
+def weighted_mean(x: np.ndarray, w: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """Weighted mean over axis 0 of ``x (n, k, ...)`` with weights ``w (n, k)`` >= 0 over the entries where
+    ``active (n, k)``; entries never active give 0, active ones with zero total weight the plain mean over their
+    active entries. Computed about the first active entry x_ref as ``x_ref + sum w (x - x_ref) / sum w``: exact
+    (bitwise x) when one entry is active or all are equal, and no cancellation for large positions (s ~ 1e3 m)."""
+    x = np.asarray(x, dtype=float)
+    act = np.asarray(active, dtype=bool)
+    ext = (slice(None),) * act.ndim + (None,) * (x.ndim - act.ndim)
+    first = np.argmax(act, axis=0)
+    x_ref = np.take_along_axis(x, first.reshape((1,) + first.shape + (1,) * (x.ndim - act.ndim)), axis=0)[0]
+    w = np.where(act, w, 0.0)
+    W = w.sum(axis=0)
+    cnt = act.sum(axis=0)
+    plain = W <= 0.0
+    w = np.where(plain[None] & act, 1.0, w)   # no weight but active: every active step counts once
+    W = np.where(plain, cnt, W)
+    d = np.where(act[ext], x - x_ref[None], 0.0)
+    num = (w[ext] * d).sum(axis=0)
+    out = x_ref + num / np.where(W > 0, W, 1.0)[(slice(None),) * W.ndim + (None,) * (x.ndim - act.ndim)]
+    return np.where((cnt > 0)[(slice(None),) * cnt.ndim + (None,) * (x.ndim - act.ndim)], out, 0.0)
+
+
+def interval_points(recs: np.ndarray) -> np.ndarray:
+    """One point record (..., NSLOT) POINT_DTYPE from the per-step records ``recs (N, ..., NSLOT)`` of an interval.
+
+    Rule, per slot: ``active`` = active at any step; ``f_normal_W``, ``f_tangent_W`` = the mean over all N steps
+    (an inactive step counts as zero force, so the impulse of the interval is kept); every other quantity (the
+    position s_rail, p_wheel_W, p_rail_W of a moving point load, penetration, semi-axes, creepages, profile
+    coordinates, contact angle, rolling radius) = the mean over the active steps weighted by the contact force
+    magnitude |f_normal_W + f_tangent_W| (N) (:func:`weighted_mean`); ``flange`` is derived from the mean contact
+    angle. N = 1 returns the record itself."""
+    recs = np.asarray(recs)
+    if recs.shape[0] == 1:
+        return recs[0].copy()
+    act = recs["active"]
+    f = recs["f_normal_W"] + recs["f_tangent_W"]
+    w = np.sqrt((f * f).sum(axis=-1))
+    out = np.zeros(recs.shape[1:], dtype=POINT_DTYPE)
+    out["active"] = act.any(axis=0)
+    n = recs.shape[0]
+    for name in _FORCE_FIELDS:
+        out[name] = np.where(act[..., None], recs[name], 0.0).sum(axis=0) / n
+    for name in _STATE_FIELDS:
+        out[name] = weighted_mean(recs[name], w, act)
+    return _finish(out)
+
+
+def _wheel_forces(rec: np.ndarray, A_track_ws: np.ndarray):
+    """Q, Y_eta (4, 2) N of point records (4, NSLOT) in the track frames (4,3,3), summed over each wheel's patches."""
+    act = rec["active"].reshape(4, 2, NPATCH)
+    f = np.where(act[..., None], (rec["f_normal_W"] + rec["f_tangent_W"]).reshape(4, 2, NPATCH, 3), 0.0).sum(axis=2)
+    return np.einsum("ksi,ki->ks", f, A_track_ws[:, :, 2]), np.einsum("ksi,ki->ks", f, A_track_ws[:, :, 1])
+
+
+def _set_forces(out: np.ndarray, Q: np.ndarray, Ye: np.ndarray) -> None:
     out["Q"] = Q.ravel()
     out["Y_eta"] = Ye.ravel()
     Y = Ye * np.array([-1.0, 1.0])[None, :]
     out["Y"] = Y.ravel()
     out["YQ"] = np.where(Q > 1.0, Y / np.where(Q > 1.0, Q, 1.0), 0.0).ravel()
+
+
+def wheel_loads(rec: np.ndarray, A_track_ws: np.ndarray, s_rail_ws: np.ndarray) -> np.ndarray:
+    """(8,) WHEEL_DTYPE from point records (4, NSLOT) and the track frames (4,3,3) at the wheelsets (module doc).
+
+    ``s_rail_ws`` (4, 2): rail arc length under each wheel from the geometry (used where no patch is active)."""
+    Q, Ye = _wheel_forces(rec, A_track_ws)
+    out = np.zeros(8, dtype=WHEEL_DTYPE)
+    _set_forces(out, Q, Ye)
+    act = rec["active"].reshape(4, 2, NPATCH)
     out["n_active"] = act.sum(axis=2).ravel()
-    out["flange"] = act[..., 1].ravel()
-    sr = rec["s_rail"].reshape(4, 2, 2)
-    first = np.where(act[..., 0], sr[..., 0], sr[..., 1])
-    out["s_rail"] = np.where(act.any(axis=2), first, s_rail_ws).ravel()
+    out["flange"] = rec["flange"].reshape(4, 2, NPATCH).any(axis=2).ravel()
+    fn = rec["f_normal_W"].reshape(4, 2, NPATCH, 3)
+    N = np.sqrt((fn * fn).sum(axis=-1))
+    # load-weighted mean over the wheel's patches (patch axis first for weighted_mean)
+    sr = weighted_mean(np.moveaxis(rec["s_rail"].reshape(4, 2, NPATCH), 2, 0), np.moveaxis(N, 2, 0),
+                       np.moveaxis(act, 2, 0))
+    out["s_rail"] = np.where(act.any(axis=2), sr, s_rail_ws).ravel()
     return out
 
 
-def rail_loads(rec: np.ndarray) -> list:
-    """RailLoad per active contact point (force ON THE RAIL) from point records (4,4)."""
-    cls = rail_load_class()
+def interval_wheel_loads(recs: np.ndarray, frames: np.ndarray, s_rail_ws: np.ndarray) -> np.ndarray:
+    """(8,) WHEEL_DTYPE of an interval from its per-step point records ``recs (N, 4, NSLOT)`` and track frames
+    ``frames (N, 4, 3, 3)``: Q, Y, Y_eta the means of the per-step values (each in its step's frame), YQ = mean Y /
+    mean Q (the ratio of the interval means), s_rail, n_active and flange those of the interval's mean point record
+    (:func:`interval_points`). N = 1 is :func:`wheel_loads` of that step."""
+    recs = np.asarray(recs)
+    if recs.shape[0] == 1:
+        return wheel_loads(recs[0], frames[0], s_rail_ws)
+    out = wheel_loads(interval_points(recs), frames[0], s_rail_ws)
+    Q = np.zeros((4, 2))
+    Ye = np.zeros((4, 2))
+    for r, A in zip(recs, frames):
+        q, y = _wheel_forces(r, A)
+        Q += q
+        Ye += y
+    n = recs.shape[0]
+    _set_forces(out, Q / n, Ye / n)
+    return out
+
+
+def rail_loads(rec: np.ndarray) -> list[RailLoad]:
+    """RailLoad per active contact patch (force ON THE RAIL) from point records (4, NSLOT)."""
     out = []
     for r in rec.reshape(-1):
         if r["active"]:
-            out.append(cls(side=int(r["side"]), s_rail=float(r["s_rail"]), p_contact_W=r["p_rail_W"].copy(),
-                           f_W=-(r["f_normal_W"] + r["f_tangent_W"])))
+            out.append(RailLoad(side=int(r["side"]), s_rail=float(r["s_rail"]), p_contact_W=r["p_rail_W"].copy(),
+                                f_W=-(r["f_normal_W"] + r["f_tangent_W"])))
     return out
 
 
 @dataclass(frozen=True)
 class StepOutput:
     """One vehicle step: time t (s), car body speed (m/s) along the track, bodies (7,) BODY_DTYPE,
-    wheels (8,) WHEEL_DTYPE, points (4,4) POINT_DTYPE, rail_loads (list of RailLoad)."""
+    wheels (8,) WHEEL_DTYPE, points (4, NSLOT) POINT_DTYPE, rail_loads (list of RailLoad)."""
 
     t: float
     speed: float
@@ -124,7 +214,7 @@ class StepOutput:
 
 class Recorder:
     """Collects StepOutputs into growing numpy arrays: ``t (n,)``, ``speed (n,)``, ``bodies (n,7)``,
-    ``wheels (n,8)``, ``points (n,4,4)``."""
+    ``wheels (n,8)``, ``points (n,4,NSLOT)``."""
 
     def __init__(self) -> None:
         self._t: list[float] = []
@@ -151,6 +241,6 @@ class Recorder:
     def arrays(self) -> dict[str, np.ndarray]:
         if not self._t:
             return {"t": np.zeros(0), "speed": np.zeros(0), "bodies": np.zeros((0, 7), BODY_DTYPE),
-                    "wheels": np.zeros((0, 8), WHEEL_DTYPE), "points": np.zeros((0, 4, 4), POINT_DTYPE)}
+                    "wheels": np.zeros((0, 8), WHEEL_DTYPE), "points": np.zeros((0, 4, NSLOT), POINT_DTYPE)}
         return {"t": np.array(self._t), "speed": np.array(self._v), "bodies": np.stack(self._b),
                 "wheels": np.stack(self._w), "points": np.stack(self._p)}

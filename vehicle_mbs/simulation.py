@@ -50,7 +50,10 @@ import numpy as np
 
 from .config import VehicleConfig, validate_against_track
 from .model import GRAVITY, build_model, nominal_layout
-from .outputs import BODY_DTYPE, Recorder, StepOutput, points_to_records, rail_loads, wheel_loads
+from contact.slots import NPATCH, NSLOT
+
+from .outputs import (BODY_DTYPE, Recorder, StepOutput, interval_points, interval_wheel_loads, points_to_records,
+                      rail_loads, records_of_batches)
 from .track import RigidTrack
 from . import _prestep_nb
 from .linearization import Centreline, ContactLinearization, check_step_size
@@ -83,6 +86,7 @@ class Checkpoint:
     step: int
     t_offset: float
     K_set: np.ndarray
+    pending: tuple = ()  # the open recording interval: (head, steps) of VehicleSimulation._rec_head/_rec_steps
 
 
 class VehicleSimulation:
@@ -129,6 +133,10 @@ class VehicleSimulation:
         self.derailment: Derailment | None = None
         self.last: StepOutput | None = None
         self._last_batch: Any = None
+        # the open recording interval (outputs.py "Recording rule"): the body sample at its start and the per-step
+        # (contact batch, track frames at the wheelsets) seen so far (references: neither is modified later)
+        self._rec_head: tuple | None = None
+        self._rec_steps: list = []
         self._step_callback: Callable | None = None
         self.timing = {"contact": 0.0, "prestep": 0.0, "total": 0.0, "steps": 0}
         # the step of the phase: settling (quasi-static) may take a larger one than the run
@@ -336,11 +344,18 @@ class VehicleSimulation:
         self._set_loads(FT)
         ok = True
         if not settling:
-            if self.step % self.config.solver.record_every == 0:
-                out = self._make_output(t - self.t_offset, p, A, v, w, A_T, batch)
-                self.last = out
-                self.recorder.add(out)
-                ok = self._check_derailment(out)
+            # the record of an interval of record_every steps is the mean over its steps (outputs.py)
+            n_rec = self.config.solver.record_every
+            if self.step % n_rec == 0:
+                self._rec_head = (t - self.t_offset, p, A, v, w, A_T[0], self.s.copy())
+                self._rec_steps = []
+            if self._rec_head is not None:
+                self._rec_steps.append((batch, A_T[3:]))
+                if len(self._rec_steps) == n_rec:
+                    out = self._make_output()
+                    self.last = out
+                    self.recorder.add(out)
+                    ok = self._check_derailment(out)
             if self._step_callback is not None:
                 self._step_callback(self)
             self.step += 1
@@ -367,24 +382,32 @@ class VehicleSimulation:
                 mbs.SetLoadParameter(handles[j][i], "loadVector", rows[j][i])
             last[:] = FT
 
-    def _make_output(self, t, p, A, v, w, A_T, batch) -> StepOutput:
+    def _make_output(self) -> StepOutput:
+        """The record of the interval just completed: the body states sampled at its start, the point records and
+        wheel loads as the means over its steps (:func:`vehicle_mbs.outputs.interval_points`,
+        :func:`~vehicle_mbs.outputs.interval_wheel_loads`)."""
+        t, p, A, v, w, A_T0, s = self._rec_head
+        steps = self._rec_steps
+        self._rec_head, self._rec_steps = None, []
         bodies = np.zeros(7, dtype=BODY_DTYPE)
-        bodies["p_W"], bodies["A_W"], bodies["v_W"], bodies["omega_W"], bodies["s"] = p, A, v, w, self.s
-        rec = points_to_records(batch)
-        act = rec["active"].reshape(4, 2, 2).any(axis=2)
+        bodies["p_W"], bodies["A_W"], bodies["v_W"], bodies["omega_W"], bodies["s"] = p, A, v, w, s
+        recs = records_of_batches([b for b, _ in steps])
+        frames = np.stack([f for _, f in steps])
+        rec = interval_points(recs)
+        act = rec["active"].reshape(4, 2, NPATCH).any(axis=2)
         if act.all():
-            s_rail = np.zeros((4, 2))  # not used: every wheel has a contact point with its own s_rail
+            s_rail = np.zeros((4, 2))  # not used: every wheel has a contact patch with its own s_rail
         else:
-            s_ws = self.s[3:]
+            s_ws = s[3:]
             s_rail = np.column_stack([self.s_rail(0, s_ws), self.s_rail(1, s_ws)])
-        wheels = wheel_loads(rec, A_T[3:], s_rail)
-        speed = float(A_T[0][:, 0] @ v[0])
+        wheels = interval_wheel_loads(recs, frames, s_rail)
+        speed = float(A_T0[:, 0] @ v[0])
         return StepOutput(t, speed, bodies, wheels, rec, [])
 
     @property
     def last_batch(self) -> Any:
-        """The contact batch of the last evaluated step (``contact`` package points, 4 wheelsets x 4 slots; None
-        before the first step); :func:`vehicle_mbs.outputs.points_to_records` turns it into record arrays."""
+        """The contact batch of the last evaluated step (``contact`` package patches, 4 wheelsets x NSLOT slots;
+        None before the first step); :func:`vehicle_mbs.outputs.points_to_records` turns it into record arrays."""
         return self._last_batch
 
     def s_rail(self, side: int, s: np.ndarray) -> np.ndarray:
@@ -475,10 +498,10 @@ class VehicleSimulation:
         return {"rounds": k + 1, "changes": changes, "time": total, "residual_speed": info.get("residual_speed", 0.0)}
 
     def _normal_wheel_loads(self) -> np.ndarray:
-        """Normal contact force magnitude per contact slot (16,) N of the last evaluated step."""
+        """Normal contact force magnitude per contact slot (4 NSLOT,) N of the last evaluated step."""
         b = self._last_batch
         if b is None:
-            return np.zeros(16)
+            return np.zeros(4 * NSLOT)
         return np.where(np.asarray(b.active, dtype=bool), np.asarray(b.N, dtype=float), 0.0).reshape(-1)
 
     def _start_running(self) -> None:
@@ -537,7 +560,8 @@ class VehicleSimulation:
         return rail_loads(points_to_records(self._last_batch))
 
     def results(self) -> dict[str, np.ndarray]:
-        """Recorded outputs: t (n,), speed (n,), bodies (n,7), wheels (n,8), points (n,4,4) record arrays."""
+        """Recorded outputs: t (n,), speed (n,), bodies (n,7), wheels (n,8), points (n,4,NSLOT) record arrays
+        (each record the mean over its recording interval, :mod:`vehicle_mbs.outputs`)."""
         return self.recorder.arrays()
 
     def checkpoint(self) -> Checkpoint:
@@ -545,7 +569,7 @@ class VehicleSimulation:
         st = [np.array(x, copy=True) for x in self.m.mbs.systemData.GetSystemState()]
         return Checkpoint(st, self.t_exu, self.mode, self.s.copy(), self.ctrl_integral,
                           self.wheel_rail.get_state(), self._timers.copy(), len(self.recorder), self.step, self.t_offset,
-                          self.lin.state())
+                          self.lin.state(), (self._rec_head, tuple(self._rec_steps)))
 
     def restore(self, cp: Checkpoint) -> None:
         """Return exactly to ``cp`` (outputs recorded after it are dropped)."""
@@ -562,6 +586,9 @@ class VehicleSimulation:
         self._timers = cp.timers.copy()
         self._loads_set[:] = np.nan
         self.recorder.truncate(cp.n_records)
+        # the open recording interval's entries are never modified, so sharing them with the checkpoint is safe
+        self._rec_head, steps = cp.pending if cp.pending else (None, ())
+        self._rec_steps = list(steps)
         self.step = cp.step
         self.t_offset = cp.t_offset
         self._h = self.dt if cp.mode == "run" else self._h_settle

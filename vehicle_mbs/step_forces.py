@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from contact.slots import NSLOT
+
 from . import _prestep_nb
 from .linearization import cross3, rail_velocities, spin_terms, spring_terms
 from .wheelrail import wheelset_resultants
@@ -65,7 +67,7 @@ class StepForces:
         self._prm = np.zeros(_prestep_nb.NPRM)
         self._prm[_prestep_nb.P_BSK] = bs.stiffness
         self._prm[_prestep_nb.P_BSC] = bs.clearance
-        self._no_rail_v = np.zeros((4, 4, 3))
+        self._no_rail_v = np.zeros((4, NSLOT, 3))
 
     def terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None):
         """The frozen loads and linearization parameters of one step, without side effects.

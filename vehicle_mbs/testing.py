@@ -101,10 +101,11 @@ class ArcGeometry:
 
 @dataclass
 class PlaceholderPoint:
-    """Duck-typed ``contact.ContactPoint`` with the fields the vehicle records (forces ON THE WHEEL, N)."""
+    """Duck-typed ``contact.ContactPoint`` with the fields the vehicle records (forces ON THE WHEEL, N); ``patch``
+    0 is the tread point, 1 the flange spring (its force is lateral: contact angle pi/2)."""
 
     active: bool
-    kind: str
+    patch: int
     side: int
     s_rail: float
     p_wheel_W: np.ndarray
@@ -183,12 +184,13 @@ class PlaceholderWheelRail:
                         F *= self.mu * Nmag / mag
                     fT = F[0] * t1 + F[1] * t2
             p_r = p_w + delta * n
-            pts.append(PlaceholderPoint(delta > 0, "tread", side, float(pose.s_rail[0]), p_w, p_r,
+            pts.append(PlaceholderPoint(delta > 0, 0, side, float(pose.s_rail[0]), p_w, p_r,
                                         np.column_stack([t1, t2, n]), max(delta, 0.0), fN, fT, nux, nuy))
             over = sigma * y - self.play
             fl = np.zeros(3)
             if over > 0:
                 fl = -sigma * self.k_flange * over * t2
-            pts.append(PlaceholderPoint(over > 0, "flange", side, float(pose.s_rail[0]), p_w + 0.0 * n, p_r,
-                                        np.column_stack([t1, t2, n]), max(over, 0.0), fl, np.zeros(3)))
+            pts.append(PlaceholderPoint(over > 0, 1, side, float(pose.s_rail[0]), p_w + 0.0 * n, p_r,
+                                        np.column_stack([t1, t2, n]), max(over, 0.0), fl, np.zeros(3),
+                                        contact_angle=0.5 * math.pi))
         return pts

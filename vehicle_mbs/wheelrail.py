@@ -1,7 +1,8 @@
 """Wheel-rail forces for the four wheelsets, behind one small interface.
 
 ``WheelRail.evaluate(kins, rail_state, t) -> PointBatch`` (the arrays of ``contact.wheelset.ContactBatch``: per
-wheelset 4 slots left tread, left flange, right tread, right flange; forces ON THE WHEEL, N, at ``p_wheel_W``;
+wheelset the NSLOT patch slots of :mod:`contact.slots`, slot k on side k // NPATCH holding patch k % NPATCH of
+that wheel; forces ON THE WHEEL, N, at ``p_wheel_W``;
 totals ``force_W``, ``moment_W`` about the wheelset centre). :func:`wheelset_resultants` gives what the
 multibody model applies.
 
@@ -17,6 +18,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
+
+from contact.slots import NSLOT, slot_index
 
 __all__ = ["Kinematics", "WheelRail", "PointBatch", "PlaceholderAdapter", "ContactWheelRail",
            "wheelset_resultants", "batch_from_points", "make_wheel_rail"]
@@ -38,9 +41,9 @@ class Kinematics:
 
 @dataclass(frozen=True, eq=False)
 class PointBatch:
-    """Contact results of m wheelsets as arrays, slot axis 4 = (left tread, left flange, right tread, right
-    flange); the same fields as ``contact.wheelset.ContactBatch`` (forces ON THE WHEEL, N; moments about the
-    wheelset centre, N m). Shapes: (m,4) scalars, (m,4,3) vectors, (m,4,3,3) A_contact_W, (m,3) totals."""
+    """Contact results of m wheelsets as arrays, slot axis NSLOT (the patch slots of :mod:`contact.slots`); the
+    same fields as ``contact.wheelset.ContactBatch`` (forces ON THE WHEEL, N; moments about the wheelset centre,
+    N m). Shapes: (m,NSLOT) scalars, (m,NSLOT,3) vectors, (m,NSLOT,3,3) A_contact_W, (m,3) totals."""
 
     active: np.ndarray
     s_rail: np.ndarray
@@ -69,14 +72,16 @@ _SCALARS = ("s_rail", "u_wheel", "u_rail", "penetration", "a", "b", "nu_x", "nu_
 
 
 def batch_from_points(points_per_ws: Sequence[Sequence[Any]], p_S: np.ndarray) -> PointBatch:
-    """PointBatch from per-wheelset lists of ContactPoint-like objects (slot = 2 side + (kind == flange))."""
+    """PointBatch from per-wheelset lists of ContactPoint-like objects (``side``, ``patch`` attributes: slot
+    ``contact.slots.slot_index(side, patch)``)."""
     m = len(points_per_ws)
-    d: dict[str, np.ndarray] = {k: np.zeros((m, 4)) for k in _SCALARS + ("N",)}
-    d.update(active=np.zeros((m, 4), bool), p_wheel_W=np.zeros((m, 4, 3)), p_rail_W=np.zeros((m, 4, 3)),
-             A_contact_W=np.zeros((m, 4, 3, 3)), f_normal_W=np.zeros((m, 4, 3)), f_tangent_W=np.zeros((m, 4, 3)))
+    d: dict[str, np.ndarray] = {k: np.zeros((m, NSLOT)) for k in _SCALARS + ("N",)}
+    d.update(active=np.zeros((m, NSLOT), bool), p_wheel_W=np.zeros((m, NSLOT, 3)), p_rail_W=np.zeros((m, NSLOT, 3)),
+             A_contact_W=np.zeros((m, NSLOT, 3, 3)), f_normal_W=np.zeros((m, NSLOT, 3)),
+             f_tangent_W=np.zeros((m, NSLOT, 3)))
     for i, pts in enumerate(points_per_ws):
         for p in pts:
-            k = 2 * int(p.side) + int(str(p.kind).startswith("f"))
+            k = slot_index(int(p.side), int(p.patch))
             if not p.active:
                 continue
             d["active"][i, k] = True
