@@ -171,3 +171,20 @@ def test_handshake_names_each_disagreement():
 def test_scenario_hash_is_canonical():
     assert scenario_hash({"a": 1, "b": [1.0, 2.0]}) == scenario_hash({"b": [1.0, 2.0], "a": 1})
     assert scenario_hash({"a": 1}) != scenario_hash({"a": 2})
+
+
+def test_version_2_log_messages_still_read():
+    """/cosim/loads messages of a version-2 log (16 points: tread, flange of every wheel, no patch field) read
+    into ContactLoads with the patch of each point = its order on the wheel (tread 0, flange 1)."""
+    from cosim.logread import loads_from_messages
+
+    side = np.tile([0, 0, 1, 1], 4)
+    wheel = np.repeat(np.arange(4) * 2, 4) + side
+    msgs = [{"t": t, "step": 0, "iter": 0, "side": side.tolist(), "wheel": wheel.tolist(),
+             "s_rail": [1.0] * 16, "p_contact_W": [[0.0, 0.0, 0.0]] * 16, "f_W": [[0.0, 0.0, -5e4]] * 16,
+             "active": [True, False] * 8} for t in (0.0, 1e-3)]
+    L = loads_from_messages(msgs)
+    assert L.n == 16 and L.m == 2
+    np.testing.assert_array_equal(L.patch, np.tile([0, 1], 8))
+    msgs3 = [{**m, "patch": [2, 0] * 8} for m in msgs]
+    np.testing.assert_array_equal(loads_from_messages(msgs3).patch, [2, 0] * 8)
