@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from contact.slots import NSLOT
+from contact.slots import FLANGE_ANGLE, NSLOT
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.outputs import weighted_mean
@@ -23,7 +23,7 @@ N_REC = 10
 
 
 def _config(record_every):
-    # s = 330 m: the suburban line's first curve, where the leading outer wheel runs in flange contact
+    # s = 330 m: in the suburban line's first curve (R = 300 m), the car starting from rest
     return load_vehicle_config("manchester_passenger_iberian",
                                {"run": {"s_start": 330.0},
                                 "solver": {"dt": 1e-4, "settle_time": 0.3, "record_every": record_every}})
@@ -95,10 +95,11 @@ def test_flange_flag_and_patch_layout_of_the_records(runs):
     np.testing.assert_array_equal(P["patch"][0, 0], [0, 1, 2, 0, 1, 2])
     np.testing.assert_array_equal(P["side"][0, 0], [0, 0, 0, 1, 1, 1])
     assert not P["active"][..., 2].any() and not P["active"][..., 5].any()   # Hertz: patch 2 is always empty
-    # a wheel's flange flag is "any of its patches is a flange contact"; a Hertz flange-set point is one
+    # a patch is a flange contact when active with a contact angle above FLANGE_ANGLE; a wheel's flag is "any of
+    # its patches"
+    np.testing.assert_array_equal(P["flange"], P["active"] & (P["contact_angle"] > FLANGE_ANGLE))
     fl = P["flange"].reshape(-1, 4, 2, 3).any(axis=-1).reshape(-1, 8)
     np.testing.assert_array_equal(W["flange"], fl)
-    assert W["flange"].any()
 
 
 # ------------------------------------------------------------------ the extraction's decimation

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from contact.slots import slot_index
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
 from track_fe.strict import from_mapping
@@ -61,8 +62,9 @@ def test_wheels_spin_at_v_over_r_and_speed_is_held(straight_run):
     spin = np.einsum("nki,nki->nk", B["omega_W"][:, 3:], B["A_W"][:, 3:, :, 1])
     v = np.einsum("nki,nki->nk", B["v_W"][:, 3:], B["A_W"][:, [1, 1, 2, 2]][..., 0])  # along the bogie axis
     P = r["points"][late]
-    r_roll = P["rolling_radius"][:, :, [0, 2]].mean(axis=2)  # tread points, per wheelset
-    assert np.all(P["active"][:, :, [0, 2]]) and np.all(np.abs(r_roll - 0.46) < 1e-3)
+    tread = [slot_index(0, 0), slot_index(1, 0)]  # the Hertz model's tread-set points (patch 0 of each wheel)
+    r_roll = P["rolling_radius"][:, :, tread].mean(axis=2)  # per wheelset
+    assert np.all(P["active"][:, :, tread]) and np.all(np.abs(r_roll - 0.46) < 1e-3)
     np.testing.assert_allclose(spin * r_roll / v, 1.0, atol=1e-3)
     speed = r["speed"]
     assert np.all(np.abs(speed / sim.speed_ref - 1) < 5e-3)

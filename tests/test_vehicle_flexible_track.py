@@ -14,6 +14,7 @@
 import numpy as np
 import pytest
 
+from contact.slots import slot_index
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
 from track_fe.strict import from_mapping
@@ -129,10 +130,11 @@ def test_one_rail_lowered_under_one_wheel_matches_static_oracle(geo, ref):
     late = ref.results()["t"] > 1.0
     dQ = sim.results()["wheels"]["Q"][late].mean(axis=0) - ref.results()["wheels"]["Q"][late].mean(axis=0)
     b = ref._last_batch
-    N, pen = np.asarray(b.N)[:, [0, 2]], np.asarray(b.penetration)[:, [0, 2]]
+    tread = [slot_index(0, 0), slot_index(1, 0)]  # patch 0 of each wheel: the Hertz tread-set points
+    N, pen = np.asarray(b.N)[:, tread], np.asarray(b.penetration)[:, tread]
     k_h = float(np.mean(1.5 * N / pen))
     p_w = np.asarray(b.p_wheel_W)
-    e = 0.5 * float(np.mean(np.linalg.norm(p_w[:, 0] - p_w[:, 2], axis=1)))
+    e = 0.5 * float(np.mean(np.linalg.norm(p_w[:, tread[0]] - p_w[:, tread[1]], axis=1)))
     dz = np.zeros(8)
     dz[0] = -d
     oracle = static_oracle(sim.vehicle, k_h, e, dz)
