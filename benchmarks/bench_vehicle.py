@@ -90,9 +90,11 @@ def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midp
     from vehicle_mbs.config import load_vehicle_config
 
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
+    # records are the means over their interval (vehicle_mbs.outputs): 1 ms at every step size
     cfg = load_vehicle_config("manchester_passenger_iberian", {"run": {"s_start": s_start},
                                                                "solver": {"dt": dt, "settle_time": settle,
-                                                                          "contact_sampling": sampling}})
+                                                                          "contact_sampling": sampling,
+                                                                          "record_every": max(1, round(1e-3 / dt))}})
     return cfg, geo
 
 

@@ -48,7 +48,7 @@ def test_coupled_creep_forces_are_smooth_with_the_contact_dampers(tmp_path):
     res = run_coupled(case, tmp_path, transport="inprocess", duration=0.03, progress=False, log_process=False)
     L = loads_history(read_log(res.files["cosim_mcap"]))
     assert L.c_W is not None  # the dampers went over the wire and into the log
-    tread = np.flatnonzero(np.arange(L.n) % 2 == 0)  # slots: left tread, left flange, right tread, right flange
+    tread = np.flatnonzero(L.patch == 0)  # patch 0 of every wheel: the Hertz model's tread-set points
     fy = np.where(L.active[..., None], L.f_W, 0.0)[:, tread, 1]
     on = L.active[:, tread].all(axis=0)
     dfy = np.abs(np.diff(fy[50:, on], axis=0))

@@ -75,12 +75,14 @@ def test_field_query_per_rail_is_bitwise_the_per_point_path(seed, t):
         a, b = apply_rail_state(e, side, q), apply_rail_state(e, side, _PerPoint(q))
         for f in ("R", "A", "centroid", "v_u", "w_theta"):
             assert getattr(a, f).tobytes() == getattr(b, f).tobytes(), f
-    # the linearization's rail velocities at the loaded points (4 wheelsets x 4 slots)
+    # the linearization's rail velocities at the loaded points (4 wheelsets x NSLOT patch slots)
+    from contact.slots import NSLOT
+
     batch = type("B", (), {})()
-    batch.active = rng.random((4, 4)) < 0.7
-    batch.penetration = rng.uniform(0, 1e-4, (4, 4))
-    batch.f_normal_W = rng.normal(size=(4, 4, 3)) * 1e4
-    batch.s_rail = rng.uniform(0.5, 9.5, (4, 4))
+    batch.active = rng.random((4, NSLOT)) < 0.7
+    batch.penetration = rng.uniform(0, 1e-4, (4, NSLOT))
+    batch.f_normal_W = rng.normal(size=(4, NSLOT, 3)) * 1e4
+    batch.s_rail = rng.uniform(0.5, 9.5, (4, NSLOT))
     assert rail_velocities(batch, q).tobytes() == rail_velocities(batch, _PerPoint(q)).tobytes()
 
 
