@@ -13,10 +13,13 @@ patch 2 stays inactive.
 
 What counts as a flange contact is a property of the patch, not of its slot: :data:`FLANGE_ANGLE` (rad). A patch
 whose contact angle (of its normal in the axle's lateral plane, positive towards the track centre, i.e. the
-flange side) exceeds it is classified as flange contact. 0.35 rad (20 deg) lies between the S1002 tread on UIC60
-(contact angles below ~0.1 rad within the tread's +-8 mm of lateral play) and the flange root, where the angle
-rises from ~0.45 rad to the flank's ~1.22 rad; no stable contact point sits between 0.1 and 0.45 rad (the jump
-of the S1002/UIC60 contact point onto the flange root), so the classification does not depend on the exact value.
+flange side) exceeds it is classified as flange contact. For the Hertz model this is the same as "the flange-set
+point is active" on the case-study track (UIC60 inclined 1:20): along the quasi-static lateral sweep of
+``railcosim contact-table --inclination 1/20`` (0-6.6 mm in 0.05 mm steps, S1002, gauge 1435 mm) the tread-set
+points stay below 0.017 rad and the flange-set points start at 0.39 rad. On rails inclined 1:40 (the Manchester
+benchmark) it is not: the tread-set points reach 0.127 rad, and the flange-set points at 4.95-5.65 mm lateral
+displacement lie in the S1002 throat at 0.29-0.35 rad and count as tread contact under this rule (a threshold
+of ~0.2 rad would separate the two sets there too).
 
 This module is light (numpy only) so that ``contact`` can export the layout without loading its kernels.
 """
