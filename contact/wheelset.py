@@ -382,20 +382,24 @@ def _slots(x: np.ndarray, m: int) -> np.ndarray:
 
 def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment, s_rail) -> ContactBatch:
     """ContactBatch in the patch-slot layout from the Hertz kernels' rows (4m = wheelset, side, set); the totals
-    force, moment (m,3) are the kernels' own (the empty patch slots add nothing)."""
-    A_C = oz[:, _AC_COLS]                                  # (4m, 3, 3), the same values as stacking t1, t2, n
-    ftc = np.empty((Fx.shape[0], 2))
-    ftc[:, 0] = Fx
-    ftc[:, 1] = Fy
+    force, moment (m,3) are the kernels' own (the empty patch slots add nothing). The fields are views of two
+    slotted copies (the kernel output ``oz`` and the force results packed side by side): two gathers per call."""
+    o = _slots(oz, m)                                      # (m, NSLOT, NO)
+    n = oz.shape[0]
+    pk = np.empty((n, 16))
+    for j, x in enumerate((s_rail, a, b, nu_x, nu_y, phi, N, Fx, Fy)):
+        pk[:, j] = x
+    pk[:, 10:13] = f_n
+    pk[:, 13:16] = f_t
+    pk[:, 9] = act
+    q = _slots(pk, m)                                      # (m, NSLOT, 16)
     return ContactBatch(
-        active=_slots(act, m), s_rail=_slots(s_rail, m), p_wheel_W=_slots(oz[:, K.O_PW:K.O_PW + 3], m),
-        p_rail_W=_slots(oz[:, K.O_PR:K.O_PR + 3], m), A_contact_W=_slots(A_C, m),
-        u_wheel=_slots(oz[:, K.O_YW], m), u_rail=_slots(oz[:, K.O_YR], m),
-        penetration=_slots(oz[:, K.O_PEN], m), a=_slots(a, m), b=_slots(b, m),
-        nu_x=_slots(nu_x, m), nu_y=_slots(nu_y, m), phi=_slots(phi, m),
-        contact_angle=_slots(oz[:, K.O_ANGLE], m), rolling_radius=_slots(oz[:, K.O_RHO], m),
-        N=_slots(N, m), f_normal_W=_slots(f_n, m), f_tangent_W=_slots(f_t, m),
-        f_tangent_C=_slots(ftc, m), force_W=force, moment_W=moment)
+        active=q[:, :, 9] > 0.5, s_rail=q[:, :, 0], p_wheel_W=o[:, :, K.O_PW:K.O_PW + 3],
+        p_rail_W=o[:, :, K.O_PR:K.O_PR + 3], A_contact_W=o[:, :, _AC_COLS], u_wheel=o[:, :, K.O_YW],
+        u_rail=o[:, :, K.O_YR], penetration=o[:, :, K.O_PEN], a=q[:, :, 1], b=q[:, :, 2], nu_x=q[:, :, 3],
+        nu_y=q[:, :, 4], phi=q[:, :, 5], contact_angle=o[:, :, K.O_ANGLE], rolling_radius=o[:, :, K.O_RHO],
+        N=q[:, :, 6], f_normal_W=q[:, :, 10:13], f_tangent_W=q[:, :, 13:16], f_tangent_C=q[:, :, 7:9],
+        force_W=force, moment_W=moment)
 
 
 def _evaluate_fused(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm):

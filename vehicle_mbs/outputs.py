@@ -29,7 +29,6 @@ track_fe needs for eq 20-22.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -38,7 +37,7 @@ from contact.slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE
 from track_fe.loads import RailLoad
 
 __all__ = ["RailLoad", "StepOutput", "Recorder", "POINT_DTYPE", "WHEEL_DTYPE", "BODY_DTYPE", "FLANGE_ANGLE",
-           "points_to_records", "records_of_batches", "wheel_loads", "rail_loads", "interval_points", "interval_wheel_loads",
+           "points_to_records", "interval_means", "wheel_loads", "rail_loads", "interval_points", "interval_wheel_loads",
            "weighted_mean"]
 
 
@@ -79,35 +78,46 @@ def points_to_records(batch: Any) -> np.ndarray:
     return _finish(rec)
 
 
-def records_of_batches(batches) -> np.ndarray:
-    """(N, m, NSLOT) POINT_DTYPE of N ContactBatch-likes (one stack per field: cheaper than N conversions)."""
-    if len(batches) == 1:
-        return points_to_records(batches[0])[None]
-    names = ("active",) + _STATE_FIELDS + _FORCE_FIELDS
-    return points_to_records(SimpleNamespace(**{k: np.stack([np.asarray(getattr(b, k)) for b in batches])
-                                                for k in names}))
-
-
 def weighted_mean(x: np.ndarray, w: np.ndarray, active: np.ndarray) -> np.ndarray:
     """Weighted mean over axis 0 of ``x (n, k, ...)`` with weights ``w (n, k)`` >= 0 over the entries where
-    ``active (n, k)``; entries never active give 0, active ones with zero total weight the plain mean over their
-    active entries. Computed about the first active entry x_ref as ``x_ref + sum w (x - x_ref) / sum w``: exact
-    (bitwise x) when one entry is active or all are equal, and no cancellation for large positions (s ~ 1e3 m)."""
+    ``active (n, k)``: ``sum w x / sum w``; entries never active give 0, one active entry gives its value exactly,
+    active ones with zero total weight the plain mean over their active entries."""
     x = np.asarray(x, dtype=float)
     act = np.asarray(active, dtype=bool)
-    ext = (slice(None),) * act.ndim + (None,) * (x.ndim - act.ndim)
-    first = np.argmax(act, axis=0)
-    x_ref = np.take_along_axis(x, first.reshape((1,) + first.shape + (1,) * (x.ndim - act.ndim)), axis=0)[0]
+    tail = (1,) * (x.ndim - act.ndim)
     w = np.where(act, w, 0.0)
     W = w.sum(axis=0)
     cnt = act.sum(axis=0)
-    plain = W <= 0.0
-    w = np.where(plain[None] & act, 1.0, w)   # no weight but active: every active step counts once
-    W = np.where(plain, cnt, W)
-    d = np.where(act[ext], x - x_ref[None], 0.0)
-    num = (w[ext] * d).sum(axis=0)
-    out = x_ref + num / np.where(W > 0, W, 1.0)[(slice(None),) * W.ndim + (None,) * (x.ndim - act.ndim)]
-    return np.where((cnt > 0)[(slice(None),) * cnt.ndim + (None,) * (x.ndim - act.ndim)], out, 0.0)
+    plain = (W <= 0.0) & (cnt > 0)
+    if plain.any():  # no weight but active: every active step counts once
+        w = np.where(plain & act, 1.0, w)
+        W = np.where(plain, cnt, W)
+    num = (w.reshape(w.shape + tail) * x).sum(axis=0)
+    single = np.where(act.reshape(act.shape + tail), x, 0.0).sum(axis=0)   # x + 0 + ... = x: exact
+    c = cnt.reshape(cnt.shape + tail)
+    Wd = W.reshape(W.shape + tail)
+    return np.where(c == 1, single, np.where(c > 0, num / np.where(Wd > 0, Wd, 1.0), 0.0))
+
+
+def _mean_fields(F: dict) -> np.ndarray:
+    """Interval-mean point record (..., NSLOT) from per-step field arrays F[name] (N, ..., NSLOT[, 3]), the rule of
+    :func:`interval_points`; the state fields are averaged in one packed call."""
+    act = F["active"]
+    n = act.shape[0]
+    f = F["f_normal_W"] + F["f_tangent_W"]
+    w = np.sqrt((f * f).sum(axis=-1))
+    cols = [np.asarray(F[k], dtype=float).reshape(act.shape + (-1,)) for k in _STATE_FIELDS]
+    X = weighted_mean(np.concatenate(cols, axis=-1), w, act)
+    out = np.zeros(act.shape[1:], dtype=POINT_DTYPE)
+    out["active"] = act.any(axis=0)
+    for name in _FORCE_FIELDS:
+        out[name] = np.where(act[..., None], F[name], 0.0).sum(axis=0) / n
+    j = 0
+    for name, c in zip(_STATE_FIELDS, cols):
+        k = c.shape[-1]
+        out[name] = X[..., j] if k == 1 else X[..., j:j + k]
+        j += k
+    return _finish(out)
 
 
 def interval_points(recs: np.ndarray) -> np.ndarray:
@@ -122,17 +132,21 @@ def interval_points(recs: np.ndarray) -> np.ndarray:
     recs = np.asarray(recs)
     if recs.shape[0] == 1:
         return recs[0].copy()
-    act = recs["active"]
-    f = recs["f_normal_W"] + recs["f_tangent_W"]
-    w = np.sqrt((f * f).sum(axis=-1))
-    out = np.zeros(recs.shape[1:], dtype=POINT_DTYPE)
-    out["active"] = act.any(axis=0)
-    n = recs.shape[0]
-    for name in _FORCE_FIELDS:
-        out[name] = np.where(act[..., None], recs[name], 0.0).sum(axis=0) / n
-    for name in _STATE_FIELDS:
-        out[name] = weighted_mean(recs[name], w, act)
-    return _finish(out)
+    return _mean_fields({k: recs[k] for k in ("active",) + _STATE_FIELDS + _FORCE_FIELDS})
+
+
+def interval_means(batches: list, frames: np.ndarray, s_rail_ws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The record of an interval from its N steps' ContactBatch-likes (m = 4 wheelsets) and track frames at the
+    wheelsets ``frames (N, 4, 3, 3)``: (points (4, NSLOT) POINT_DTYPE by :func:`interval_points`, wheels (8,)
+    WHEEL_DTYPE by :func:`interval_wheel_loads`), from one stack per field (no per-step conversion)."""
+    if len(batches) == 1:
+        rec = points_to_records(batches[0])
+        return rec, wheel_loads(rec, frames[0], s_rail_ws)
+    F = {k: np.stack([np.asarray(getattr(b, k)) for b in batches])
+         for k in ("active",) + _STATE_FIELDS + _FORCE_FIELDS}
+    F["active"] = F["active"].astype(bool)
+    rec = _mean_fields(F)
+    return rec, interval_wheel_loads(F, frames, s_rail_ws, rec)
 
 
 def _wheel_forces(rec: np.ndarray, A_track_ws: np.ndarray):
@@ -169,23 +183,25 @@ def wheel_loads(rec: np.ndarray, A_track_ws: np.ndarray, s_rail_ws: np.ndarray) 
     return out
 
 
-def interval_wheel_loads(recs: np.ndarray, frames: np.ndarray, s_rail_ws: np.ndarray) -> np.ndarray:
-    """(8,) WHEEL_DTYPE of an interval from its per-step point records ``recs (N, 4, NSLOT)`` and track frames
-    ``frames (N, 4, 3, 3)``: Q, Y, Y_eta the means of the per-step values (each in its step's frame), YQ = mean Y /
-    mean Q (the ratio of the interval means), s_rail, n_active and flange those of the interval's mean point record
-    (:func:`interval_points`). N = 1 is :func:`wheel_loads` of that step."""
-    recs = np.asarray(recs)
-    if recs.shape[0] == 1:
-        return wheel_loads(recs[0], frames[0], s_rail_ws)
-    out = wheel_loads(interval_points(recs), frames[0], s_rail_ws)
-    Q = np.zeros((4, 2))
-    Ye = np.zeros((4, 2))
-    for r, A in zip(recs, frames):
-        q, y = _wheel_forces(r, A)
-        Q += q
-        Ye += y
-    n = recs.shape[0]
-    _set_forces(out, Q / n, Ye / n)
+def interval_wheel_loads(recs, frames: np.ndarray, s_rail_ws: np.ndarray, mean_rec: np.ndarray | None = None
+                         ) -> np.ndarray:
+    """(8,) WHEEL_DTYPE of an interval from its per-step point records ``recs (N, 4, NSLOT)`` (or a dict of their
+    fields) and track frames ``frames (N, 4, 3, 3)``: Q, Y, Y_eta the means of the per-step values (each in its
+    step's frame), YQ = mean Y / mean Q (the ratio of the interval means), s_rail, n_active and flange those of
+    the interval's mean point record (``mean_rec``, else :func:`interval_points`). N = 1 is :func:`wheel_loads`
+    of that step."""
+    act = np.asarray(recs["active"], dtype=bool)
+    n = act.shape[0]
+    if n == 1 and mean_rec is None:
+        return wheel_loads(np.asarray(recs)[0], frames[0], s_rail_ws)
+    if mean_rec is None:
+        mean_rec = interval_points(recs)
+    out = wheel_loads(mean_rec, frames[0], s_rail_ws)
+    f = np.where(act[..., None], recs["f_normal_W"] + recs["f_tangent_W"], 0.0).reshape(n, 4, 2, NPATCH, 3)
+    f = f.sum(axis=3)
+    Q = np.einsum("nksi,nki->ks", f, frames[:, :, :, 2]) / n
+    Ye = np.einsum("nksi,nki->ks", f, frames[:, :, :, 1]) / n
+    _set_forces(out, Q, Ye)
     return out
 
 

@@ -52,8 +52,7 @@ from .config import VehicleConfig, validate_against_track
 from .model import GRAVITY, build_model, nominal_layout
 from contact.slots import NPATCH, NSLOT
 
-from .outputs import (BODY_DTYPE, Recorder, StepOutput, interval_points, interval_wheel_loads, points_to_records,
-                      rail_loads, records_of_batches)
+from .outputs import BODY_DTYPE, Recorder, StepOutput, interval_means, points_to_records, rail_loads
 from .track import RigidTrack
 from . import _prestep_nb
 from .linearization import Centreline, ContactLinearization, check_step_size
@@ -391,16 +390,17 @@ class VehicleSimulation:
         self._rec_head, self._rec_steps = None, []
         bodies = np.zeros(7, dtype=BODY_DTYPE)
         bodies["p_W"], bodies["A_W"], bodies["v_W"], bodies["omega_W"], bodies["s"] = p, A, v, w, s
-        recs = records_of_batches([b for b, _ in steps])
         frames = np.stack([f for _, f in steps])
-        rec = interval_points(recs)
-        act = rec["active"].reshape(4, 2, NPATCH).any(axis=2)
-        if act.all():
+        batches = [b for b, _ in steps]
+        act = np.asarray(batches[0].active, dtype=bool)
+        for b in batches[1:]:
+            act = act | np.asarray(b.active, dtype=bool)
+        if act.reshape(4, 2, NPATCH).any(axis=2).all():
             s_rail = np.zeros((4, 2))  # not used: every wheel has a contact patch with its own s_rail
         else:
             s_ws = s[3:]
             s_rail = np.column_stack([self.s_rail(0, s_ws), self.s_rail(1, s_ws)])
-        wheels = interval_wheel_loads(recs, frames, s_rail)
+        rec, wheels = interval_means(batches, frames, s_rail)
         speed = float(A_T0[:, 0] @ v[0])
         return StepOutput(t, speed, bodies, wheels, rec, [])
 
