@@ -31,6 +31,10 @@ is called on stacked arrays, and every frozen load and linearization parameter c
 which is bit for bit the arithmetic of the earlier per-op code; the kernel agrees with it to round-off); exudyn
 gets only the loads and damping values that changed. tests/test_vehicle_fastpath.py checks all of this.
 
+Records (:attr:`VehicleSimulation.recorder`, :meth:`VehicleSimulation.results`): one per ``solver.record_every``
+steps, holding the MEAN of the contact points and wheel loads over those steps and the body states at the first
+of them (the recording rule of :mod:`vehicle_mbs.outputs`; sampling one step in N aliased the contact switching).
+
 Start from static equilibrium (:meth:`VehicleSimulation.settle`): the car is placed in its nominal layout on
 the track at ``run.s_start`` (suspension preloaded for that layout), then integrated at zero speed with normal
 contact forces only (creep forces are undefined at rest), the wheelsets held in track-frame x, y and yaw at
