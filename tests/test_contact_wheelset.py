@@ -264,3 +264,37 @@ def test_rail_state_is_asked_at_the_wheels_current_section(setup):
     evaluate_wheelset(model, geo, _kin(setup, x=10.03), rail_state=state, warm=warm)
     s_rail_now = [geo.rail(side, np.array([10.03])).s_rail[0] for side in (0, 1)]
     assert sorted(asked) == [(0, pytest.approx(s_rail_now[0], abs=1e-6)), (1, pytest.approx(s_rail_now[1], abs=1e-6))]
+
+
+def test_patch_slots_hold_the_tread_and_flange_sets(setup):
+    """Hertz model in the patch layout: slot side NPATCH + j holds candidate set j of that side (0 tread, 1 flange;
+    checked against the search's own output), the third patch of every wheel is empty (zeros, never NaN), the
+    totals are the sums over the slots, and a flange-set point is classified as flange contact by its angle."""
+    from contact import _kernels as K
+    from contact.slots import NPATCH, NSLOT, slot_index
+    from contact.wheelset import _stack_kin, evaluate_arrays, geometry_search
+
+    model, geo, _ = setup
+    kins = [_kin(setup, y=y) for y in (0.0, 0.0062, 0.007)]   # tread only, near the flange root, on the flange
+    arrs = _stack_kin(kins)
+    batch, _ = evaluate_arrays(model, geo, *arrs)
+    out = geometry_search(model, geo, arrs[0], arrs[1], arrs[4])[0]   # (m, side, set, NO)
+    act = out[..., K.O_ACT] > 0.5
+    assert batch.active.shape == (3, NSLOT) and NSLOT == 2 * NPATCH
+    for side in (0, 1):
+        for j in (0, 1):
+            k = slot_index(side, j)
+            np.testing.assert_array_equal(batch.active[:, k], act[:, side, j])
+            on = act[:, side, j]
+            np.testing.assert_array_equal(batch.p_wheel_W[on, k], out[on, side, j, K.O_PW:K.O_PW + 3])
+            np.testing.assert_array_equal(batch.contact_angle[on, k], out[on, side, j, K.O_ANGLE])
+        e = slot_index(side, 2)
+        assert not batch.active[:, e].any()
+        for name in ("N", "s_rail", "penetration", "f_normal_W", "f_tangent_W", "A_contact_W", "p_rail_W"):
+            assert np.all(np.asarray(getattr(batch, name))[:, e] == 0.0), name
+    f = batch.f_normal_W + batch.f_tangent_W
+    np.testing.assert_allclose(batch.force_W, f.sum(axis=1), rtol=1e-12, atol=1e-6)
+    assert batch.active[2, slot_index(0, 1)]          # the left wheel on its flange
+    pts = batch.wheelset(2).points
+    assert [p.patch for p in pts] == [0, 1, 2, 0, 1, 2] and [p.side for p in pts] == [0, 0, 0, 1, 1, 1]
+    assert pts[slot_index(0, 1)].is_flange and not pts[slot_index(1, 0)].is_flange
