@@ -211,15 +211,15 @@ class VehicleAdapter:
         """(s_rail (N_SLOTS,), p_rail_W (N_SLOTS,3), f_W (N_SLOTS,3) on the rail, active (N_SLOTS,)) of a contact
         batch, plus with :attr:`dampers` (c_W (N_SLOTS,3,3), v_ref_W (N_SLOTS,3)) evaluated at run time ``t`` (s)
         of the batch."""
-        from vehicle_mbs.outputs import points_to_records
-
         if batch is None:
             out = (np.zeros(N_SLOTS), np.zeros((N_SLOTS, 3)), np.zeros((N_SLOTS, 3)), np.zeros(N_SLOTS, bool))
             return out + ((np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))) if self.dampers else ())
-        rec = points_to_records(batch).reshape(-1)
-        act = rec["active"].astype(bool)
-        f = np.where(act[:, None], -(rec["f_normal_W"] + rec["f_tangent_W"]), 0.0)
-        s, p = rec["s_rail"].astype(float), rec["p_rail_W"].astype(float)
+        act = np.array(batch.active, dtype=bool).reshape(N_SLOTS)
+        fn = np.asarray(batch.f_normal_W, dtype=float).reshape(N_SLOTS, 3)
+        ft = np.asarray(batch.f_tangent_W, dtype=float).reshape(N_SLOTS, 3)
+        f = np.where(act[:, None], -(fn + ft), 0.0)
+        s = np.array(batch.s_rail, dtype=float).reshape(N_SLOTS)
+        p = np.array(batch.p_rail_W, dtype=float).reshape(N_SLOTS, 3)
         if not self.dampers:
             return s, p, f, act
         return (s, p, f, act) + self._dampers(batch, s, p, act, t)
