@@ -16,7 +16,8 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
    mid-step sampling, ``solver.contact_sampling``).
 
 Accuracy, measured 2026-12-17 (afternoon), outer wheel of the leading wheelset in the R = 300 m curve, percentiles
-1 / 50 / 99 % after 0.6 s, kN (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
+1 / 50 / 99 % after 0.6 s, kN (of records sampled every 1 ms; since the records are interval means the study
+records 1 ms means at every step size, which smooths the sub-millisecond chatter: re-measure before comparing) (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
 mid-step sampling at 5e-5 s Q 24 / 70 / 75, Y 27 / 29 / 41):
 
 ===========  ==============================  ==============================

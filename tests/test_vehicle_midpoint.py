@@ -60,8 +60,9 @@ def _flange_run(dt: float, sampling: str, T: float = 1.2):
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
     cfg = load_vehicle_config("manchester_passenger_iberian", {
         "run": {"s_start": 300.0}, "solver": {"dt": dt, "settle_time": 1.0, "contact_sampling": sampling,
-                                              # records are interval means: compare 1 ms means at every step
-                                              "record_every": max(1, round(1e-3 / dt))}})
+                                              # every step recorded: the percentiles of the instantaneous
+                                              # values (records of N steps are N-step means)
+                                              "record_every": 1}})
     sim = VehicleSimulation(cfg, geo)
     sim.settle()
     sim.advance(T)
