@@ -142,9 +142,9 @@ def interval_means(batches: list, frames: np.ndarray, s_rail_ws: np.ndarray) -> 
     if len(batches) == 1:
         rec = points_to_records(batches[0])
         return rec, wheel_loads(rec, frames[0], s_rail_ws)
-    F = {k: np.stack([np.asarray(getattr(b, k)) for b in batches])
-         for k in ("active",) + _STATE_FIELDS + _FORCE_FIELDS}
-    F["active"] = F["active"].astype(bool)
+    # np.array of a list of equal-shape arrays stacks them (about twice as fast as np.stack on these small ones)
+    F = {k: np.array([getattr(b, k) for b in batches], dtype=float) for k in _STATE_FIELDS + _FORCE_FIELDS}
+    F["active"] = np.array([b.active for b in batches], dtype=bool)
     rec = _mean_fields(F)
     return rec, interval_wheel_loads(F, frames, s_rail_ws, rec)
 
@@ -168,7 +168,11 @@ def wheel_loads(rec: np.ndarray, A_track_ws: np.ndarray, s_rail_ws: np.ndarray) 
     """(8,) WHEEL_DTYPE from point records (4, NSLOT) and the track frames (4,3,3) at the wheelsets (module doc).
 
     ``s_rail_ws`` (4, 2): rail arc length under each wheel from the geometry (used where no patch is active)."""
-    Q, Ye = _wheel_forces(rec, A_track_ws)
+    return _wheel_record(rec, *_wheel_forces(rec, A_track_ws), s_rail_ws)
+
+
+def _wheel_record(rec: np.ndarray, Q: np.ndarray, Ye: np.ndarray, s_rail_ws: np.ndarray) -> np.ndarray:
+    """(8,) WHEEL_DTYPE from Q, Y_eta (4, 2) N and the point records (4, NSLOT) (patch counts, flange, s_rail)."""
     out = np.zeros(8, dtype=WHEEL_DTYPE)
     _set_forces(out, Q, Ye)
     act = rec["active"].reshape(4, 2, NPATCH)
@@ -196,13 +200,11 @@ def interval_wheel_loads(recs, frames: np.ndarray, s_rail_ws: np.ndarray, mean_r
         return wheel_loads(np.asarray(recs)[0], frames[0], s_rail_ws)
     if mean_rec is None:
         mean_rec = interval_points(recs)
-    out = wheel_loads(mean_rec, frames[0], s_rail_ws)
     f = np.where(act[..., None], recs["f_normal_W"] + recs["f_tangent_W"], 0.0).reshape(n, 4, 2, NPATCH, 3)
-    f = f.sum(axis=3)
-    Q = np.einsum("nksi,nki->ks", f, frames[:, :, :, 2]) / n
-    Ye = np.einsum("nksi,nki->ks", f, frames[:, :, :, 1]) / n
-    _set_forces(out, Q, Ye)
-    return out
+    f = f.sum(axis=3)                                                  # (n, 4, 2, 3) per wheel and step
+    Q = (f * frames[:, :, None, :, 2]).sum(axis=(0, 3)) / n
+    Ye = (f * frames[:, :, None, :, 1]).sum(axis=(0, 3)) / n
+    return _wheel_record(mean_rec, Q, Ye, s_rail_ws)
 
 
 def rail_loads(rec: np.ndarray) -> list[RailLoad]:
