@@ -16,7 +16,8 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
    mid-step sampling, ``solver.contact_sampling``).
 
 Accuracy, measured 2026-12-17 (afternoon), outer wheel of the leading wheelset in the R = 300 m curve, percentiles
-1 / 50 / 99 % after 0.6 s, kN (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
+1 / 50 / 99 % after 0.6 s, kN (of records sampled every 1 ms; since the records are interval means the study
+records 1 ms means at every step size, which smooths the sub-millisecond chatter: re-measure before comparing) (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
 mid-step sampling at 5e-5 s Q 24 / 70 / 75, Y 27 / 29 / 41):
 
 ===========  ==============================  ==============================
@@ -90,9 +91,11 @@ def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midp
     from vehicle_mbs.config import load_vehicle_config
 
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
+    # records are the means over their interval (vehicle_mbs.outputs): 1 ms at every step size
     cfg = load_vehicle_config("manchester_passenger_iberian", {"run": {"s_start": s_start},
                                                                "solver": {"dt": dt, "settle_time": settle,
-                                                                          "contact_sampling": sampling}})
+                                                                          "contact_sampling": sampling,
+                                                                          "record_every": max(1, round(1e-3 / dt))}})
     return cfg, geo
 
 
