@@ -51,6 +51,8 @@ import os
 
 import numpy as np
 
+from .slots import NPATCH as _SLOTS_NPATCH
+
 _USE_NUMBA = os.environ.get("RAILCOSIM_NUMBA", "1") != "0"
 NUMBA = False
 if _USE_NUMBA:
@@ -878,7 +880,7 @@ def pipeline_geometry(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, 
 S_G, S_PW, S_PR, S_N, S_A, S_DS, S_UR, S_YR, S_YW, S_RHO, S_SN, S_CS, S_OK, S_U = 0, 1, 4, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19
 NSC = 20
 #: slots (patches) per wheel of the conformal model; the wheelset's slot k is side k // NPATCH, patch k % NPATCH
-NPATCH = 2  # TEMPORARY until the 6-slot records land (then 3)
+NPATCH = _SLOTS_NPATCH  # contact.slots: the record layout all models share
 #: parameters (prm) of :func:`pipeline_patches`: coarse strip spacing (m), fine strip spacing (m), coarse gap (m)
 #: below which a window of fine strips is evaluated, and the slot-matching distance (m)
 PP_HC, PP_HF, PP_GWIN, PP_MATCH = 0, 1, 2, 3

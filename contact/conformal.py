@@ -274,7 +274,7 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
         nu_x=nu_x.reshape(m, ns), nu_y=nu_y.reshape(m, ns), phi=phi.reshape(m, ns),
         contact_angle=out[:, K.O_ANGLE].reshape(m, ns), rolling_radius=out[:, K.O_RHO].reshape(m, ns),
         N=N.reshape(m, ns), f_normal_W=f_n.reshape(m, ns, 3), f_tangent_W=f_t.reshape(m, ns, 3),
-        f_tangent_C=ftc.reshape(m, ns, 2), force_W=force, moment_W=moment)
+        f_tangent_C=ftc.reshape(m, ns, 2), force_W=force, moment_W=moment, n_exp=out[:, K.O_NEFF].reshape(m, ns))
     new_warm = PatchWarm(active=act.reshape(m, ns), v_impact=v_imp.reshape(m, ns), u_centre=prev_u.reshape(m, ns),
                          strip_memory=smem, rigid=rigid, geometry_id=id(geometry))
     _ = _polach_numba  # the force laws' backend is chosen in contact.wheelset._forces

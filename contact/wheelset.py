@@ -72,7 +72,7 @@ class ContactConfig:
                              gt=-0.2, lt=0.2)
     v_min: float = param(0.1, "m/s", "creepage regularization speed", gt=0.0)
     normal_model: Literal["conformal", "hertz"] = param(
-        "hertz", "-", "normal contact model: conformal = semi-Hertzian patches over the whole wheel "
+        "conformal", "-", "normal contact model: conformal = semi-Hertzian patches over the whole wheel "
         "(contact.conformal), hertz = one rigid Hertz point per tread and flange set (the paper's model)")
     conformal: ConformalParams = field(default_factory=ConformalParams)
     normal: NormalContactParams = field(default_factory=NormalContactParams)
@@ -202,7 +202,8 @@ class ContactBatch:
     """Results for m wheelsets as arrays (slot axis of length NSLOT, :mod:`contact.slots`). Shapes:
     active (m,NSLOT) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
     u_rail, N (m,NSLOT); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,NSLOT,3); A_contact_W (m,NSLOT,3,3);
-    f_tangent_C (m,NSLOT,2); force_W, moment_W (m,3) totals ON each wheelset about its centre."""
+    f_tangent_C (m,NSLOT,2); force_W, moment_W (m,3) totals ON each wheelset about its centre; n_exp (m,NSLOT)
+    or None (module contact.conformal: the patches' stiffness exponents; None means Hertz's 1.5)."""
 
     active: np.ndarray
     s_rail: np.ndarray
@@ -225,6 +226,8 @@ class ContactBatch:
     f_tangent_C: np.ndarray
     force_W: np.ndarray
     moment_W: np.ndarray
+    #: (m,NSLOT) d ln N / d ln delta of each patch's elastic normal load (conformal model; None: Hertz, 1.5)
+    n_exp: np.ndarray | None = None
 
     def wheelset(self, i: int) -> WheelsetContact:
         """The i-th wheelset's result as :class:`WheelsetContact` objects."""

@@ -120,6 +120,20 @@ def creep_constants(config: VehicleConfig):
     return G, c11, v_min
 
 
+def stiffness_penetration(batch) -> np.ndarray:
+    """Penetrations (4,NSLOT) m for the springs' stiffness 1.5 N / delta: a batch of the conformal model carries
+    each patch's own exponent n = d ln N / d ln delta (``n_exp``; ~1.1-1.3 on a flat, conformal flange arc, where
+    Hertz's 1.5 over-stiffened the springs and biased the 0.5 ms step by ~3 %, benchmarks/bench_vehicle.py), whose
+    tangent n N / delta equals 1.5 N / (1.5 delta / n); Hertz patches (n = 1.5, or no n_exp) keep delta bitwise."""
+    pen = np.asarray(batch.penetration, dtype=float)
+    ne = getattr(batch, "n_exp", None)
+    if ne is None:
+        return pen
+    ne = np.asarray(ne, dtype=float)
+    hertz = (ne == 1.5) | ~(ne > 0.0)
+    return np.where(hertz, pen, pen * 1.5 / np.where(hertz, 1.5, ne))
+
+
 def spring_terms(p, A, v, w, act, pen, fn, pw, v_rail, K_set, marker_local2, h, k_cap):
     """The numpy reference of the contact linearization springs (:meth:`ContactLinearization.update_springs`).
 
@@ -251,7 +265,7 @@ class ContactLinearization:
         (the true first-order change of the contact force over the step), so only the physical part remains."""
         act = np.asarray(batch.active, dtype=bool)
         K_new, upd, pts, Fc, Tc = spring_terms(
-            p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
+            p, A, v, w, act, stiffness_penetration(batch), np.asarray(batch.f_normal_W, dtype=float),
             np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rail_state), self._K_set,
             self._marker_local2, self.dt, self._k_cap)
         self.apply_springs(upd, K_new, pts)

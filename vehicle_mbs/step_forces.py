@@ -17,7 +17,7 @@ import numpy as np
 from contact.slots import NSLOT
 
 from . import _prestep_nb
-from .linearization import cross3, rail_velocities, spin_terms, spring_terms
+from .linearization import cross3, rail_velocities, spin_terms, spring_terms, stiffness_penetration
 from .wheelrail import wheelset_resultants
 
 __all__ = ["StepForces", "advance_pose"]
@@ -102,7 +102,7 @@ class StepForces:
         FT = np.empty((2, 7, 3))
         f8 = np.float64  # any PointBatch-like (lists, float32) -> what the kernel is compiled for; no copy if so
         _prestep_nb.prestep_forces(
-            p, A, v, w, act, np.asarray(batch.penetration, f8), np.asarray(batch.f_normal_W, f8),
+            p, A, v, w, act, stiffness_penetration(batch), np.asarray(batch.f_normal_W, f8),
             np.asarray(batch.p_wheel_W, f8), self._no_rail_v if v_rail is None else v_rail, np.asarray(batch.a, f8),
             np.asarray(batch.b, f8), np.asarray(batch.rolling_radius, f8), np.asarray(batch.force_W, f8),
             np.asarray(batch.moment_W, f8), lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie,
@@ -119,7 +119,7 @@ class StepForces:
         F[3:] += Fw
         T[3:] += Mw
         K_new, upd, pts, Fc, Tc = spring_terms(
-            p, A, v, w, act, np.asarray(batch.penetration, dtype=float), np.asarray(batch.f_normal_W, dtype=float),
+            p, A, v, w, act, stiffness_penetration(batch), np.asarray(batch.f_normal_W, dtype=float),
             np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rs), lin._K_set, lin._marker_local2,
             h_bias, lin._k_cap)
         F[3:] += Fc
