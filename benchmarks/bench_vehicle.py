@@ -86,6 +86,9 @@ import time
 import numpy as np
 
 
+NORMAL_MODEL = "conformal"
+
+
 def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midpoint"):
     from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
@@ -95,7 +98,8 @@ def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midp
     cfg = load_vehicle_config("manchester_passenger_iberian", {"run": {"s_start": s_start},
                                                                "solver": {"dt": dt, "settle_time": settle,
                                                                           "contact_sampling": sampling,
-                                                                          "record_every": max(1, round(1e-3 / dt))}})
+                                                                          "record_every": max(1, round(1e-3 / dt))},
+                                                               "contact": {"normal_model": NORMAL_MODEL}})
     return cfg, geo
 
 
@@ -193,10 +197,15 @@ def main() -> None:
     ap.add_argument("--skip-accuracy", action="store_true")
     ap.add_argument("--sampling", choices=("midpoint", "start"), default="midpoint",
                     help="solver.contact_sampling of the runs (default: midpoint, the shipped default)")
+    ap.add_argument("--normal-model", choices=("conformal", "hertz"), default="conformal",
+                    help="contact.normal_model of the runs (default: conformal, the shipped default)")
     args = ap.parse_args()
+    global NORMAL_MODEL
+    NORMAL_MODEL = args.normal_model
     import os
 
-    print("Vehicle alone on the rigid case-study track (Manchester car, Iberian gauge, 60 km/h); load average "
+    print(f"Vehicle alone on the rigid case-study track (Manchester car, Iberian gauge, 60 km/h, {NORMAL_MODEL} "
+          "normal contact); load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     per_step = {}
     for dt in (1e-4, 5e-4):
@@ -216,7 +225,7 @@ def main() -> None:
           + f"; load average now {os.getloadavg()[0]:.1f}")
     if not args.skip_accuracy:
         accuracy(sampling=args.sampling)
-        accuracy((5e-5, 1e-4, 2.5e-4, 5e-4), 2.1, 300.0, "R = 300 m curve, flange contact", args.sampling)
+        accuracy((5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3), 2.1, 300.0, "R = 300 m curve, flange contact", args.sampling)
 
 
 if __name__ == "__main__":
