@@ -163,7 +163,7 @@ def curve():
 
     from track_fe.geometry import TrackGeometry
 
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))   # the sweep's touching heights
     s = np.array([0.0, 100.0])
     geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
                                    inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))

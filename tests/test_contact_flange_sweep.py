@@ -31,7 +31,7 @@ K_MAX = 5e11  # N/m^1.5, above the near-conformal bound of contact.hertz (~4.7e1
 def curve():
     from track_fe.geometry import TrackGeometry
 
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     s = np.array([0.0, 100.0])
     geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
                                    inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))

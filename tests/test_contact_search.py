@@ -11,7 +11,7 @@ from contact.wheelset import ContactConfig, WheelsetContactModel, geometry_searc
 
 @pytest.fixture(scope="module")
 def setup():
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     geo = straight_track(model, 1.435, "1/40")
     zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
     return model, geo, zc

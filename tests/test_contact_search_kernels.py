@@ -44,7 +44,7 @@ def model_geo():
     from contact.geometry_table import straight_track
     from contact.wheelset import ContactConfig, WheelsetContactModel
 
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     return model, straight_track(model, 1.435, "1/40")
 
 

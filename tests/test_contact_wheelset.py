@@ -18,7 +18,7 @@ from contact.wheelset import (ContactConfig, WheelsetContactModel, WheelsetKinem
 
 @pytest.fixture(scope="module")
 def setup():
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     geo = straight_track(model, 1.435, "1/40", length=60.0)
     zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
     return model, geo, zc
@@ -108,7 +108,7 @@ import json, numpy as np
 from contact.geometry_table import straight_track
 from contact.wheelset import ContactConfig, WheelsetContactModel, geometry_search
 from contact import _kernels as K
-m = WheelsetContactModel.from_config(ContactConfig()); g = straight_track(m, 1.435, "1/40")
+m = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz")); g = straight_track(m, 1.435, "1/40")
 zc = g.rail(0, np.array([10.0])).r_head_W[0, 2]
 c, s = np.cos(0.004), np.sin(0.004)
 A = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
