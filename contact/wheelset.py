@@ -7,8 +7,10 @@ Typical use (the vehicle calls this every force evaluation)::
     batch.force_W[i], batch.moment_W[i]      # (3,) total force / moment ON wheelset i about its centre (N, N m)
 
 :func:`evaluate_arrays` is the same on stacked arrays (no per-wheelset objects; the fastest entry).
-Each wheel has two candidate contact points (tread set, flange set), so a wheelset has four slots ordered
-``[left tread, left flange, right tread, right flange]`` (side 0 = left). Inactive slots carry zeros, never NaN.
+Results use the patch-slot layout of :mod:`contact.slots`: ``NSLOT = 2 * NPATCH`` slots per wheelset, slot ``k``
+on side ``k // NPATCH`` (0 left) holding patch ``k % NPATCH`` of that wheel. This rigid-point Hertz model has two
+candidate contact points per wheel (tread set, flange set of the wheel profile): patch 0 is the tread-set point,
+patch 1 the flange-set point, patch 2 is always inactive. Inactive slots carry zeros, never NaN.
 
 Per active point (all W unless stated): the wheel material point moves with ``v_w = v_S + omega_S x (p_w - p_S)``,
 the rail material point with ``v_r = v_W + omega_W x (p_r - r_centroid)`` (rail section rates of the
@@ -28,6 +30,7 @@ With numba the whole chain runs in three compiled calls (:mod:`contact._pipeline
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -35,17 +38,21 @@ from track_fe.strict import ConfigError, param
 
 from . import _kernels as K
 from . import _pipeline_nb, _polach_numba
+from .conformal import ConformalParams
 from .forces import _packed, contact_forces
 from .normal import NormalContactParams, impact_velocity
 from .polach import PolachParams
 from .profiles import RailProfile, WheelProfile, load_rail_profile, load_wheel_profile
 from .search import search
+from .slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE, slot_index, slot_name, slot_names
 from .surfaces import SplinePack, apply_rail_state, rigid_expansion
 
 __all__ = ["ContactConfig", "WheelsetContactModel", "WheelsetKinematics", "ContactPoint", "WheelsetContact",
-           "ContactBatch", "ContactWarm", "evaluate_wheelset", "evaluate_many", "evaluate_arrays", "SLOT_NAMES"]
+           "ContactBatch", "ContactWarm", "evaluate_wheelset", "evaluate_many", "evaluate_arrays", "NPATCH",
+           "NSLOT", "SLOT_SIDE", "SLOT_PATCH", "FLANGE_ANGLE", "slot_index", "slot_name", "slot_names"]
 
-SLOT_NAMES = ("left tread", "left flange", "right tread", "right flange")
+#: Hertz model: patch of each candidate set (0 tread set, 1 flange set); patches NSETS..NPATCH-1 stay inactive
+NSETS = 2
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,10 @@ class ContactConfig:
     flange_to: float = param(-0.022, "m", "flange set: wheel profile y <= this; > tread_from for overlap",
                              gt=-0.2, lt=0.2)
     v_min: float = param(0.1, "m/s", "creepage regularization speed", gt=0.0)
+    normal_model: Literal["conformal", "hertz"] = param(
+        "conformal", "-", "normal contact model: conformal = semi-Hertzian patches over the whole wheel "
+        "(contact.conformal), hertz = one rigid Hertz point per tread and flange set (the paper's model)")
+    conformal: ConformalParams = field(default_factory=ConformalParams)
     normal: NormalContactParams = field(default_factory=NormalContactParams)
     polach: PolachParams = field(default_factory=PolachParams)
 
@@ -118,8 +129,9 @@ class WheelsetKinematics:
 
 @dataclass(frozen=True, eq=False)
 class ContactWarm:
-    """Warm-start and history state between calls (per wheelset, side, set): q (m,2,2,4) search parameters,
-    valid (m,2,2) int, active (m,2,2) bool, v_impact (m,2,2) m/s (eq 16 reference velocity)."""
+    """The Hertz model's warm-start and history state between calls, per wheelset, side and candidate set (0 tread,
+    1 flange; its own layout, not the patch slots): q (m,2,2,4) search parameters, valid (m,2,2) int, active
+    (m,2,2) bool, v_impact (m,2,2) m/s (eq 16 reference velocity)."""
 
     q: np.ndarray
     valid: np.ndarray
@@ -132,9 +144,11 @@ class ContactWarm:
 
 @dataclass(frozen=True)
 class ContactPoint:
-    """One wheel-rail contact point (docs/interfaces.md). Units: m, rad, N; vectors (3,) in W.
+    """One wheel-rail contact patch (docs/interfaces.md; for the Hertz model its rigid contact point). Units: m,
+    rad, N; vectors (3,) in W.
 
-    kind 'tread' or 'flange'; side 0 left / 1 right; A_contact_W (3,3) columns t1, t2, n (n from rail into
+    patch: index 0 .. NPATCH-1 of the patch on its wheel (Hertz: 0 tread set, 1 flange set); side 0 left / 1
+    right; ``is_flange``: classified as flange contact (contact_angle > :data:`contact.slots.FLANGE_ANGLE`); A_contact_W (3,3) columns t1, t2, n (n from rail into
     wheel); u_wheel (m) wheel profile lateral coordinate (from the tape circle, field side positive); u_rail (m)
     rail profile lateral coordinate (from the crown, field side positive); nu_x, nu_y (-), phi (1/m);
     contact_angle (rad) of n in the axle's lateral plane, positive towards the track centre (flange side);
@@ -142,7 +156,7 @@ class ContactPoint:
     """
 
     active: bool
-    kind: str
+    patch: int
     side: int
     s_rail: float
     p_wheel_W: np.ndarray
@@ -163,11 +177,16 @@ class ContactPoint:
     normal_force: float
     f_tangent_C: np.ndarray
 
+    @property
+    def is_flange(self) -> bool:
+        """Active and classified as flange contact (contact_angle > FLANGE_ANGLE, :mod:`contact.slots`)."""
+        return bool(self.active and self.contact_angle > FLANGE_ANGLE)
+
 
 @dataclass(frozen=True)
 class WheelsetContact:
-    """Up to four contact points of one wheelset (slots of :data:`SLOT_NAMES`) and the resultant ON the wheelset:
-    force_W (3,) N and moment_W (3,) N m about the wheelset centre."""
+    """The NSLOT contact slots of one wheelset (:func:`contact.slots.slot_name`; inactive ones included) and the
+    resultant ON the wheelset: force_W (3,) N and moment_W (3,) N m about the wheelset centre."""
 
     points: tuple[ContactPoint, ...]
     force_W: np.ndarray
@@ -180,10 +199,11 @@ class WheelsetContact:
 
 @dataclass(frozen=True, eq=False)
 class ContactBatch:
-    """Results for m wheelsets as arrays (slot axis of length 4 = :data:`SLOT_NAMES`). Shapes:
-    active (m,4) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
-    u_rail, N (m,4); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,4,3); A_contact_W (m,4,3,3);
-    f_tangent_C (m,4,2); force_W, moment_W (m,3) totals ON each wheelset about its centre."""
+    """Results for m wheelsets as arrays (slot axis of length NSLOT, :mod:`contact.slots`). Shapes:
+    active (m,NSLOT) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
+    u_rail, N (m,NSLOT); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,NSLOT,3); A_contact_W (m,NSLOT,3,3);
+    f_tangent_C (m,NSLOT,2); force_W, moment_W (m,3) totals ON each wheelset about its centre; n_exp (m,NSLOT)
+    or None (module contact.conformal: the patches' stiffness exponents; None means Hertz's 1.5)."""
 
     active: np.ndarray
     s_rail: np.ndarray
@@ -206,13 +226,15 @@ class ContactBatch:
     f_tangent_C: np.ndarray
     force_W: np.ndarray
     moment_W: np.ndarray
+    #: (m,NSLOT) d ln N / d ln delta of each patch's elastic normal load (conformal model; None: Hertz, 1.5)
+    n_exp: np.ndarray | None = None
 
     def wheelset(self, i: int) -> WheelsetContact:
         """The i-th wheelset's result as :class:`WheelsetContact` objects."""
         pts = []
-        for k in range(4):
+        for k in range(NSLOT):
             pts.append(ContactPoint(
-                active=bool(self.active[i, k]), kind="flange" if k % 2 else "tread", side=k // 2,
+                active=bool(self.active[i, k]), patch=int(SLOT_PATCH[k]), side=int(SLOT_SIDE[k]),
                 s_rail=float(self.s_rail[i, k]), p_wheel_W=self.p_wheel_W[i, k], p_rail_W=self.p_rail_W[i, k],
                 A_contact_W=self.A_contact_W[i, k], u_wheel=float(self.u_wheel[i, k]),
                 u_rail=float(self.u_rail[i, k]), penetration=float(self.penetration[i, k]),
@@ -246,6 +268,12 @@ def _section(geometry, p_S: np.ndarray, s_hint: np.ndarray) -> np.ndarray:
 
 #: a cached rigid rail expansion is reused while the wheelset stays within this distance (m) of its centre
 REUSE_DIST = 0.05
+
+
+def _prepare_expansions(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, warm):
+    """Rail expansions for m wheelsets (cached rigid part of ``warm`` reused within REUSE_DIST): (exps, rigid)."""
+    q0, exps, rigid = _prepare(model, geometry, p_S, s_hint, rail_state, warm)
+    return exps, rigid
 
 
 def _prepare(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, warm):
@@ -320,6 +348,10 @@ def evaluate_arrays(model: WheelsetContactModel, geometry, p_S, A_S, v_S, w_S, s
     v_S = np.ascontiguousarray(v_S, dtype=float).reshape(m, 3)
     w_S = np.ascontiguousarray(w_S, dtype=float).reshape(m, 3)
     s_hint = np.asarray(s_hint, dtype=float).reshape(m)
+    if model.config.normal_model == "conformal":
+        from . import conformal
+
+        return conformal.evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm)
     if warm is not None and warm.q.shape[0] != m:
         raise ValueError(f"warm state is for {warm.q.shape[0]} wheelsets, got {m}")
     if fused and _pipeline_nb.AVAILABLE and model.config.polach.backend != "numpy":
@@ -358,20 +390,35 @@ def evaluate_arrays(model: WheelsetContactModel, geometry, p_S, A_S, v_S, w_S, s
 _AC_COLS = np.array([[K.O_T1 + i, K.O_T2 + i, K.O_N + i] for i in range(3)])
 
 
+def _slots(x: np.ndarray, m: int) -> np.ndarray:
+    """Kernel rows (4m, ...) ordered (wheelset, side, set) -> patch slots (m, NSLOT, ...): set j of side s goes to
+    slot s NPATCH + j (patch j), the slots without a set stay zero (inactive)."""
+    tail = x.shape[1:]
+    out = np.zeros((m, 2, NPATCH) + tail, dtype=x.dtype)
+    out[:, :, :NSETS] = x.reshape((m, 2, NSETS) + tail)
+    return out.reshape((m, NSLOT) + tail)
+
+
 def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment, s_rail) -> ContactBatch:
-    A_C = oz[:, _AC_COLS]                                  # (4m, 3, 3), the same values as stacking t1, t2, n
-    ftc = np.empty((Fx.shape[0], 2))
-    ftc[:, 0] = Fx
-    ftc[:, 1] = Fy
+    """ContactBatch in the patch-slot layout from the Hertz kernels' rows (4m = wheelset, side, set); the totals
+    force, moment (m,3) are the kernels' own (the empty patch slots add nothing). The fields are views of two
+    slotted copies (the kernel output ``oz`` and the force results packed side by side): two gathers per call."""
+    o = _slots(oz, m)                                      # (m, NSLOT, NO)
+    n = oz.shape[0]
+    pk = np.empty((n, 16))
+    for j, x in enumerate((s_rail, a, b, nu_x, nu_y, phi, N, Fx, Fy)):
+        pk[:, j] = x
+    pk[:, 10:13] = f_n
+    pk[:, 13:16] = f_t
+    pk[:, 9] = act
+    q = _slots(pk, m)                                      # (m, NSLOT, 16)
     return ContactBatch(
-        active=act.reshape(m, 4), s_rail=s_rail.reshape(m, 4), p_wheel_W=oz[:, K.O_PW:K.O_PW + 3].reshape(m, 4, 3),
-        p_rail_W=oz[:, K.O_PR:K.O_PR + 3].reshape(m, 4, 3), A_contact_W=A_C.reshape(m, 4, 3, 3),
-        u_wheel=oz[:, K.O_YW].reshape(m, 4), u_rail=oz[:, K.O_YR].reshape(m, 4),
-        penetration=oz[:, K.O_PEN].reshape(m, 4), a=a.reshape(m, 4), b=b.reshape(m, 4),
-        nu_x=nu_x.reshape(m, 4), nu_y=nu_y.reshape(m, 4), phi=phi.reshape(m, 4),
-        contact_angle=oz[:, K.O_ANGLE].reshape(m, 4), rolling_radius=oz[:, K.O_RHO].reshape(m, 4),
-        N=N.reshape(m, 4), f_normal_W=f_n.reshape(m, 4, 3), f_tangent_W=f_t.reshape(m, 4, 3),
-        f_tangent_C=ftc.reshape(m, 4, 2), force_W=force, moment_W=moment)
+        active=q[:, :, 9] > 0.5, s_rail=q[:, :, 0], p_wheel_W=o[:, :, K.O_PW:K.O_PW + 3],
+        p_rail_W=o[:, :, K.O_PR:K.O_PR + 3], A_contact_W=o[:, :, _AC_COLS], u_wheel=o[:, :, K.O_YW],
+        u_rail=o[:, :, K.O_YR], penetration=o[:, :, K.O_PEN], a=q[:, :, 1], b=q[:, :, 2], nu_x=q[:, :, 3],
+        nu_y=q[:, :, 4], phi=q[:, :, 5], contact_angle=o[:, :, K.O_ANGLE], rolling_radius=o[:, :, K.O_RHO],
+        N=q[:, :, 6], f_normal_W=q[:, :, 10:13], f_tangent_W=q[:, :, 13:16], f_tangent_C=q[:, :, 7:9],
+        force_W=force, moment_W=moment)
 
 
 def _evaluate_fused(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm):

@@ -18,7 +18,7 @@ from contact.wheelset import (ContactConfig, WheelsetContactModel, WheelsetKinem
 
 @pytest.fixture(scope="module")
 def setup():
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     geo = straight_track(model, 1.435, "1/40", length=60.0)
     zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
     return model, geo, zc
@@ -35,7 +35,7 @@ def test_centred_symmetric_and_resultants(setup):
     model = setup[0]
     wc, _ = evaluate_wheelset(model, setup[1], _kin(setup))
     pts = wc.active_points
-    assert len(pts) == 2 and {p.side for p in pts} == {0, 1} and all(p.kind == "tread" for p in pts)
+    assert len(pts) == 2 and {p.side for p in pts} == {0, 1} and all(p.patch == 0 for p in pts)
     f = sum(p.f_normal_W + p.f_tangent_W for p in pts)
     assert np.allclose(wc.force_W, f)
     p_S = _kin(setup).p_S_W
@@ -108,7 +108,7 @@ import json, numpy as np
 from contact.geometry_table import straight_track
 from contact.wheelset import ContactConfig, WheelsetContactModel, geometry_search
 from contact import _kernels as K
-m = WheelsetContactModel.from_config(ContactConfig()); g = straight_track(m, 1.435, "1/40")
+m = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz")); g = straight_track(m, 1.435, "1/40")
 zc = g.rail(0, np.array([10.0])).r_head_W[0, 2]
 c, s = np.cos(0.004), np.sin(0.004)
 A = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
@@ -220,7 +220,7 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
     p = r_c[0] + A_T[:, 2] * (dz + model.r0 + 2e-4) - 0.0075 * A_T[:, 1]
     kin = WheelsetKinematics(p, A, 20.0 * A[:, 0], 20.0 / model.r0 * A[:, 1], s0)
     wc, _ = evaluate_wheelset(model, geo, kin)
-    flange = [pt for pt in wc.points if pt.active and pt.kind == "flange"]
+    flange = [pt for pt in wc.points if pt.active and pt.patch == 1]
     assert flange and flange[0].side == 1 and flange[0].contact_angle > 0.8
     for pt in wc.active_points:
         s_c = geo.s_from_rail(pt.side, np.array([pt.s_rail]))
@@ -264,3 +264,37 @@ def test_rail_state_is_asked_at_the_wheels_current_section(setup):
     evaluate_wheelset(model, geo, _kin(setup, x=10.03), rail_state=state, warm=warm)
     s_rail_now = [geo.rail(side, np.array([10.03])).s_rail[0] for side in (0, 1)]
     assert sorted(asked) == [(0, pytest.approx(s_rail_now[0], abs=1e-6)), (1, pytest.approx(s_rail_now[1], abs=1e-6))]
+
+
+def test_patch_slots_hold_the_tread_and_flange_sets(setup):
+    """Hertz model in the patch layout: slot side NPATCH + j holds candidate set j of that side (0 tread, 1 flange;
+    checked against the search's own output), the third patch of every wheel is empty (zeros, never NaN), the
+    totals are the sums over the slots, and a flange-set point is classified as flange contact by its angle."""
+    from contact import _kernels as K
+    from contact.slots import NPATCH, NSLOT, slot_index
+    from contact.wheelset import _stack_kin, evaluate_arrays, geometry_search
+
+    model, geo, _ = setup
+    kins = [_kin(setup, y=y) for y in (0.0, 0.0062, 0.007)]   # tread only, near the flange root, on the flange
+    arrs = _stack_kin(kins)
+    batch, _ = evaluate_arrays(model, geo, *arrs)
+    out = geometry_search(model, geo, arrs[0], arrs[1], arrs[4])[0]   # (m, side, set, NO)
+    act = out[..., K.O_ACT] > 0.5
+    assert batch.active.shape == (3, NSLOT) and NSLOT == 2 * NPATCH
+    for side in (0, 1):
+        for j in (0, 1):
+            k = slot_index(side, j)
+            np.testing.assert_array_equal(batch.active[:, k], act[:, side, j])
+            on = act[:, side, j]
+            np.testing.assert_array_equal(batch.p_wheel_W[on, k], out[on, side, j, K.O_PW:K.O_PW + 3])
+            np.testing.assert_array_equal(batch.contact_angle[on, k], out[on, side, j, K.O_ANGLE])
+        e = slot_index(side, 2)
+        assert not batch.active[:, e].any()
+        for name in ("N", "s_rail", "penetration", "f_normal_W", "f_tangent_W", "A_contact_W", "p_rail_W"):
+            assert np.all(np.asarray(getattr(batch, name))[:, e] == 0.0), name
+    f = batch.f_normal_W + batch.f_tangent_W
+    np.testing.assert_allclose(batch.force_W, f.sum(axis=1), rtol=1e-12, atol=1e-6)
+    assert batch.active[2, slot_index(0, 1)]          # the left wheel on its flange
+    pts = batch.wheelset(2).points
+    assert [p.patch for p in pts] == [0, 1, 2, 0, 1, 2] and [p.side for p in pts] == [0, 0, 0, 1, 1, 1]
+    assert pts[slot_index(0, 1)].is_flange and not pts[slot_index(1, 0)].is_flange

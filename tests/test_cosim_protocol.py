@@ -70,6 +70,36 @@ def test_wrong_version_is_rejected():
         decode(bytes(frame))
 
 
+def test_version_2_peers_and_frames_are_refused():
+    """Version 3 (patch slots) refuses a version-2 peer at the handshake, a version-2 frame, and a LOADS
+    message without the ``patch`` array, each naming what is wrong."""
+    assert PROTOCOL_VERSION == 3
+    h = scenario_hash({"track": {"length": 100.0}})
+    v = hello("vehicle", h, {})
+    old = Message(Kind.HELLO, meta={**hello("track", h, {}).meta, "protocol": 2})
+    with pytest.raises(HandshakeError, match="protocol: here 3, peer 2"):
+        check_hello(v, old)
+    frame = bytearray(encode(loads_message(_loads(), Stations([0], [0.0]), 1), 0))
+    struct.pack_into("<H", frame, 4, 2)
+    with pytest.raises(ProtocolError, match="version 2 received"):
+        decode(bytes(frame))
+    msg = loads_message(_loads(), Stations([0], [0.0]), 1)
+    arrays = {k: a for k, a in msg.arrays.items() if k != "patch"}
+    with pytest.raises(ProtocolError, match="patch"):
+        parse_loads(decode(encode(Message(Kind.LOADS, msg.t, msg.step, msg.iter, {}, arrays), 0)))
+
+
+def test_patch_index_defaults_to_the_order_on_the_wheel_and_crosses_the_wire():
+    L = ContactLoads([1e-3], [0, 0, 1, 1, 1], [3, 3, 4, 4, 4], np.zeros((1, 5)), np.zeros((1, 5, 3)),
+                     np.zeros((1, 5, 3)), np.ones((1, 5), bool))
+    np.testing.assert_array_equal(L.patch, [0, 1, 0, 1, 2])
+    L2 = ContactLoads(L.t, L.side, L.wheel, L.s_rail, L.p_contact_W, L.f_W, L.active, patch=[2, 0, 1, 2, 0])
+    back, _ = parse_loads(decode(encode(loads_message(L2, Stations([0], [0.0]), 1), 0)))
+    np.testing.assert_array_equal(back.patch, [2, 0, 1, 2, 0])
+    with pytest.raises(ProtocolError, match="patch"):
+        ContactLoads(L.t, L.side, L.wheel, L.s_rail, L.p_contact_W, L.f_W, L.active, patch=[0, 1])
+
+
 def test_truncated_padded_and_garbage_frames_are_rejected():
     frame = encode(loads_message(_loads(), Stations([0], [0.0]), 1), 0)
     with pytest.raises(ProtocolError, match="frame size"):
@@ -141,3 +171,20 @@ def test_handshake_names_each_disagreement():
 def test_scenario_hash_is_canonical():
     assert scenario_hash({"a": 1, "b": [1.0, 2.0]}) == scenario_hash({"b": [1.0, 2.0], "a": 1})
     assert scenario_hash({"a": 1}) != scenario_hash({"a": 2})
+
+
+def test_version_2_log_messages_still_read():
+    """/cosim/loads messages of a version-2 log (16 points: tread, flange of every wheel, no patch field) read
+    into ContactLoads with the patch of each point = its order on the wheel (tread 0, flange 1)."""
+    from cosim.logread import loads_from_messages
+
+    side = np.tile([0, 0, 1, 1], 4)
+    wheel = np.repeat(np.arange(4) * 2, 4) + side
+    msgs = [{"t": t, "step": 0, "iter": 0, "side": side.tolist(), "wheel": wheel.tolist(),
+             "s_rail": [1.0] * 16, "p_contact_W": [[0.0, 0.0, 0.0]] * 16, "f_W": [[0.0, 0.0, -5e4]] * 16,
+             "active": [True, False] * 8} for t in (0.0, 1e-3)]
+    L = loads_from_messages(msgs)
+    assert L.n == 16 and L.m == 2
+    np.testing.assert_array_equal(L.patch, np.tile([0, 1], 8))
+    msgs3 = [{**m, "patch": [2, 0] * 8} for m in msgs]
+    np.testing.assert_array_equal(loads_from_messages(msgs3).patch, [2, 0] * 8)

@@ -179,8 +179,10 @@ class DerailmentParams:
 class SolverParams:
     """Integrator and the settling phase."""
 
-    dt: float = param(1.0e-4, "s", "time step of the vehicle integrator (contact forces frozen over a step; "
-                      "sustained flange contact needs 1e-4, benchmarks/bench_vehicle.py)",
+    dt: float = param(2.5e-4, "s", "time step of the vehicle integrator (contact forces frozen over a step; with "
+                      "the conformal contact 2.5e-4 is converged in flange contact, 5e-4 keeps the wheel forces "
+                      "within 2 % but biases the net lateral force by ~5 %; the rigid-point Hertz model needs "
+                      "1e-4; README 'Known limitations')",
                       gt=0.0, le=5.0e-3)
     contact_sampling: Literal["midpoint", "start"] = param(
         "midpoint", "-", "where the loads frozen over a step are evaluated: \"midpoint\" at the pose predicted "
@@ -195,7 +197,8 @@ class SolverParams:
                                         ge=0.0, le=5.0)
     speed_gain: float = param(2.0, "1/s", "proportional gain of the speed controller (per unit mass)", gt=0.0)
     speed_integral_gain: float = param(1.0, "1/s^2", "integral gain of the speed controller", ge=0.0)
-    record_every: int = param(1, "-", "store outputs every N steps", ge=1)
+    record_every: int = param(1, "-", "store outputs every N steps, each record the mean over its N steps "
+                              "(body states: the sample at its first step)", ge=1)
     derailment: DerailmentParams = param(default_factory=DerailmentParams, unit="-", doc="derailment detection")
 
 
