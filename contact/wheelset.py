@@ -203,7 +203,7 @@ class ContactBatch:
     active (m,NSLOT) bool; s_rail, penetration, a, b, nu_x, nu_y, phi, contact_angle, rolling_radius, u_wheel,
     u_rail, N (m,NSLOT); p_wheel_W, p_rail_W, f_normal_W, f_tangent_W (m,NSLOT,3); A_contact_W (m,NSLOT,3,3);
     f_tangent_C (m,NSLOT,2); force_W, moment_W (m,3) totals ON each wheelset about its centre; n_exp (m,NSLOT)
-    or None (module contact.conformal: the patches' stiffness exponents; None means Hertz's 1.5)."""
+    the patches' stiffness exponents d ln N / d ln delta (1.5 Hertz, 0 inactive)."""
 
     active: np.ndarray
     s_rail: np.ndarray
@@ -226,7 +226,8 @@ class ContactBatch:
     f_tangent_C: np.ndarray
     force_W: np.ndarray
     moment_W: np.ndarray
-    #: (m,NSLOT) d ln N / d ln delta of each patch's elastic normal load (conformal model; None: Hertz, 1.5)
+    #: (m,NSLOT) d ln N / d ln delta of each patch's elastic normal load (Hertz 1.5, the conformal patches their
+    #: own, contact.conformal; 0 where inactive); None from batch-like test doubles means Hertz
     n_exp: np.ndarray | None = None
 
     def wheelset(self, i: int) -> WheelsetContact:
@@ -418,7 +419,7 @@ def _batch(m, oz, act, N, Fx, Fy, a, b, nu_x, nu_y, phi, f_n, f_t, force, moment
         u_rail=o[:, :, K.O_YR], penetration=o[:, :, K.O_PEN], a=q[:, :, 1], b=q[:, :, 2], nu_x=q[:, :, 3],
         nu_y=q[:, :, 4], phi=q[:, :, 5], contact_angle=o[:, :, K.O_ANGLE], rolling_radius=o[:, :, K.O_RHO],
         N=q[:, :, 6], f_normal_W=q[:, :, 10:13], f_tangent_W=q[:, :, 13:16], f_tangent_C=q[:, :, 7:9],
-        force_W=force, moment_W=moment)
+        force_W=force, moment_W=moment, n_exp=np.where(q[:, :, 9] > 0.5, 1.5, 0.0))
 
 
 def _evaluate_fused(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state, warm):

@@ -17,7 +17,7 @@ from vehicle_mbs.wheelrail import ContactWheelRail
 
 
 def test_free_wheelset_klingel_wavelength():
-    model = WheelsetContactModel.from_config(ContactConfig())
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))  # conicity of its rigid points
     geo = straight_track(model, 1.435, "1/40", length=100.0)
     centre = contact_table(model, geo, [0.0])[0]
     r0 = centre.radius[0]

@@ -69,7 +69,10 @@ def test_cli_vehicle_command(tmp_path):
                "--t-end", "0.1", "--dt", "1e-3", "--no-progress"])
     assert rc == 0
     data = np.genfromtxt(tmp_path / "wheel_loads.csv", delimiter=",", names=True)
-    assert len(data) == 10  # t_end 0.1 s, dt 1 ms, a record every 10 steps (record_every of the vehicle file)
+    from vehicle_mbs.config import load_vehicle_config
+
+    every = load_vehicle_config("manchester_passenger_iberian").solver.record_every
+    assert len(data) == int(np.ceil(100 / every))  # t_end 0.1 s, dt 1 ms, a record every record_every steps
     Q = np.column_stack([data[f"w{k}{s}_Q"] for k in range(1, 5) for s in "lr"])
     W = (32000 + 2 * 2615 + 4 * 1813) * 9.81
     assert Q.sum(axis=1).mean() == pytest.approx(W, rel=5e-3)
