@@ -321,6 +321,21 @@ def _newton(c, B, CY, CZ, iw, ir, q):
 
 
 @_jit
+def _rail_segment_at_y(CY, ir0, ir1, y):
+    """Rail spline segment whose break value y(B[j]) = CY[3, j] is the last one <= y (binary search; the rail
+    profile's y increases along its parameter, a validated property of the profile)."""
+    lo = ir0
+    hi = ir1 - 2
+    while hi - lo > 0:
+        mid = (lo + hi + 1) // 2
+        if CY[3, mid] <= y:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@_jit
 def _scan(c, B, CY, CZ, iw, ir, q, nsamp, RV, qalt):
     """Fallback seed: for nsamp wheel profile parameters in the set, the wheel circle's lowest point with respect
     to the rail's up axis at s0 and its height over the rail profile in the s0 section (the yaw-corrected section);
@@ -399,15 +414,7 @@ def _scan(c, B, CY, CZ, iw, ir, q, nsamp, RV, qalt):
             if ylo < yt < yhi:
                 # rail y increases along its parameter (validated profile): binary search of the segment on
                 # the break values y(B[j]) = CY[3, j], then Newton on the segment's cubic
-                lo = ir0
-                hi = ir1 - 2
-                while hi - lo > 0:
-                    mid = (lo + hi + 1) // 2
-                    if CY[3, mid] <= yt:
-                        lo = mid
-                    else:
-                        hi = mid - 1
-                jj = lo
+                jj = _rail_segment_at_y(CY, ir0, ir1, yt)
                 yb1 = CY[3, jj + 1] if jj + 1 < ir1 - 1 else yhi
                 ur = B[jj]
                 if yb1 > CY[3, jj]:
@@ -883,8 +890,8 @@ NSC = 20
 NPATCH = _SLOTS_NPATCH  # contact.slots: the record layout all models share
 #: parameters (prm) of :func:`pipeline_patches`: coarse strip spacing (m), fine strip spacing (m), coarse gap (m)
 #: below which a window of fine strips is evaluated, and the slot-matching distance (m)
-PP_HC, PP_HF, PP_GWIN, PP_MATCH = 0, 1, 2, 3
-NPP = 4
+PP_HC, PP_HF, PP_GWIN, PP_MATCH, PP_RESCAN = 0, 1, 2, 3, 4
+NPP = 5
 #: largest number of evaluated fine strips per wheel (buffer size; the patches and their neighbours only)
 MAX_STRIPS = 1024
 
@@ -906,15 +913,7 @@ def _walk(B, i0, i1, j, u):
 def _rail_u_at_y(B, CY, ir0, ir1, y):
     """Rail profile parameter (m) where the side-neutral lateral coordinate y_r equals y (y_r increases along the
     rail profile: break values CY[3, j] searched, then linear within the segment): a start for the projection."""
-    lo = ir0
-    hi = ir1 - 2
-    while hi - lo > 0:
-        mid = (lo + hi + 1) // 2
-        if CY[3, mid] <= y:
-            lo = mid
-        else:
-            hi = mid - 1
-    j = lo
+    j = _rail_segment_at_y(CY, ir0, ir1, y)
     y1 = CY[3, j + 1] if j + 1 < ir1 - 1 else CY[3, j] + (B[j + 1] - B[j])
     if y1 > CY[3, j]:
         return B[j] + (B[j + 1] - B[j]) * min(max((y - CY[3, j]) / (y1 - CY[3, j]), 0.0), 1.0)
@@ -1043,10 +1042,10 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     prm[PP_GWIN]. From each seed the fine grid ``uw_lo + i prm[PP_HF]`` is walked downhill to its local minimum and,
     where that interpenetrates, outwards both ways to the first strip with a non-negative gap: only the strips of
     the patches and their two closing neighbours are evaluated. The seeds (moved to the fine minima found) and the
-    pose of the coarse pass are kept in ``mem`` (NMEM,); while the wheel has moved less than PP_GWIN / 2 relative to
-    the rail since that pass (:func:`_moved`, which bounds the displacement of any wheel point) the coarse pass is
-    skipped: a region that could interpenetrate now had a coarse gap below the motion plus the largest dip between
-    two coarse samples, i.e. below PP_GWIN, so it is one of the seeds. Fills S (MAX_STRIPS, NSC) with the fine strips
+    pose of the coarse pass are kept in ``mem`` (NMEM,); while the wheel has moved less than prm[PP_RESCAN] relative
+    to the rail since that pass (:func:`_moved`, which bounds the displacement of any wheel point) the coarse pass is
+    skipped: a region that could interpenetrate now had a coarse gap below that motion plus the largest dip of the
+    gap between two coarse samples (up to ~0.5 mm on a yawed flank), i.e. below PP_GWIN, so it is one of the seeds. Fills S (MAX_STRIPS, NSC) with the fine strips
     in increasing u_w and returns their number; runs of consecutive grid indices are separated by a row with
     S_OK = -1."""
     hc = prm[PP_HC]
@@ -1064,7 +1063,7 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     # the pose is compared in the current section's rail frame: lateral and vertical offsets from the rail are
     # frame-independent for a rail that is straight over the few centimetres between sections; the longitudinal
     # offset (which changes by the section spacing when the expansion is renewed) hardly matters (klong 1e-4)
-    if mem[0] == 1.0 and _moved(c, xr, er_, mem, 1e-4) < 0.5 * gwin:
+    if mem[0] == 1.0 and _moved(c, xr, er_, mem, 1e-4) < prm[PP_RESCAN]:
         nseed = int(mem[8])
         for k in range(nseed):
             si[k] = int(mem[9 + 5 * k])

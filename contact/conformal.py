@@ -71,7 +71,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from track_fe.strict import param
+from track_fe.strict import ConfigError, param
 
 from . import _kernels as K
 from .hertz import RATIO_MAX, ellipse_shape
@@ -91,10 +91,23 @@ class ConformalParams:
                                  gt=1e-5, le=2e-3)
     coarse_spacing: float = param(2.0e-3, "m", "spacing of the coarse pass that finds where fine strips are needed",
                                   gt=1e-4, le=5e-3)
-    window_gap: float = param(1.0e-4, "m", "coarse-pass gap below which fine strips are evaluated (must exceed the "
-                              "largest dip of the gap between two coarse samples)", gt=0.0, le=2e-3)
+    window_gap: float = param(1.0e-3, "m", "coarse-pass gap below which a coarse local minimum seeds the fine strips "
+                              "(must exceed the largest dip of the gap between two coarse samples, ~0.5 mm on a "
+                              "flank at 24 mrad of yaw, plus rescan_motion)", gt=0.0, le=5e-3)
+    rescan_motion: float = param(5.0e-5, "m", "the coarse pass is repeated once the wheel has moved this much "
+                                 "relative to the rail since the last one (its seeds are kept in between)",
+                                 gt=0.0, le=1e-3)
     match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
                                   "is nearer than this along the wheel profile", gt=0.0, le=0.05)
+
+    def __post_init__(self) -> None:
+        if not self.rescan_motion < self.window_gap:
+            raise ConfigError(f"contact.conformal.rescan_motion = {self.rescan_motion} m must be below "
+                              f"contact.conformal.window_gap = {self.window_gap} m (a region that could touch after "
+                              "that motion must have been a seed).")
+        if not self.strip_spacing <= self.coarse_spacing:
+            raise ConfigError(f"contact.conformal.strip_spacing = {self.strip_spacing} m must not exceed "
+                              f"contact.conformal.coarse_spacing = {self.coarse_spacing} m.")
 
 
 def packed_params(p: ConformalParams) -> np.ndarray:
@@ -104,6 +117,7 @@ def packed_params(p: ConformalParams) -> np.ndarray:
     prm[K.PP_HF] = p.strip_spacing
     prm[K.PP_GWIN] = p.window_gap
     prm[K.PP_MATCH] = p.match_distance
+    prm[K.PP_RESCAN] = p.rescan_motion
     return prm
 
 

@@ -267,3 +267,25 @@ def test_patch_keeps_its_slot(straight):
     for act, u in slots:
         if act[k0]:
             assert abs(u[k0] - u0[k0]) < 0.02
+
+
+def test_yawed_flank_contact_is_found():
+    """At 24 mrad of yaw the flank's gap dips ~0.5 mm between two coarse samples 2 mm apart (found by the contact
+    table's pose solver, branch h/gauge): the default window gap seeds it, the patch is found and its depth is the
+    rigid one of the 4-parameter search."""
+    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
+    geo = straight_track(model, 1.435, "1/40", length=60.0)
+    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
+    cf = _pose_row((model, geo, zc), 0.0065, -3e-5, yaw=0.024)[0]
+    p = ConformalParams()
+    summ = patch_summaries(cf[0], wheel_strips(cf[0], model.pack, 0, p), p, E_STAR)
+    assert summ and max(s.delta for s in summ) > 1e-6
+
+
+def test_conformal_params_are_checked():
+    from track_fe.strict import ConfigError
+
+    with pytest.raises(ConfigError, match="rescan_motion"):
+        ConformalParams(window_gap=1e-4, rescan_motion=2e-4)
+    with pytest.raises(ConfigError, match="strip_spacing"):
+        ConformalParams(strip_spacing=3e-3, coarse_spacing=2e-3)
