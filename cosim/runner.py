@@ -61,45 +61,61 @@ def run_two_process(vehicle_factory: str, track_factory: str, scenario: Any, set
                     keep_states: bool = False, vehicle=None, pid_file=None) -> CouplingResult:
     """Couple over zenoh with the track in a child process (its log: ``out_dir/track.log``).
 
-    The vehicle is built here (by ``vehicle_factory(scenario)`` unless given) while the child builds the track, so
-    both set-ups overlap. If the track process dies the vehicle stops within the liveliness latency with a
-    :class:`PeerLostError` that quotes the end of the track log; the child is always reaped."""
+    The factories are names from the fixed registry :data:`cosim.participant.FACTORIES`. The child gets its spec
+    (the scenario as plain data, :func:`cosim.participant.scenario_to_data`) through its stdin and a fresh per-run
+    secret (:mod:`cosim.auth`) through its environment: nothing it reads can be swapped on disk, and every zenoh
+    message of the run is authenticated. The vehicle is built here (by ``vehicle_factory`` unless given) while the
+    child builds the track, so both set-ups overlap. If the track process exits before or during the run, the
+    vehicle stops at once (or within the liveliness latency) with a :class:`PeerLostError` that quotes the child's
+    exit code and the end of its log; the child is always reaped."""
+    import dataclasses
+    import json
     import os
-    import pickle
     import subprocess
     import sys
     import uuid
     from pathlib import Path
 
-    from .participant import load_factory, write_spec
+    from .auth import SECRET_ENV, new_secret
+    from track_fe.safe_files import open_new
+    from .participant import load_factory, spec_data
     from .protocol import scenario_hash
     from .transport_zenoh import ZenohSettings, ZenohTransport
 
+    load_factory(vehicle_factory), load_factory(track_factory)  # registered names only
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    import dataclasses
-
     zs = zsettings or ZenohSettings()
     if zs.port == 0 and not zs.router and not (zs.track_listen or zs.vehicle_connect):
         zs = dataclasses.replace(zs, port=free_port())  # we start both sides: any free loopback port will do
     session = session or uuid.uuid4().hex[:12]
-    scen_file = out / "scenario.pickle"
-    with open(scen_file, "wb") as fh:
-        pickle.dump(scenario, fh)
     extra = {"pid_file": pid_file} if pid_file else {}
-    spec = write_spec(out / "track_spec.json", "track", track_factory, scen_file, settings, zs, session, **extra)
+    spec = json.dumps(spec_data("track", track_factory, scenario, settings, zs, session, **extra), allow_nan=False)
+    secret = new_secret()
     log_path = out / "track.log"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    with open(log_path, "wb") as log:
-        child = subprocess.Popen([sys.executable, "-m", "cosim.participant", str(spec)], stdout=log, stderr=log,
-                                 env=env)
+    env[SECRET_ENV] = secret.hex()
+    with open_new(log_path) as log:
+        child = subprocess.Popen([sys.executable, "-m", "cosim.participant", "-"], stdin=subprocess.PIPE,
+                                 stdout=log, stderr=log, env=env)
+    try:
+        child.stdin.write(spec.encode())
+        child.stdin.close()
+    except BrokenPipeError:  # the child died at once; reported below with its log
+        pass
     transport = None
+    watcher = None
+    failed = True
     try:
         veh = vehicle if vehicle is not None else load_factory(vehicle_factory)(scenario)
-        transport = ZenohTransport("vehicle", zs, session)
+        transport = ZenohTransport("vehicle", zs, session, secret=secret)
+        watcher = _ChildWatcher(child, transport)
         try:
-            return drive_vehicle(veh, Channel(transport, settings.timeout), settings, scenario_hash(scenario),
-                                 recorder, progress, keep_states)
+            res = drive_vehicle(veh, Channel(transport, settings.timeout), settings, scenario_hash(scenario),
+                                recorder, progress, keep_states)
+            res.rejected = dict(transport.rejected)
+            failed = False
+            return res
         except PeerLostError as exc:
             try:
                 child.wait(timeout=2.0)
@@ -109,10 +125,37 @@ def run_two_process(vehicle_factory: str, track_factory: str, scenario: Any, set
             raise PeerLostError(f"{exc}; track process exit code {child.poll()}; end of {log_path}:\n  "
                                 + "\n  ".join(tail)) from None
     finally:
+        if watcher is not None:
+            watcher.stop()
         if transport is not None:
-            transport.close()
+            transport.close(0.2 if not failed else 0.0)
+        if failed and child.poll() is None:
+            child.terminate()  # it has nobody to talk to
         try:
             child.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
             child.kill()
             child.wait()
+
+
+class _ChildWatcher:
+    """Tells the vehicle's transport at once when the track process exits (during set-up the track has no
+    liveliness token yet, so nothing else would end the wait for it before the connect timeout)."""
+
+    def __init__(self, child, transport):
+        self._child, self._transport = child, transport
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="railcosim-track-watch", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.05):
+            code = self._child.poll()
+            if code is not None:
+                if code != 0:
+                    self._transport.peer_exited(f"the track process exited with code {code}")
+                return
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)

@@ -106,6 +106,8 @@ class CouplingResult:
     wall: dict[str, float] = field(default_factory=lambda: {"vehicle": 0.0, "track": 0.0, "exchange": 0.0,
                                                             "logging": 0.0, "total": 0.0})
     rail_states: list[RailStates] = field(default_factory=list)
+    #: messages the vehicle's transport dropped unread, by reason (zenoh: unauthenticated, bad-mac, replayed, ...)
+    rejected: dict[str, int] = field(default_factory=dict)
 
 
 def _residual(x_new: RailStates, x_old: RailStates, floor: float) -> float:

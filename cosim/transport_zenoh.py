@@ -45,12 +45,14 @@ TCP loopback and one zenoh receive thread instead of two (the process-wide ``ZEN
 from __future__ import annotations
 
 import json
+import secrets
 import threading
 import time
 from dataclasses import dataclass
 
 from track_fe.strict import param
 
+from .auth import MessageAuth
 from .errors import CosimTimeout, PeerLostError
 from .transport import ROLES, Transport
 
@@ -129,7 +131,8 @@ def zenoh_config(settings: ZenohSettings, role: str, *, exchange: bool = False):
 class ZenohTransport(Transport):
     """One participant's zenoh session (see the module docstring). ``session`` separates concurrent runs."""
 
-    def __init__(self, role: str, settings: ZenohSettings | None = None, session: str = "default"):
+    def __init__(self, role: str, settings: ZenohSettings | None = None, session: str = "default", *,
+                 secret: bytes | None):
         import zenoh
 
         if role not in ROLES:
@@ -137,8 +140,17 @@ class ZenohTransport(Transport):
         self.role = role
         self.settings = settings or ZenohSettings()
         prefix = f"{self.settings.key_prefix}/{session}"
+        # secret None: unauthenticated (only for measuring the bare transport); see cosim.auth
+        self._auth = MessageAuth(secret, session, role, self.peer) if secret is not None else None
+        #: messages dropped without being acted on, by reason (unauthenticated, bad-mac, replayed, foreign-mark)
+        self.rejected: dict[str, int] = {}
+        # our session-local wake-up marks carry a random nonce that never leaves this process, so an attachment
+        # published by someone else can never pose as them
+        nonce = secrets.token_bytes(16)
+        self._lost_mark, self._tick_mark = _LOST_MARK + nonce, _TICK_MARK + nonce
         self._peer_seen = threading.Event()
         self._peer_lost = threading.Event()
+        self._exit_reason = ""  # set by peer_exited
         self._lost_delivered = False  # the "lost" marker was consumed: later recv calls raise at once
         self._closed = False
         self._closing = threading.Event()
@@ -156,7 +168,8 @@ class ZenohTransport(Transport):
             f"{prefix}/{role}/msg", congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE, express=True)
         liveliness = self._session.liveliness()
-        self._live_sub = liveliness.declare_subscriber(f"{prefix}/alive/{peer}", self._on_liveliness, history=True)
+        self._live_key = f"{prefix}/alive/{peer}"
+        self._live_sub = liveliness.declare_subscriber(self._live_key, self._on_liveliness, history=True)
         self._token = liveliness.declare_token(f"{prefix}/alive/{role}")
         self._watchdog = threading.Thread(target=self._watch, name=f"zenoh-{role}-timeouts", daemon=True)
         self._watchdog.start()
@@ -172,25 +185,43 @@ class ZenohTransport(Transport):
         if sample.kind == self._put_kind:
             self._peer_seen.set()
         elif self._peer_seen.is_set() and not self._peer_lost.is_set():
+            # liveliness tokens are not authenticated: a third session may declare the peer's token and drop it.
+            # So a drop counts only if no token of the peer's key is left (a genuine peer still holds its own)
+            threading.Thread(target=self._confirm_loss, name=f"zenoh-{self.role}-liveliness", daemon=True).start()
+
+    def _confirm_loss(self) -> None:
+        try:
+            replies = list(self._session.liveliness().get(self._live_key, timeout=1.0))
+            alive = any(getattr(r, "ok", None) is not None for r in replies)
+        except Exception:  # session closing
+            alive = False
+        if alive:
+            self.rejected["foreign-liveliness"] = self.rejected.get("foreign-liveliness", 0) + 1
+            return
+        if not self._peer_lost.is_set():
             self._peer_lost.set()
-            self._wake(_LOST_MARK)
+            self._wake(self._lost_mark)
 
     def _watch(self) -> None:
         """Wake a recv that has waited past its deadline (zenoh's blocking recv has no timeout)."""
         while not self._closing.wait(TIMEOUT_RESOLUTION):
             deadline = self._deadline
             if deadline is not None and time.monotonic() >= deadline:
-                self._wake(_TICK_MARK)
+                self._wake(self._tick_mark)
 
     def wait_peer(self, timeout: float) -> None:
         """Block until the peer's liveliness token and its subscriber are visible (CosimTimeout otherwise)."""
         t_end = time.monotonic() + timeout
-        if not self._peer_seen.wait(timeout):
+        if not self._peer_seen.wait(timeout) or self._peer_lost.is_set():
+            if self._peer_lost.is_set():
+                raise self._lost()
             listen, connect, _ = self.settings.endpoints(self.role)
             raise CosimTimeout(f"{self.role}: the {self.peer} did not appear within {timeout:g} s "
                                f"(listening on {listen}, connecting to {connect}); is it running with the same "
                                "endpoints and session?")
         while not self._pub.matching_status.matching:
+            if self._peer_lost.is_set():
+                raise self._lost()
             if time.monotonic() > t_end:
                 raise CosimTimeout(f"{self.role}: the {self.peer} is alive but does not subscribe to our messages")
             time.sleep(0.0005)
@@ -199,15 +230,32 @@ class ZenohTransport(Transport):
         if self._peer_lost.is_set():
             raise PeerLostError(f"{self.role}: the {self.peer} process is gone (zenoh liveliness token dropped)")
         n = self._chunk
+        auth = self._auth
         if n and len(frame) > n:
             last = (len(frame) - 1) // n * n
-            more = _MORE_MARK
             for i in range(0, last, n):
-                self._pub.put(frame[i:i + n], attachment=more)
+                part = frame[i:i + n]
+                self._pub.put(part, attachment=_MORE_MARK if auth is None else auth.tag(part, True))
             frame = frame[last:]
-        self._pub.put(frame)
+        if auth is None:
+            self._pub.put(frame)
+        else:
+            self._pub.put(frame, attachment=auth.tag(frame))
+
+    def _reject(self, reason: str) -> None:
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+
+    def peer_exited(self, reason: str) -> None:
+        """The peer process is known to be gone (e.g. the parent saw its child exit): end a wait for it at once."""
+        self._exit_reason = reason
+        if not self._peer_lost.is_set():
+            self._peer_lost.set()
+            self._peer_seen.set()  # wakes wait_peer, which then sees the loss
+            self._wake(self._lost_mark)
 
     def _lost(self) -> PeerLostError:
+        if self._exit_reason:
+            return PeerLostError(f"{self.role}: {self._exit_reason}")
         return PeerLostError(f"{self.role}: the {self.peer} process is gone (its zenoh liveliness token was "
                              "dropped: it crashed, was killed or lost the network)")
 
@@ -231,28 +279,45 @@ class ZenohTransport(Transport):
                 finally:
                     self._deadline = None
             mark = sample.attachment
-            if mark is None:
-                if self._parts:
-                    return self._joined(sample)
-                return sample.payload.to_bytes()
-            mark = mark.to_bytes()
-            if mark == _MORE_MARK:  # a chunk of a split frame: wait for the rest (same deadline)
-                self._parts.append(sample.payload.to_bytes())
-            elif mark == _LOST_MARK:
+            mark = None if mark is None else mark.to_bytes()
+            if mark == self._lost_mark:
                 self._lost_delivered = True
                 raise self._lost()
-            elif mark == _TICK_MARK:  # a tick may also be stale (from an earlier recv): check our own deadline
+            if mark == self._tick_mark:  # a tick may also be stale (from an earlier recv): check our own deadline
                 if deadline is not None and time.monotonic() >= deadline:
-                    raise CosimTimeout(f"{self.role}: no message from the {self.peer} within {timeout:g} s")
-            else:
-                return sample.payload.to_bytes()  # not one of ours: let the protocol judge the frame
+                    raise CosimTimeout(f"{self.role}: no message from the {self.peer} within {timeout:g} s"
+                                       + self._rejected_text())
+                sample = None
+                continue
+            payload = sample.payload.to_bytes()
             sample = None
+            if self._auth is not None:
+                ok, more, reason = self._auth.check(payload, mark)
+                if not ok:  # never acted on, never ends the run: dropped and counted
+                    self._reject(reason)
+                    continue
+            elif mark is None:
+                more = False
+            elif mark == _MORE_MARK:
+                more = True
+            else:
+                self._reject("foreign-mark")
+                continue
+            if more:  # a chunk of a split frame: wait for the rest (same deadline)
+                self._parts.append(payload)
+                continue
+            if self._parts:
+                self._parts.append(payload)
+                payload = b"".join(self._parts)
+                self._parts = []
+            return payload
 
-    def _joined(self, last) -> bytes:
-        self._parts.append(last.payload.to_bytes())
-        frame = b"".join(self._parts)
-        self._parts = []
-        return frame
+    def _rejected_text(self) -> str:
+        if not self.rejected:
+            return ""
+        parts = ", ".join(f"{n} {k}" for k, n in sorted(self.rejected.items()))
+        return (f"; meanwhile messages were dropped ({parts}): another process is publishing on this session, "
+                "or the peer does not use the same secret")
 
     def close(self, linger: float = 0.2) -> None:
         """Undeclare everything and close the session. zenoh may send declarations at a higher priority than data

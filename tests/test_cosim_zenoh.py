@@ -72,8 +72,7 @@ def test_killed_track_process_stops_the_vehicle_within_a_second(tmp_path):
 
 
 def test_two_process_handshake_fails_on_different_scenarios(tmp_path):
-    import pickle
-
+    from cosim.auth import SECRET_ENV, new_secret
     from cosim.participant import write_spec
     from cosim.protocol import scenario_hash
     from cosim.schemes import drive_vehicle
@@ -81,12 +80,12 @@ def test_two_process_handshake_fails_on_different_scenarios(tmp_path):
 
     s = CouplingSettings(macro_step=1e-4, duration=1e-3, connect_timeout=20.0)
     zs = ZenohSettings(port=free_port())
-    scen = tmp_path / "scenario.pickle"
-    scen.write_bytes(pickle.dumps(replace(P, m1=501.0)))  # the track side reads a different scenario
-    spec = write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", scen, s, zs, "hs")
+    key = new_secret()
+    # the track side reads a different scenario
+    spec = write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", replace(P, m1=501.0), s, zs, "hs")
     child = subprocess.Popen([sys.executable, "-m", "cosim.participant", str(spec)], stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True)
-    transport = ZenohTransport("vehicle", zs, "hs")
+                             stderr=subprocess.STDOUT, text=True, env=dict(os.environ, **{SECRET_ENV: key.hex()}))
+    transport = ZenohTransport("vehicle", zs, "hs", secret=key)
     try:
         with pytest.raises(HandshakeError, match="scenario_hash"):
             drive_vehicle(ToyVehicle(P), Channel(transport, 20.0), s, scenario_hash(P))
@@ -114,7 +113,7 @@ def test_default_endpoints_are_loopback_only():
 def test_peer_that_never_comes_times_out_clearly():
     from cosim.errors import CosimTimeout
 
-    t = ZenohTransport("vehicle", ZenohSettings(port=free_port()), "lonely")
+    t = ZenohTransport("vehicle", ZenohSettings(port=free_port()), "lonely", secret=b"k" * 32)
     try:
         with pytest.raises(CosimTimeout, match="did not appear"):
             t.wait_peer(0.5)
@@ -155,20 +154,20 @@ def netns_pair():
 
 
 def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
-    import pickle
-
+    from cosim.auth import write_secret_file
     from cosim.participant import write_spec
 
     s = CouplingSettings(scheme="gauss-seidel", macro_step=2e-4, duration=4e-3, connect_timeout=30.0)
     port = 17000 + os.getpid() % 1000
     zs = ZenohSettings(track_listen=(f"tcp/{ADDR[0]}:{port}",), vehicle_connect=(f"tcp/{ADDR[0]}:{port}",))
-    scen = tmp_path / "scenario.pickle"
-    scen.write_bytes(pickle.dumps(P))
-    specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", scen, s, zs, "netns"),
-             write_spec(tmp_path / "vehicle.json", "vehicle", "cosim.toy:make_vehicle", scen, s, zs, "netns",
-                        result=tmp_path / "vehicle.npz")]
+    write_secret_file(tmp_path / "secret")  # one per run, copied to the other host (here: the same file)
+    specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", P, s, zs, "netns",
+                        secret_file=tmp_path / "secret"),
+             write_spec(tmp_path / "vehicle.json", "vehicle", "cosim.toy:make_vehicle", P, s, zs, "netns",
+                        result=tmp_path / "vehicle.npz", secret_file=tmp_path / "secret")]
+    env = {k: v for k, v in os.environ.items() if k != "RAILCOSIM_COSIM_SECRET"}
     procs = [subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, "-m", "cosim.participant", str(spec)],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd())
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd(), env=env)
              for ns, spec in zip(NS, specs)]
     outs = [p.communicate(timeout=90)[0] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], outs
@@ -228,8 +227,9 @@ def test_replay_paces_messages_by_simulated_time(tmp_path):
 
 def _pair(session):
     zs = ZenohSettings(port=free_port())
-    track = ZenohTransport("track", zs, session)
-    vehicle = ZenohTransport("vehicle", zs, session)
+    key = b"pair-secret-0123456789abcdef0123"
+    track = ZenohTransport("track", zs, session, secret=key)
+    vehicle = ZenohTransport("vehicle", zs, session, secret=key)
     vehicle.wait_peer(20.0)
     track.wait_peer(20.0)
     return vehicle, track

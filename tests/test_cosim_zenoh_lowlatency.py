@@ -50,8 +50,9 @@ def test_settings_are_strict():
 
 def _pair(session, track_kw, vehicle_kw):
     port = free_port()
-    track = ZenohTransport("track", ZenohSettings(port=port, **track_kw), session)
-    vehicle = ZenohTransport("vehicle", ZenohSettings(port=port, **vehicle_kw), session)
+    key = b"lowlatency-test-secret-012345678"
+    track = ZenohTransport("track", ZenohSettings(port=port, **track_kw), session, secret=key)
+    vehicle = ZenohTransport("vehicle", ZenohSettings(port=port, **vehicle_kw), session, secret=key)
     vehicle.wait_peer(20.0)
     track.wait_peer(20.0)
     return vehicle, track
