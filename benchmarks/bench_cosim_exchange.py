@@ -124,7 +124,7 @@ def serve(port: int, overrides: list[str]) -> None:
     from cosim.transport_zenoh import ZenohTransport
 
     _, _, rail = _messages()
-    tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench")
+    tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench", secret=_secret())
     q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b"", express=True))
     ch = Channel(tr, 30.0)
     ch.handshake("bench", {})
@@ -160,9 +160,9 @@ def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> 
     port = free_port()
     zs = zenoh_settings(port, list(overrides))
     child = subprocess.Popen([sys.executable, __file__, "--serve", str(port)]
-                             + [f"--zenoh={o}" for o in overrides])
+                             + [f"--zenoh={o}" for o in overrides], env=dict(os.environ))
     try:
-        tr = ZenohTransport("vehicle", zs, "bench")
+        tr = ZenohTransport("vehicle", zs, "bench", secret=_secret())
         ch = Channel(tr, 30.0)
         ch.handshake("bench", {})
         loads, st, _ = _messages()
@@ -194,6 +194,31 @@ def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> 
         child.wait(timeout=20)
     return {"exchange_us": np.percentile(ex, [50, 90, 99]) * 1e6, "bare_query_us": np.percentile(bare, [50, 90, 99]) * 1e6,
             "raw_us": np.percentile(raw, [50, 90, 99]) * 1e6, "bytes": size}
+
+
+def _secret() -> bytes | None:
+    """The benchmark's secret (both processes; BENCH_NO_AUTH=1: unauthenticated, for the same-harness baseline)."""
+    return None if os.environ.get("BENCH_NO_AUTH") else b"bench-secret-not-for-real-runs-0"
+
+
+def auth_cost(n: int = 2000, repeat: int = 5) -> float:
+    """HMAC-SHA256 tag + check of both messages of one exchange (cosim.auth.MessageAuth, what the two
+    ZenohTransports add per exchange), us, one process, best of ``repeat`` blocks of ``n``."""
+    from cosim.auth import MessageAuth
+    from cosim.protocol import encode, rail_state_message
+
+    loads, st, rail = _messages()
+    frames = [encode_probe(loads, st), encode(rail_state_message(rail, 1, 0, meta={"wall_track": 1e-5}), 0)]
+    key = _secret() or b"x" * 32
+    a, b = MessageAuth(key, "bench", "vehicle", "track"), MessageAuth(key, "bench", "track", "vehicle")
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            b.check(frames[0], a.tag(frames[0]))
+            a.check(frames[1], b.tag(frames[1]))
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    return best
 
 
 def encode_probe(loads, st) -> bytes:
@@ -243,11 +268,15 @@ def main() -> None:
     ap.add_argument("--no-real", action="store_true")
     ap.add_argument("--duration", type=float, default=0.05)
     ap.add_argument("--dampers", action="store_true", help="LOADS with the optional contact dampers c_W, v_ref_W")
+    ap.add_argument("--no-auth", action="store_true", help="unauthenticated zenoh messages (baseline of the MAC's "
+                    "cost; real runs are always authenticated)")
     ap.add_argument("--zenoh", action="append", default=[], metavar="KEY=VALUE",
                     help="a [cosim.zenoh] setting for both processes, e.g. lowlatency=false (repeatable)")
     args = ap.parse_args()
     if args.dampers:
         os.environ["BENCH_DAMPERS"] = "1"
+    if args.no_auth:
+        os.environ["BENCH_NO_AUTH"] = "1"
     if args.serve:
         serve(args.serve, args.zenoh)
         return
@@ -262,6 +291,10 @@ def main() -> None:
     print(f"  raw frames  median {w[0]:7.1f} us   p90 {w[1]:7.1f} us   p99 {w[2]:7.1f} us   (same transport, no codec)")
     print(f"  codec (encode + decode + checks of both messages, one process, best of 5): {codec_cost():.1f} us")
     print(f"  ratio exchange / bare query (median): {e[0] / b[0]:.2f}   exchange / raw frames: {e[0] / w[0]:.2f}")
+    a = auth_cost()
+    print(f"  authentication (HMAC-SHA256 tag + check of both messages, one process, best of 5): {a:.1f} us = "
+          f"{100 * a / e[0]:.1f} % of the exchange median ({'off: --no-auth' if args.no_auth else 'on'} in the "
+          "exchange above)")
     if not args.no_real:
         w = real_split(args.duration)
         sim = args.duration

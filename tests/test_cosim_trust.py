@@ -258,3 +258,20 @@ def test_third_session_cannot_forge_spoof_or_stop_a_live_run(tmp_path):
     log = (tmp_path / "track.log").read_text()
     assert "done after 40 macro steps" in log
     assert "dropped unauthenticated messages" in log and "'replayed'" in log and "'bad-mac'" in log, log
+
+
+def test_track_dying_during_setup_is_reported_at_once_with_its_exit_code_and_log(tmp_path):
+    from cosim.adapters import RealCase
+    from cosim.errors import PeerLostError
+
+    s = CouplingSettings(macro_step=2e-4, duration=2e-3, connect_timeout=60.0)
+    broken = RealCase({"vehicle": {}}, str(tmp_path))  # no [track] table: the track process cannot be built
+    t0 = time.monotonic()
+    with pytest.raises(PeerLostError) as exc:
+        run_two_process("cosim.toy:make_vehicle", "cosim.adapters:make_track", broken, s, tmp_path,
+                        ZenohSettings(port=free_port()), vehicle=ToyVehicle(P))
+    waited = time.monotonic() - t0
+    text = str(exc.value)
+    assert waited < 20.0  # not the 60 s connect timeout
+    assert "the track process exited with code" in text and "track process exit code" in text
+    assert "track.log" in text and "[track] FAILED" in text  # the end of the child's log

@@ -44,24 +44,29 @@ def test_killed_track_process_stops_the_vehicle_within_a_second(tmp_path):
     pid_file = tmp_path / "track.pid"
     killed_at = []
 
+    from cosim.log import CosimRecorder, LogWriter
+    from cosim.logread import read_log
+
+    going = threading.Event()
+
+    class Recorder(CosimRecorder):
+        def record_step(self, **kw):
+            super().record_step(**kw)
+            if kw["step"] >= 20:
+                going.set()
+
     def killer():
-        for _ in range(400):
-            if pid_file.exists() and pid_file.read_text():
-                break
-            time.sleep(0.025)
-        time.sleep(1.5)  # let the run get going
+        going.wait(120)  # let the run get going (its start-up takes seconds on a loaded machine)
         killed_at.append(time.monotonic())
         os.kill(int(pid_file.read_text()), signal.SIGKILL)
 
     th = threading.Thread(target=killer)
     th.start()
-    from cosim.log import CosimRecorder, LogWriter
-    from cosim.logread import read_log
 
     with pytest.raises(PeerLostError) as exc:
         with LogWriter(tmp_path / "run.mcap", {"toy": True}) as w:
             run_two_process("cosim.toy:make_vehicle", "cosim.toy:make_track", p, s, tmp_path,
-                            ZenohSettings(port=free_port()), pid_file=pid_file, recorder=CosimRecorder(w))
+                            ZenohSettings(port=free_port()), pid_file=pid_file, recorder=Recorder(w))
     noticed = time.monotonic()
     th.join()
     log = read_log(tmp_path / "run.mcap", strict=True)  # the vehicle's log of the run up to the loss is complete

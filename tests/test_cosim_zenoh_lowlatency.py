@@ -107,16 +107,16 @@ def test_a_peer_without_lowlatency_still_exchanges_every_frame(track_ll):
 
 
 def test_a_split_frame_survives_a_recv_timeout_between_its_chunks():
-    from cosim.transport_zenoh import _MORE_MARK
-
     vehicle, track = _pair("ll-partial", {}, {})
     try:
         frame = _frame(3 * FRAME_CHUNK + 10, 1)
         for i in range(0, 3 * FRAME_CHUNK, FRAME_CHUNK):  # all chunks but the last, as send() does
-            track._pub.put(frame[i:i + FRAME_CHUNK], attachment=_MORE_MARK)
+            chunk = frame[i:i + FRAME_CHUNK]
+            track._pub.put(chunk, attachment=track._auth.tag(chunk, more=True))
         with pytest.raises(CosimTimeout, match="no message from the track within 0.3 s"):
             vehicle.recv(0.3)
-        threading.Timer(0.1, track._pub.put, args=(frame[3 * FRAME_CHUNK:],)).start()
+        tail = frame[3 * FRAME_CHUNK:]
+        threading.Timer(0.1, track._pub.put, args=(tail,), kwargs={"attachment": track._auth.tag(tail)}).start()
         assert vehicle.recv(5.0) == frame
         track.send(b"next")
         assert vehicle.recv(5.0) == b"next"
