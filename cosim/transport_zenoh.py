@@ -49,6 +49,7 @@ import secrets
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from track_fe.strict import param
 
@@ -92,6 +93,35 @@ class ZenohSettings:
                              "(or the side and its router) have it; otherwise zenoh's default transport")
     shared_memory: bool = param(False, "-", "zenoh's shared-memory transport for payloads above 3 kB between "
                                 "processes on one host (off: the exchange's 4-10 kB frames go faster over TCP)")
+    tls_root_ca_certificate: str = param("", "-", "TLS (endpoints tls/<host>:<port>): PEM file of the certificate "
+                                         "authority that signed both participants' certificates")
+    tls_certificate: str = param("", "-", "TLS: PEM certificate of this participant (used to listen and, with "
+                                 "tls_mtls, to connect)")
+    tls_private_key: str = param("", "-", "TLS: PEM private key of tls_certificate (keep it mode 0600)")
+    tls_mtls: bool = param(True, "-", "TLS: mutual authentication; the listening side accepts only peers with a "
+                           "certificate signed by tls_root_ca_certificate")
+
+    def tls_used(self) -> bool:
+        return any(e.startswith("tls/") for e in (*self.track_listen, *self.vehicle_connect, *self.vehicle_listen,
+                                                  self.router))
+
+    def check_tls(self) -> None:
+        """ConfigError naming the field if a tls/ endpoint lacks its certificates or a file is missing."""
+        from track_fe.strict import ConfigError
+
+        files = {"tls_root_ca_certificate": self.tls_root_ca_certificate, "tls_certificate": self.tls_certificate,
+                 "tls_private_key": self.tls_private_key}
+        if self.tls_used():
+            need = ["tls_root_ca_certificate"] + (["tls_certificate", "tls_private_key"] if self.tls_mtls else [])
+            missing = [k for k in need if not files[k]]
+            if missing:
+                raise ConfigError(f"cosim.zenoh: a tls/ endpoint needs {', '.join('cosim.zenoh.' + k for k in missing)}"
+                                  " (PEM files; see cosim/README.md, 'Two hosts')")
+        for key, path in files.items():
+            if path and not Path(path).is_file():
+                raise ConfigError(f"cosim.zenoh.{key} = {path!r}: file not found")
+        if bool(self.tls_certificate) != bool(self.tls_private_key):
+            raise ConfigError("cosim.zenoh.tls_certificate and cosim.zenoh.tls_private_key go together")
 
     def endpoints(self, role: str) -> tuple[list[str], list[str], str]:
         """(listen, connect, mode) of ``role``."""
@@ -122,6 +152,15 @@ def zenoh_config(settings: ZenohSettings, role: str, *, exchange: bool = False):
     if exchange and settings.lowlatency:
         conf.insert_json5("transport/unicast/lowlatency", "true")
         conf.insert_json5("transport/unicast/qos/enabled", "false")  # zenoh refuses lowlatency with QoS
+    settings.check_tls()
+    if settings.tls_root_ca_certificate:
+        tls = "transport/link/tls/"
+        conf.insert_json5(tls + "root_ca_certificate", json.dumps(settings.tls_root_ca_certificate))
+        if settings.tls_certificate:
+            for side in ("listen", "connect"):
+                conf.insert_json5(f"{tls}{side}_certificate", json.dumps(settings.tls_certificate))
+                conf.insert_json5(f"{tls}{side}_private_key", json.dumps(settings.tls_private_key))
+        conf.insert_json5(tls + "enable_mtls", json.dumps(bool(settings.tls_mtls)))
     if mode == "peer":
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("connect/endpoints", json.dumps(connect))

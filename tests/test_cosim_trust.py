@@ -30,6 +30,8 @@ from cosim.toy import ToyParams, ToyTrack, ToyVehicle
 from cosim.transport_zenoh import ZenohSettings
 from track_fe.strict import ConfigError
 
+from cosim_testcerts import make_certificates
+
 ROOT = Path(__file__).resolve().parents[1]
 P = ToyParams(k_c=2e7, dt_vehicle=1e-5, dt_track=1e-5)
 
@@ -275,3 +277,42 @@ def test_track_dying_during_setup_is_reported_at_once_with_its_exit_code_and_log
     assert waited < 20.0  # not the 60 s connect timeout
     assert "the track process exited with code" in text and "track process exit code" in text
     assert "track.log" in text and "[track] FAILED" in text  # the end of the child's log
+
+
+def test_tls_with_client_certificates_keeps_a_session_without_one_out(tmp_path):
+    import zenoh
+
+    certs = make_certificates(tmp_path)
+    port = free_port()
+    ep = (f"tls/127.0.0.1:{port}",)
+    zs = ZenohSettings(track_listen=ep, vehicle_connect=ep, **certs)
+    p = replace(P, track_delay=0.01)
+    s = CouplingSettings(scheme="gauss-seidel", macro_step=2e-4, duration=4e-3)
+    seen = []
+    intruders = []
+    for tls_conf in ({"root_ca_certificate": certs["tls_root_ca_certificate"]}, None):  # TLS without cert; TCP
+        conf = zenoh.Config()
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("listen/endpoints", "[]")
+        scheme = "tls" if tls_conf else "tcp"
+        conf.insert_json5("connect/endpoints", json.dumps([f"{scheme}/127.0.0.1:{port}"]))
+        for k, v in (tls_conf or {}).items():
+            conf.insert_json5(f"transport/link/tls/{k}", json.dumps(v))
+        z = zenoh.open(conf)
+        intruders.append((z, z.declare_subscriber("railcosim/**", lambda smp: seen.append(str(smp.key_expr)))))
+    try:
+        v1 = ToyVehicle(p)
+        r1 = run_two_process("cosim.toy:make_vehicle", "cosim.toy:make_track", p, s, tmp_path / "run", zs,
+                             keep_states=True, vehicle=v1)
+    finally:
+        for z, sub in intruders:
+            sub.undeclare()
+            z.close()
+    r2 = run_inprocess(ToyVehicle(p), ToyTrack(p), s, keep_states=True)
+    assert r1.steps == r2.steps == 20
+    assert [a.u_W.tobytes() for a in r1.rail_states] == [b.u_W.tobytes() for b in r2.rail_states]
+    assert seen == []  # neither intruder got a single message of the run
+    with pytest.raises(ConfigError, match="cosim.zenoh.tls_root_ca_certificate"):
+        ZenohSettings(track_listen=ep, vehicle_connect=ep).check_tls()
+    with pytest.raises(ConfigError, match="tls_private_key = '/nonexistent.key': file not found"):
+        replace(zs, tls_private_key="/nonexistent.key").check_tls()

@@ -164,7 +164,12 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
 
     s = CouplingSettings(scheme="gauss-seidel", macro_step=2e-4, duration=4e-3, connect_timeout=30.0)
     port = 17000 + os.getpid() % 1000
-    zs = ZenohSettings(track_listen=(f"tcp/{ADDR[0]}:{port}",), vehicle_connect=(f"tcp/{ADDR[0]}:{port}",))
+    from cosim_testcerts import make_certificates
+
+    # zenoh's TLS transport with client certificates (mTLS) between the two hosts (cosim/README.md, "Two hosts")
+    certs = make_certificates(tmp_path, ip=ADDR[0])
+    ep = (f"tls/{ADDR[0]}:{port}",)
+    zs = ZenohSettings(track_listen=ep, vehicle_connect=ep, **certs)
     write_secret_file(tmp_path / "secret")  # one per run, copied to the other host (here: the same file)
     specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", P, s, zs, "netns",
                         secret_file=tmp_path / "secret"),
