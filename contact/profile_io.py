@@ -63,22 +63,33 @@ def read_simpack(path: str | Path) -> RawProfile:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: profile file not found. Check the path of the wheel/rail profile.")
-    text = path.read_text(errors="replace").splitlines()
+    data = path.read_bytes()
+    if b"\0" in data:
+        raise ConfigError(f"{path}: not a text file (it contains NUL bytes): not a SIMPACK profile.")
+    try:
+        text = data.decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        text = data.decode("latin-1").splitlines()  # comments in a legacy encoding; numbers are ASCII anyway
     keys: dict[str, float | str] = {}
     pts: list[tuple[float, float]] = []
+    pt_lines: list[int] = []
     in_points = False
     block = ""
+    seen: dict[str, int] = {}  # block markers -> line
     for lineno, line in enumerate(text, 1):
         s = line.strip()
         if not s or s.startswith("!"):
             continue
-        if s in ("header.begin", "spline.begin"):
-            block = s.split(".")[0]
+        if s in ("header.begin", "spline.begin", "header.end", "spline.end"):
+            seen[s] = lineno
+            block = s.split(".")[0] if s.endswith(".begin") else ""
             continue
         if s == "point.begin":
+            seen[s] = lineno
             in_points = True
             continue
         if s == "point.end":
+            seen[s] = lineno
             in_points = False
             continue
         if in_points:
@@ -87,15 +98,24 @@ def read_simpack(path: str | Path) -> RawProfile:
                 vals = [float(v) for v in fields]
             except ValueError:
                 raise ConfigError(f"{path}:{lineno}: point line {s!r} is not numeric (field 'point').") from None
-            if len(vals) < 2:
-                raise ConfigError(f"{path}:{lineno}: a point needs y and z, got {s!r} (field 'point').")
+            if len(vals) != 2:
+                raise ConfigError(f"{path}:{lineno}: a point line holds y and z, got {s!r} (field 'point'); is the "
+                                  "file cut or damaged?")
             pts.append((vals[0], vals[1]))
+            pt_lines.append(lineno)
             continue
         m = _KEY_RE.match(s)
         if m:
             keys[f"{block}.{m.group(1)}" if block else m.group(1)] = _parse_value(m.group(2))
+        elif block == "spline" or block == "header":
+            raise ConfigError(f"{path}:{lineno}: line {s[:60]!r} is neither a key = value line nor a comment "
+                              "(is the file cut or damaged?)")
     if not pts:
         raise ConfigError(f"{path}: no point.begin/point.end block with points (field 'point').")
+    for begin, end in (("point.begin", "point.end"), ("spline.begin", "spline.end")):
+        if begin in seen and end not in seen:
+            raise ConfigError(f"{path}:{len(text)}: the file ends without '{end}' (opened at line {seen[begin]}): it "
+                              f"is truncated ({len(pts)} points read). Use the complete profile file.")
     kind_flag = keys.get("header.type")
     kind = {0.0: "rail", 1.0: "wheel"}.get(kind_flag, "") if isinstance(kind_flag, float) else ""
 
@@ -106,9 +126,10 @@ def read_simpack(path: str | Path) -> RawProfile:
         return v
 
     yz = np.array(pts, dtype=float)
+    lines = np.array(pt_lines)
     if not np.all(np.isfinite(yz)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(yz), axis=1))[0])
-        raise ConfigError(f"{path}: point {bad} is {tuple(yz[bad])}: NaN or infinity (field 'point').")
+        raise ConfigError(f"{path}:{lines[bad]}: point {bad} is {tuple(yz[bad])}: NaN or infinity (field 'point').")
     f_len = num("units.len.f", 1000.0)
     f_ang = num("units.ang.f", 1.0)
     if f_len <= 0 or f_ang <= 0:
@@ -120,7 +141,7 @@ def read_simpack(path: str | Path) -> RawProfile:
         for i in range(1, len(yz)):
             if np.hypot(*(yz[i] - yz[keep[-1]])) >= dmin:
                 keep.append(i)
-        yz = yz[keep]
+        yz, lines = yz[keep], lines[keep]
     # 2: shift, 3: rotation about x
     yz = yz + np.array([num("shift.y", 0.0), num("shift.z", 0.0)])
     ang = num("rotate", 0.0) / f_ang
@@ -131,19 +152,20 @@ def read_simpack(path: str | Path) -> RawProfile:
     for j, ax in enumerate("yz"):
         lo, hi = num(f"bound.{ax}.min", 1.0), num(f"bound.{ax}.max", 0.0)
         if lo < hi:
-            yz = yz[(yz[:, j] >= lo) & (yz[:, j] <= hi)]
+            inside = (yz[:, j] >= lo) & (yz[:, j] <= hi)
+            yz, lines = yz[inside], lines[inside]
     # 5: mirror, 6: inversion
     if num("mirror.y", 0.0) == 1.0:
         yz[:, 0] = -yz[:, 0]
     if num("mirror.z", 0.0) == 1.0:
         yz[:, 1] = -yz[:, 1]
     if num("inversion", 0.0) == 1.0:
-        yz = yz[::-1]
+        yz, lines = yz[::-1], lines[::-1]
     # 7: units -> metres
     yz = yz / f_len
     comment = keys.get("spline.comment", "")
     raw = RawProfile(np.ascontiguousarray(yz[:, 0]), np.ascontiguousarray(yz[:, 1]), kind, str(path), str(comment))
-    validate_points(raw.y, raw.z, str(path))
+    validate_points(raw.y, raw.z, str(path), lines)
     return raw
 
 
@@ -155,8 +177,11 @@ def read_csv(path: str | Path, *, unit: float = 1e-3, kind: str = "") -> RawProf
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: profile file not found. Check the path of the wheel/rail profile.")
-    pts = []
-    for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+    pts, pt_lines = [], []
+    data = path.read_bytes()
+    if b"\0" in data:
+        raise ConfigError(f"{path}: not a text file (it contains NUL bytes): not a profile table.")
+    for lineno, line in enumerate(data.decode("utf-8", errors="replace").splitlines(), 1):
         s = line.strip()
         if not s or s[0] in "#!":
             continue
@@ -170,14 +195,16 @@ def read_csv(path: str | Path, *, unit: float = 1e-3, kind: str = "") -> RawProf
         if len(vals) < 2:
             raise ConfigError(f"{path}:{lineno}: row {s!r} needs two columns y, z.")
         pts.append(vals)
+        pt_lines.append(lineno)
     if not pts:
         raise ConfigError(f"{path}: no numeric rows (fields 'y', 'z').")
     yz = np.array(pts, dtype=float)
     if not np.all(np.isfinite(yz)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(yz), axis=1))[0])
-        raise ConfigError(f"{path}: row {bad} is {tuple(yz[bad])}: NaN or infinity (fields 'y', 'z').")
+        raise ConfigError(f"{path}:{pt_lines[bad]}: row {bad} is {tuple(yz[bad])}: NaN or infinity (fields 'y', "
+                          "'z').")
     raw = RawProfile(yz[:, 0] * unit, yz[:, 1] * unit, kind, str(path))
-    validate_points(raw.y, raw.z, str(path))
+    validate_points(raw.y, raw.z, str(path), np.array(pt_lines))
     return raw
 
 
@@ -189,15 +216,21 @@ def read_profile_file(path: str | Path, *, unit: float = 1e-3) -> RawProfile:
     return read_csv(path, unit=unit)
 
 
-def validate_points(y: np.ndarray, z: np.ndarray, where: str) -> None:
-    """Reject profiles that cannot be splined: too few points, NaN, duplicates, reversals, wrong units.
+def validate_points(y: np.ndarray, z: np.ndarray, where: str, lines: np.ndarray | None = None) -> None:
+    """Reject profiles that cannot be splined: too few points, NaN, duplicates, reversals, self-intersections,
+    wrong units.
 
     Points must advance along the curve (no duplicated point, no step back along the overall direction of
-    travel of the lateral coordinate ``y`` except on near-vertical parts) and the lateral extent must be
-    between 10 mm and 500 mm once in metres (a file already in m but read as mm is 1000x too small).
+    travel of the lateral coordinate ``y`` except on near-vertical parts, no two segments crossing) and the
+    lateral extent must be between 10 mm and 500 mm once in metres (a file already in m but read as mm is 1000x
+    too small). ``lines`` (n,): the file line of each point, named in the messages.
     """
     y = np.asarray(y, float)
     z = np.asarray(z, float)
+
+    def at(i: int) -> str:  # "file:line" of point i when the lines are known
+        return f"{where}:{int(lines[i])}" if lines is not None and 0 <= i < len(lines) else where
+
     if y.shape != z.shape or y.ndim != 1:
         raise ConfigError(f"{where}: y and z must be 1-D arrays of equal length (fields 'y', 'z').")
     if len(y) < _MIN_POINTS:
@@ -221,7 +254,7 @@ def validate_points(y: np.ndarray, z: np.ndarray, where: str) -> None:
     if np.any(seg <= tol):
         i = int(np.flatnonzero(seg <= tol)[0])
         raise ConfigError(
-            f"{where}: points {i} and {i + 1} are duplicated ({y[i]!r}, {z[i]!r}) (field 'point'). Remove one of them."
+            f"{at(i + 1)}: points {i} and {i + 1} are duplicated ({y[i]!r}, {z[i]!r}) (field 'point'). Remove one of them."
         )
     dy = np.diff(y)
     direction = np.sign(y[-1] - y[0])
@@ -230,7 +263,7 @@ def validate_points(y: np.ndarray, z: np.ndarray, where: str) -> None:
     if np.any(back):
         i = int(np.flatnonzero(back)[0])
         raise ConfigError(
-            f"{where}: profile points are not monotonic in y: point {i + 1} (y = {y[i + 1] * 1e3:.4f} mm) steps back "
+            f"{at(i + 1)}: profile points are not monotonic in y: point {i + 1} (y = {y[i + 1] * 1e3:.4f} mm) steps back "
             f"from point {i} (y = {y[i] * 1e3:.4f} mm) (field 'point'). Sort the points along the profile."
         )
     # a sharp turn back along the curve (spike) is also a sign of mis-ordered points
@@ -240,5 +273,36 @@ def validate_points(y: np.ndarray, z: np.ndarray, where: str) -> None:
         if np.any(cosang < -0.5):
             i = int(np.flatnonzero(cosang < -0.5)[0]) + 1
             raise ConfigError(
-                f"{where}: the profile turns back on itself at point {i} (y = {y[i] * 1e3:.4f} mm) (field 'point')."
+                f"{at(i)}: the profile turns back on itself at point {i} (y = {y[i] * 1e3:.4f} mm) (field 'point')."
             )
+    crossing = _first_crossing(y, z)
+    if crossing is not None:
+        i, j = crossing
+        raise ConfigError(f"{at(j)}: the profile crosses itself: segment {j}-{j + 1} intersects segment {i}-{i + 1} "
+                          f"(y = {y[i] * 1e3:.4f} mm, line {int(lines[i]) if lines is not None else '?'}) (field "
+                          "'point'). Check the order of the points.")
+
+
+def _first_crossing(y: np.ndarray, z: np.ndarray, block: int = 256) -> tuple[int, int] | None:
+    """(i, j), i < j - 1, of the first pair of non-adjacent profile segments that properly intersect, or None.
+    Orientation test of both segment pairs (strict signs: touching end points do not count), in blocks of rows so
+    that a long profile needs O(block x n) memory."""
+    p = np.c_[y, z]
+    a, b = p[:-1], p[1:]
+    n = len(a)
+
+    def orient(o, q, r):
+        return (q[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (q[..., 1] - o[..., 1]) * (r[..., 0] - o[..., 0])
+
+    for i0 in range(0, n, block):
+        ai, bi = a[i0:i0 + block, None, :], b[i0:i0 + block, None, :]
+        d1, d2 = orient(ai, bi, a[None]), orient(ai, bi, b[None])
+        d3, d4 = orient(a[None], b[None], ai), orient(a[None], b[None], bi)
+        hit = (d1 * d2 < 0) & (d3 * d4 < 0)
+        ii, jj = np.nonzero(hit)
+        ii = ii + i0
+        keep = jj > ii + 1
+        if np.any(keep):
+            k = int(np.argmin(np.where(keep, jj, n + 1)))
+            return int(ii[k]), int(jj[k])
+    return None

@@ -184,7 +184,47 @@ def load_wheel_profile(name_or_path: str | Path, *, back_offset: float | None = 
     if not np.all(np.diff(y) >= 0):
         i = int(np.flatnonzero(np.diff(y) < 0)[0])
         raise ConfigError(f"{path}: wheel profile y must not decrease; point {i + 1} does (field 'point').")
+    _check_wheel_coverage(y, z, path)
     return WheelProfile(y, z, float(back_offset), Path(path).stem, str(path))
+
+
+#: what a wheel profile must cover (m, wheel coordinates: origin on the tape circle, flange side negative): the
+#: tread from the flange root to beyond the tape circle, and a flange at least this high above the tape circle
+#: (S1002: tread -35..+60 mm, flange 28 mm high at y = -55 mm; worn flanges keep > 20 mm)
+WHEEL_TREAD_Y = (-0.030, 0.015)
+WHEEL_MIN_FLANGE = 0.015
+#: what a rail profile must cover (m, rail coordinates: origin on the crown, field side positive, z up): the head
+#: top across +-RAIL_HEAD_Y and, on the gauge side, down to the gauge point 14 mm below the crown (EN 13848-1)
+RAIL_HEAD_Y = (-0.025, 0.010)
+RAIL_GAUGE_DEPTH = 0.014
+
+
+def _check_wheel_coverage(y: np.ndarray, z: np.ndarray, path) -> None:
+    """ConfigError unless the wheel profile covers its tread and its flange (a cut or partial file)."""
+    lo, hi = WHEEL_TREAD_Y
+    if y[0] > lo or y[-1] < hi:
+        raise ConfigError(f"{path}: the wheel profile covers y = {y[0] * 1e3:.1f} .. {y[-1] * 1e3:.1f} mm around the "
+                          f"tape circle; a wheel profile must cover at least {lo * 1e3:.0f} .. {hi * 1e3:.0f} mm "
+                          "(flange root to tread). Is the file cut or partial?")
+    flange = float(z.max() - np.interp(0.0, y, z))
+    if flange < WHEEL_MIN_FLANGE:
+        raise ConfigError(f"{path}: the wheel profile's flange is only {flange * 1e3:.1f} mm above the tape circle "
+                          f"(at least {WHEEL_MIN_FLANGE * 1e3:.0f} mm expected): the flange is missing. Is the file "
+                          "cut or partial?")
+
+
+def _check_rail_coverage(y: np.ndarray, z: np.ndarray, path) -> None:
+    """ConfigError unless the rail profile covers the head top and the gauge corner (a cut or partial file)."""
+    lo, hi = RAIL_HEAD_Y
+    if y[0] > lo or y[-1] < hi:
+        raise ConfigError(f"{path}: the rail profile covers y = {y[0] * 1e3:.1f} .. {y[-1] * 1e3:.1f} mm around the "
+                          f"crown; a rail profile must cover at least {lo * 1e3:.0f} .. {hi * 1e3:.0f} mm (gauge "
+                          "corner to field side of the head). Is the file cut or partial?")
+    depth = float(-z[y < 0].min())
+    if depth < RAIL_GAUGE_DEPTH:
+        raise ConfigError(f"{path}: the rail profile's gauge side reaches only {depth * 1e3:.1f} mm below the crown "
+                          f"(at least {RAIL_GAUGE_DEPTH * 1e3:.0f} mm: the gauge point) : the gauge corner is "
+                          "missing. Is the file cut or partial?")
 
 
 def rotate_profile(y: np.ndarray, z: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
@@ -233,6 +273,7 @@ def load_rail_profile(name_or_path: str | Path, *, file_cant: float | None = Non
     if y[0] > y[-1]:
         y, z_up = y[::-1], z_up[::-1]
     y, z_up = uncant_rail(y, z_up, file_cant)
+    _check_rail_coverage(y, z_up, path)
     return RailProfile(np.ascontiguousarray(y), np.ascontiguousarray(z_up), Path(path).stem, str(path))
 
 

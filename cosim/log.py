@@ -16,7 +16,10 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 =====================  ======================================================================================
 
 Floats are written by Python's ``repr`` (shortest round-tripping form), so a log reproduces every exchanged value
-bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions. Chunks
+bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the last
+record before the summary is ``end``: ``status`` ``finished`` or ``aborted`` (with its ``reason``: the exception,
+Ctrl-C, a derailment, the writing process gone) and ``t_last``, the latest simulated time logged (s). A log
+without it was not closed (its writer was killed), which :func:`cosim.logread.end_record` reports too. Chunks
 are closed and the file flushed every ``flush_sim`` seconds of simulated time and at least every ``flush_wall``
 seconds of wall time, so a killed run loses at most that and the file still reads (:mod:`cosim.logread`).
 """
@@ -84,9 +87,11 @@ class LogWriter:
                  flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None):
         from mcap.writer import CompressionType, Writer
 
+        from track_fe.safe_files import open_new
+
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fh = open(self.path, "wb")
+        self._fh = open_new(self.path, "wb")  # never through a symbolic link placed at the path
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
         try:
             self._w = Writer(self._fh, compression=comp, chunk_size=64 * 2**20)
@@ -98,6 +103,9 @@ class LogWriter:
         self.flush_sim, self.flush_wall = flush_sim, flush_wall
         self._t_flushed, self._wall_flushed = None, time.monotonic()
         self.wall = 0.0  # seconds spent in this writer
+        self.t_last: float | None = None  # latest simulated time written (s)
+        self.n_messages = 0
+        self._abort_reason: str | None = None
         self._w.add_metadata("software", software_versions())
         self._w.add_metadata("scenario", {"json": json.dumps(_plain(scenario or {}), sort_keys=True)})
         for name, data in (extra_metadata or {}).items():
@@ -124,6 +132,9 @@ class LogWriter:
         self._w.add_message(cid, log_time=int(round(t * 1e9)), data=payload, publish_time=time.time_ns(),
                             sequence=self._seq[topic])
         self._seq[topic] += 1
+        self.n_messages += 1
+        if self.t_last is None or t > self.t_last:
+            self.t_last = t
         if self._t_flushed is None:
             self._t_flushed = t
         if t - self._t_flushed >= self.flush_sim or time.monotonic() - self._wall_flushed >= self.flush_wall:
@@ -136,17 +147,51 @@ class LogWriter:
         self._w.flush()
         self._wall_flushed = time.monotonic()
 
-    def close(self) -> None:
+    def mark_aborted(self, reason: str) -> None:
+        """The run stopped early (e.g. a derailment) though the writer is closed normally: the end record will
+        say ``aborted`` with ``reason``."""
+        self._abort_reason = str(reason)
+
+    def close(self, status: str | None = None, reason: str = "") -> None:
+        """Write the end record (metadata ``end``: status ``finished`` or ``aborted``, reason, the last simulated
+        time ``t_last`` (s) and the message count), then the MCAP summary and footer."""
         if self._fh.closed:
             return
+        if status is None:
+            status, reason = ("aborted", self._abort_reason) if self._abort_reason else ("finished", "")
+        self._w.add_metadata("end", {"status": status, "reason": reason,
+                                     "t_last": "" if self.t_last is None else repr(float(self.t_last)),
+                                     "messages": str(self.n_messages)})
         self._w.finish()
         self._fh.close()
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.close()
+        else:
+            self.close("aborted", exit_reason(exc_type, exc))
+
+
+def is_interrupt(exc: BaseException | None) -> bool:
+    """``exc`` is Ctrl-C, possibly wrapped: exudyn turns a KeyboardInterrupt raised inside its Python callbacks
+    into its own exception whose text (not its cause) names it."""
+    seen = 0
+    while exc is not None and seen < 20:
+        if isinstance(exc, KeyboardInterrupt) or "KeyboardInterrupt" in str(exc):
+            return True
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return False
+
+
+def exit_reason(exc_type, exc) -> str:
+    """One line saying why a run stopped (the end record's reason)."""
+    if exc_type is KeyboardInterrupt or is_interrupt(exc):
+        return "interrupted (Ctrl-C)"
+    return f"{exc_type.__name__}: {exc}".splitlines()[0][:500]
 
 
 class CosimRecorder:

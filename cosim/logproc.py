@@ -16,30 +16,45 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
-from .log import LogWriter, _plain
+from .log import LogWriter, _plain, exit_reason
 
 __all__ = ["ProcessLogWriter"]
 
 
 def _child(path: str, scenario, kw: dict, q, parent: int) -> None:
+    import signal
+
+    # Ctrl-C reaches the whole process group: this process keeps logging until the run closes the log (with the
+    # reason "interrupted") or disappears
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     w = LogWriter(path, scenario, **kw)
+    end = ("aborted", "the logging process stopped unexpectedly")
     try:
         while True:
             try:
                 item = q.get(timeout=0.5)
             except queue.Empty:
                 if os.getppid() != parent:  # the parent is gone: finish the file and stop
+                    end = ("aborted", "the process of the run disappeared (killed?) before closing its log")
                     break
                 continue
             if item is None:
+                end = (None, "")
                 break
             if item == "flush":
                 w.flush()
                 continue
+            if isinstance(item, tuple) and item[0] == "end":
+                end = item[1:]
+                if end[0] == "aborted-mark":
+                    w.mark_aborted(end[1])
+                    end = ("aborted", "the logging process stopped unexpectedly")
+                    continue
+                break
             for topic, t, data in item:
                 w.write(topic, t, data)
     finally:
-        w.close()
+        w.close(*end) if end[0] else w.close()
 
 
 class ProcessLogWriter:
@@ -65,11 +80,14 @@ class ProcessLogWriter:
     def flush(self) -> None:
         self._q.put("flush")
 
-    def close(self, timeout: float = 120.0) -> None:
+    def mark_aborted(self, reason: str) -> None:
+        self._q.put(("end", "aborted-mark", str(reason)))
+
+    def close(self, status: str | None = None, reason: str = "", timeout: float = 120.0) -> None:
         if self._p is None:
             return
         c = time.perf_counter()
-        self._q.put(None)
+        self._q.put(None if status is None else ("end", status, reason))
         self._p.join(timeout)
         if self._p.is_alive():
             self._p.kill()
@@ -79,5 +97,8 @@ class ProcessLogWriter:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.close()
+        else:
+            self.close("aborted", exit_reason(exc_type, exc))

@@ -19,7 +19,7 @@ import numpy as np
 from .errors import LogFormatError
 from .signals import ContactLoads, RailStates
 
-__all__ = ["LogData", "read_log", "loads_history", "loads_from_messages", "rail_history", "topic_arrays"]
+__all__ = ["end_record", "completeness_warning", "LogData", "read_log", "loads_history", "loads_from_messages", "rail_history", "topic_arrays"]
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 
@@ -156,6 +156,36 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
     if strict and not out.complete:
         raise LogFormatError(f"{path} has no footer: the writer did not finish (killed run?)", len(raw))
     return out
+
+
+def end_record(log: LogData) -> dict:
+    """How the log ended: ``{"status": "finished" | "aborted" | "not closed" | "truncated", "reason": str,
+    "t_last_s": float | None}``. ``t_last_s`` is the latest simulated time of any message read (s): the data go
+    up to there. "not closed": no end record (the writer was killed); "truncated": the file is damaged at
+    ``log.truncated_at`` and was read up to there."""
+    rec = log.metadata.get("end")
+    times = [max(t for t, _ in lst) for lst in log.messages.values() if lst]
+    t_last = max(times) * 1e-9 if times else None
+    if log.truncated_at is not None:
+        return {"status": "truncated", "reason": f"the file is damaged or cut at byte {log.truncated_at}",
+                "t_last_s": t_last}
+    if rec is None:
+        return {"status": "not closed", "reason": "no end record: the writer did not close the log (killed run?)",
+                "t_last_s": t_last}
+    status = rec.get("status", "?")
+    return {"status": status if status in ("finished", "aborted") else f"unknown ({status})",
+            "reason": rec.get("reason", ""), "t_last_s": t_last}
+
+
+def completeness_warning(log: LogData) -> str | None:
+    """None for a finished, undamaged log; else one line for the user saying what happened and up to which
+    simulated time the data go."""
+    end = end_record(log)
+    if end["status"] == "finished":
+        return None
+    upto = "no data" if end["t_last_s"] is None else f"its data go up to t = {end['t_last_s']:.6g} s"
+    reason = f" ({end['reason']})" if end["reason"] else ""
+    return f"warning: {log.path} is {end['status']}{reason}; {upto}"
 
 
 def topic_arrays(log: LogData, topic: str, name: str) -> np.ndarray:

@@ -69,11 +69,12 @@ def _bar(progress: bool, total: float, desc: str):
 
 
 def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 0.01, progress: bool = True,
-            vehicle=None) -> ModeResult:
+            vehicle=None, log_meta: dict | None = None) -> ModeResult:
     """Vehicle alone on the rigid track (section 3.2): the contact loads of every vehicle step (every
     ``[cosim] extract_interval`` s if set, point samples) -> ``loads.mcap``.
 
-    ``vehicle``: an already built :class:`~cosim.adapters.VehicleAdapter` (else built from the scenario)."""
+    ``vehicle``: an already built :class:`~cosim.adapters.VehicleAdapter` (else built from the scenario);
+    ``log_meta``: the log's ``run`` metadata record (e.g. the scenario file's sha256 and the run id)."""
     case = case_from_scenario(scenario)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -94,7 +95,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
 
     bar = _bar(progress, T, "extract (rigid track)")
     with LogWriter(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                   extra_metadata={"mode": {"mode": "extract"}}) as w:
+                   extra_metadata=_log_meta({"mode": {"mode": "extract"}}, log_meta)) as w:
         rec = CosimRecorder(w)
         first = veh.initial_loads()
         t_start = veh.t
@@ -114,6 +115,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
                     rec.record_loads(loads, k + 1)
                 res.info["derailment"] = str(exc)
                 w.write("/vehicle/derailment", veh.t, {"t": veh.t, "message": str(exc)})
+                w.mark_aborted(f"derailment: {exc}")
                 break
             res.wall["vehicle"] += time.perf_counter() - c
             parts.append(loads)
@@ -235,14 +237,15 @@ def track_simplified(scenario, out_dir, *, t_end: float | None = None, dt: float
 
 def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str | None = None,
                 duration: float | None = None, progress: bool = True, log_process: bool = True,
-                **coupling_overrides) -> ModeResult:
+                log_meta: dict | None = None, **coupling_overrides) -> ModeResult:
     """Coupled vehicle-track co-simulation of a scenario (``[cosim]`` table) into ``out_dir/cosim.mcap``.
 
     ``transport`` ("zenoh": the track in a second OS process, the default; "inprocess": a thread), ``scheme``,
     ``duration`` (s) and any :class:`~cosim.schemes.CouplingSettings` field override the scenario. Returns a
     :class:`ModeResult` with ``wall`` = {vehicle, track, exchange, logging, total} and ``info["result"]`` the
     :class:`~cosim.schemes.CouplingResult`. ``log_process``: write the MCAP file from a separate process
-    (:mod:`cosim.logproc`), which keeps the logging cost of the run near zero on a multi-core machine."""
+    (:mod:`cosim.logproc`), which keeps the logging cost of the run near zero on a multi-core machine.
+    ``log_meta``: the log's ``run`` metadata record (e.g. the scenario file's sha256 and the run id)."""
     from .runner import run_inprocess, run_two_process
 
     case = case_from_scenario(scenario)
@@ -264,7 +267,7 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     path = out / "cosim.mcap"
     writer = ProcessLogWriter if log_process else LogWriter
     with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                extra_metadata={"mode": {"mode": "coupled", "transport": transport}}) as w:
+                extra_metadata=_log_meta({"mode": {"mode": "coupled", "transport": transport}}, log_meta)) as w:
         rec = CosimRecorder(w, every=case.cosim.log_every)
         if transport == "inprocess":
             r = run_inprocess(veh, build_track(case), settings, _hash(case), rec, progress)
@@ -278,6 +281,10 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     res.info["result"] = r
     res.files["cosim_mcap"] = path
     return res
+
+
+def _log_meta(extra: dict, log_meta: dict | None) -> dict:
+    return {**extra, "run": dict(log_meta)} if log_meta else extra
 
 
 def _hash(case: RealCase) -> str:

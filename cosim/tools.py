@@ -11,8 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from track_fe.safe_files import save_figure
+
 from .errors import CosimTimeout
-from .logread import read_log
+from .logread import completeness_warning, end_record, read_log
 from .transport_zenoh import DEFAULT_PORT, ZenohSettings, zenoh_config
 
 __all__ = ["replay", "ReplayCollector", "inspect", "plot", "replay_key"]
@@ -33,6 +35,7 @@ def replay(log_path, *, rate: float = 1.0, topics: list[str] | None = None, sett
 
     zs = settings or ZenohSettings(port=DEFAULT_PORT)
     log = read_log(log_path)
+    _warn_incomplete(log)
     msgs = sorted(((t, topic, m) for topic, lst in log.messages.items() if topics is None or topic in topics
                    for t, m in lst), key=lambda x: x[0])
     sess = zenoh.open(zenoh_config(zs, "track"))
@@ -105,13 +108,22 @@ class ReplayCollector:
         self._sess.close()
 
 
+def _warn_incomplete(log) -> None:
+    """Tell the user (stderr) that a log is aborted, not closed or truncated, and up to which time it goes."""
+    import sys
+
+    text = completeness_warning(log)
+    if text:
+        print(text, file=sys.stderr)
+
+
 def inspect(log_path) -> dict:
     """Summary of a log: completeness, metadata, per-topic message counts and time span, coupling statistics
     and the wall-clock split."""
     log = read_log(log_path)
     path = Path(log_path)
     out: dict[str, Any] = {"path": str(path), "bytes": path.stat().st_size, "complete": log.complete,
-                           "truncated_at": log.truncated_at,
+                           "truncated_at": log.truncated_at, "end": end_record(log),
                            "mode": log.metadata.get("mode", {}), "software": log.metadata.get("software", {}),
                            "topics": {}}
     for topic, lst in sorted(log.messages.items()):
@@ -142,6 +154,7 @@ def plot(log_path, out_dir) -> list[Path]:
     from .logread import loads_history
 
     log = read_log(log_path)
+    _warn_incomplete(log)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = []
@@ -164,7 +177,7 @@ def plot(log_path, out_dir) -> list[Path]:
         ax[0].legend(ncol=4, fontsize=7)
         fig.tight_layout()
         files.append(out / "wheel_forces.png")
-        fig.savefig(files[-1], dpi=120)
+        save_figure(fig, files[-1], dpi=120)
         plt.close(fig)
     obs = log.topic("/track/observation")
     if obs and "s_obs" in obs[0]:
@@ -181,7 +194,7 @@ def plot(log_path, out_dir) -> list[Path]:
         ax[0].legend(fontsize=7)
         fig.tight_layout()
         files.append(out / "rail_displacements.png")
-        fig.savefig(files[-1], dpi=120)
+        save_figure(fig, files[-1], dpi=120)
         plt.close(fig)
     cp = log.topic("/cosim/coupling")
     if cp:
@@ -195,6 +208,6 @@ def plot(log_path, out_dir) -> list[Path]:
         ax[1].set_xlabel("t (s)")
         fig.tight_layout()
         files.append(out / "coupling.png")
-        fig.savefig(files[-1], dpi=120)
+        save_figure(fig, files[-1], dpi=120)
         plt.close(fig)
     return files

@@ -45,6 +45,24 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"railcosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"railcosim {args.command}: interrupted (Ctrl-C); the logs written so far are closed and marked "
+              "aborted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if _is_interrupt(exc):  # Ctrl-C inside exudyn's callbacks arrives wrapped in its own exception
+            print(f"railcosim {args.command}: interrupted (Ctrl-C); the logs written so far are closed and marked "
+                  "aborted", file=sys.stderr)
+            return 130
+        raise
+
+
+def _is_interrupt(exc: BaseException) -> bool:
+    try:
+        from cosim.log import is_interrupt
+    except ImportError:  # pragma: no cover - cosim is part of the package
+        return False
+    return is_interrupt(exc)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,6 +17,7 @@ import numpy as np
 
 from scenarios.records import RailDisplacementHistory, WheelForceHistory, wheel_index
 from scenarios.summary import outer_side, track_sections
+from track_fe.safe_files import save_figure
 
 __all__ = ["plot_net_forces", "plot_wheelset_forces", "plot_rail_displacements", "rail_roles", "passage_times",
            "write_figures"]
@@ -60,7 +61,7 @@ def _finish(fig, path) -> object:
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)  # never through a symbolic link
     plt.close(fig)
     return fig
 

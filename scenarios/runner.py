@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from scenarios.config import Scenario, load_scenario
+from track_fe.safe_files import check_output_tree, write_new_text
 from track_fe.strict import ConfigError
 
 __all__ = ["run_scenario", "MODE_RUNNERS"]
@@ -39,7 +40,7 @@ def _observation_points(scn: Scenario) -> tuple[float, ...]:
     return scn.sections.get("simplified", SimplifiedConfig()).observation_points
 
 
-def _write_log(path: Path, scn: Scenario, mode: str, loads, result) -> Path:
+def _write_log(path: Path, scn: Scenario, mode: str, loads, result, log_meta: dict) -> Path:
     """One MCAP log of a track run: the applied contact loads and the observed rail displacements."""
     from cosim.log import CosimRecorder, LogWriter
     from cosim.signals import ContactLoads
@@ -48,7 +49,7 @@ def _write_log(path: Path, scn: Scenario, mode: str, loads, result) -> Path:
         loads = ContactLoads(loads.t, loads.side[0], loads.wheel, loads.s_rail, loads.p_contact_W, loads.f_W,
                              loads.active)
     with LogWriter(path, {"doc": scn.raw, "base_dir": str(scn.path.parent.resolve())},
-                   extra_metadata={"mode": {"mode": mode}}) as w:
+                   extra_metadata={"mode": {"mode": mode}, "run": log_meta}) as w:
         rec = CosimRecorder(w)
         rec.record_loads(loads)
         s_obs = np.asarray(result.observation_points, dtype=float)
@@ -59,7 +60,8 @@ def _write_log(path: Path, scn: Scenario, mode: str, loads, result) -> Path:
     return path
 
 
-def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | None, mode: str) -> dict:
+def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | None, mode: str, log_meta: dict
+               ) -> dict:
     from track_fe.recorded import run_recorded
     from track_fe.simplified import SimplifiedConfig
 
@@ -70,18 +72,18 @@ def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | No
                        integration=integration, output_interval=OUTPUT_INTERVAL,
                        vtk_interval=simp.output_interval if simp.vtk else None)
     files = dict(res.paths)
-    files["mcap"] = _write_log(out / f"{mode}.mcap", scn, mode, history, res)
+    files["mcap"] = _write_log(out / f"{mode}.mcap", scn, mode, history, res, log_meta)
     return {"files": files, "simulated_time": float(history.t[-1] - history.t[0])}
 
 
-def _run_simplified(scn: Scenario, out: Path, progress: bool) -> dict:
+def _run_simplified(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
     """EN 1991-2 loading (eqs 12-13, 21) as a load history on the FE track at the [simplified] time step."""
     from track_fe.recorded import history_from_simplified
     from track_fe.simplified import SimplifiedConfig
 
     cfg = scn.sections.get("simplified", SimplifiedConfig())
     history = history_from_simplified(scn.section("track"), cfg)
-    return _track_run(scn, history, out, progress, cfg.dt, "simplified")
+    return _track_run(scn, history, out, progress, cfg.dt, "simplified", log_meta)
 
 
 def _vehicle_run_time(scn: Scenario) -> float:
@@ -96,7 +98,7 @@ def _vehicle_run_time(scn: Scenario) -> float:
     return (float(s_end) - float(run.s_start)) / float(run.speed)
 
 
-def _run_realistic(scn: Scenario, out: Path, progress: bool) -> dict:
+def _run_realistic(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
     """The vehicle on the rigid track (cosim.extract), then the FE track under the extracted loads."""
     from cosim.adapters import case_from_scenario, make_vehicle
     from cosim.modes import extract
@@ -106,14 +108,15 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool) -> dict:
     t0 = time.perf_counter()
     veh = make_vehicle(case_from_scenario(scn.path))  # the vehicle extract would build, kept for its records
     # the whole vehicle run ([cosim] duration is the length of the coupled run only)
-    ex = extract(scn.path, out / "extract", duration=_vehicle_run_time(scn), progress=progress, vehicle=veh)
+    ex = extract(scn.path, out / "extract", duration=_vehicle_run_time(scn), progress=progress, vehicle=veh,
+                 log_meta=log_meta)
     wall_vehicle = time.perf_counter() - t0
     # Q, Y, Y/Q per wheel at every recorded vehicle step, for the assessment (scenarios.assessment)
     wheel_npz = save_wheel_signals(out / "extract" / "wheel_signals.npz", wheel_signals_from_results(
         veh.sim.results()))
     cl = ex.loads
     history = LoadHistory(cl.t, cl.side, cl.s_rail, cl.p_contact_W, cl.f_W, cl.active, cl.wheel)
-    r = _track_run(scn, history, out, progress, None, "realistic")
+    r = _track_run(scn, history, out, progress, None, "realistic", log_meta)
     r["files"]["extract_mcap"] = ex.files["loads_mcap"]
     r["files"]["wheel_signals"] = wheel_npz
     r["wall_vehicle"] = wall_vehicle
@@ -122,7 +125,7 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool) -> dict:
     return r
 
 
-def _run_coupled(scn: Scenario, out: Path, progress: bool) -> dict:
+def _run_coupled(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
     import copy
 
     from cosim.adapters import case_from_scenario
@@ -140,7 +143,7 @@ def _run_coupled(scn: Scenario, out: Path, progress: bool) -> dict:
         if scn.run.coupled_vehicle_dt is not None:
             veh.setdefault("solver", {})["dt"] = scn.run.coupled_vehicle_dt
         case = dataclasses.replace(case, doc=doc)
-    res = run_coupled(case, out, progress=progress)
+    res = run_coupled(case, out, progress=progress, log_meta=log_meta)
     sim_time = float(case.cosim.duration) if case.cosim.duration > 0 else _vehicle_run_time(scn)
     return {"files": dict(res.files), "simulated_time": sim_time, "wall_split": dict(res.wall)}
 
@@ -148,13 +151,70 @@ def _run_coupled(scn: Scenario, out: Path, progress: bool) -> dict:
 MODE_RUNNERS = {"simplified": _run_simplified, "realistic": _run_realistic, "coupled": _run_coupled}
 
 
+#: written into the output folder when a run starts: which scenario (file sha256) the folder's results belong to
+STAMP = "run_scenario.json"
+
+
+def prepare_output(out: Path, scn: Scenario, modes) -> str:
+    """Check the output folder before anything is written, stamp it, and move the earlier results of the modes
+    about to run aside (``<mode>.previous``, as is ``report``): returns the new run id.
+
+    Refused (ConfigError, nothing written or moved): ``out`` is not a folder; it contains a symbolic link; it is
+    not empty and holds no railcosim run (no :data:`STAMP`) or the results of another scenario (the stamp's
+    sha256 differs from the scenario file's). A folder that contains the scenario file itself is that scenario's
+    own (a sweep point's folder: ``points/<id>/scenario.toml``)."""
+    import shutil
+    import uuid
+
+    if out.exists() or out.is_symlink():
+        if out.is_symlink() or not out.is_dir():
+            raise ConfigError(f"--out {out}: exists and is not a folder (or is a symbolic link); choose a new or "
+                              "empty folder")
+        check_output_tree(out)
+        entries = sorted(p.name for p in out.iterdir())
+        # a folder that holds the scenario file itself (e.g. a sweep point's folder) belongs to that scenario
+        own = Path(scn.path).resolve().parent == out.resolve()
+        if entries and not own:
+            stamp = out / STAMP
+            try:
+                old = json.loads(stamp.read_text())
+                old_sha = old["sha256"]
+            except FileNotFoundError:
+                raise ConfigError(f"--out {out}: the folder is not empty ({', '.join(entries[:5])}"
+                                  f"{', ...' if len(entries) > 5 else ''}) and holds no railcosim run ({STAMP} "
+                                  "missing); choose a new or empty folder") from None
+            except (ValueError, KeyError, TypeError):
+                raise ConfigError(f"{stamp}: unreadable; remove the folder or choose another --out") from None
+            if old_sha != scn.sha256:
+                raise ConfigError(f"--out {out}: holds the results of another scenario ({old.get('scenario', '?')},"
+                                  f" sha256 {str(old_sha)[:12]}...; this is {scn.path}, sha256 {scn.sha256[:12]}...)."
+                                  " Choose another --out, or remove the folder")
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (*modes, "report"):
+        d = out / name
+        if d.exists():
+            prev = out / f"{name}.previous"
+            if prev.exists():
+                shutil.rmtree(prev)
+            d.rename(prev)
+    run_id = uuid.uuid4().hex
+    write_new_text(out / STAMP, json.dumps({"scenario": str(scn.path), "sha256": scn.sha256, "run_id": run_id,
+                                            "modes": list(modes), "started": time.strftime("%Y-%m-%dT%H:%M:%S")},
+                                           indent=2))
+    return run_id
+
+
 def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> dict:
     """Run the analyses of scenario ``path`` into ``out_dir`` (default ``runs/<name>``), then the report
     (``report=False``: no report, e.g. for the points of a sweep).
 
-    Everything is validated before the first file is written: the whole scenario, and the requested modes.
-    An analysis that fails (e.g. a derailment) is recorded in ``run_summary.json`` with its message, the other
-    analyses and the report still run, and the error is raised at the end. Returns the summary dict.
+    Everything is validated before the first file is written: the whole scenario with every file it names
+    (profiles, tables) and the requested modes, then the output folder (:func:`prepare_output`: never another
+    scenario's results, never through a symbolic link). An analysis that fails (e.g. a derailment) is recorded in
+    ``run_summary.json`` with its message, the other analyses and the report still run, and the error is raised
+    at the end. The report is built only from logs of this scenario (sha256 in each log's ``run`` metadata) that
+    ended as finished (or stopped by a derailment). Ctrl-C stops the run: the logs are closed as ``aborted``.
+    Returns the summary dict.
     """
     scn = load_scenario(path)
     modes = scn.run.modes if only is None else tuple(only)
@@ -164,18 +224,30 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
     if "coupled" in modes and scn.run.coupled_s_start is not None and scn.section("cosim").duration <= 0:
         raise ConfigError(f"{scn.path}: run.coupled_s_start is set, so the coupled run needs its length: set "
                           f"cosim.duration (s) > 0.")
+    preflight(scn, modes)
     out = Path(out_dir) if out_dir is not None else Path("runs") / scn.name
-    out.mkdir(parents=True, exist_ok=True)
-    summary = {"scenario": str(scn.path), "sha256": scn.sha256, "modes": {}}
+    run_id = prepare_output(out, scn, modes)
+    log_meta = {"scenario_sha256": scn.sha256, "run_id": run_id}
+    summary = {"scenario": str(scn.path), "sha256": scn.sha256, "run_id": run_id, "modes": {}}
     failures, derailed = [], []
     for m in modes:
         t0 = time.perf_counter()
         try:
-            r = MODE_RUNNERS[m](scn, out / m, progress)
+            r = MODE_RUNNERS[m](scn, out / m, progress, log_meta)
             entry = {"status": "derailed" if "derailment" in r else "ok", **r}
             if "derailment" in r:
                 derailed.append((m, r["derailment"]))
+        except KeyboardInterrupt:
+            summary["modes"][m] = {"status": "interrupted", "wall_time_s": time.perf_counter() - t0}
+            write_new_text(out / "run_summary.json", json.dumps(summary, indent=2, default=str))
+            raise
         except Exception as exc:  # keep going: the other analyses and the report are still useful
+            from cosim.log import is_interrupt
+
+            if is_interrupt(exc):  # Ctrl-C inside exudyn arrives wrapped in its own exception
+                summary["modes"][m] = {"status": "interrupted", "wall_time_s": time.perf_counter() - t0}
+                write_new_text(out / "run_summary.json", json.dumps(summary, indent=2, default=str))
+                raise KeyboardInterrupt from None
             failures.append((m, exc))
             entry = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
                      "traceback": traceback.format_exc(limit=8)}
@@ -185,9 +257,10 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
         t0 = time.perf_counter()
         from scenarios.report import report_for_scenario
 
-        summary["report"] = {k: str(v) for k, v in report_for_scenario(scn.path, out, out / "report").items()}
+        summary["report"] = {k: str(v) for k, v in report_for_scenario(scn.path, out, out / "report",
+                                                                        scenario_sha256=scn.sha256).items()}
         summary["report_wall_time_s"] = time.perf_counter() - t0
-    (out / "run_summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    write_new_text(out / "run_summary.json", json.dumps(summary, indent=2, default=str))
     _print_table(summary)
     if failures:
         m, exc = failures[0]
@@ -196,6 +269,46 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
         m, msg = derailed[0]
         raise Derailed(f"analysis {m!r}: the vehicle derailed ({msg}); the outputs up to that point are in {out}")
     return summary
+
+
+def preflight(scn: Scenario, modes) -> None:
+    """Read and check every input the modes will need before any output exists (ConfigError naming the file,
+    line or field): the vehicle's wheel and rail profiles, and the observation points on the meshed track."""
+    needs_vehicle = any(m in ("realistic", "coupled") for m in modes)
+    if needs_vehicle and "vehicle" in scn.sections:
+        from contact.profiles import load_rail_profile, load_wheel_profile
+        from vehicle_mbs.contact_setup import contact_config
+
+        cfg = scn.section("vehicle")
+        cc = contact_config(cfg.vehicle, cfg.contact)
+        try:
+            load_wheel_profile(cc.wheel_profile, back_offset=cc.wheel_back_offset)
+            load_rail_profile(cc.rail_profile, file_cant=cc.rail_file_cant)
+        except ConfigError as exc:
+            raise ConfigError(f"{scn.path} [vehicle]: {exc}") from None
+    track = scn.sections.get("track")
+    if track is None:
+        return
+    pts = [("simplified.observation_points", p) for p in _observation_points(scn)]
+    if "cosim" in scn.sections:
+        pts += [("cosim.observation_points", p) for p in scn.section("cosim").observation_points]
+    if not pts:
+        return
+    s0, s1 = track_extent(track)
+    for where, p in pts:
+        if not s0 <= p <= s1:
+            raise ConfigError(f"{scn.path}: {where} contains {p:g} m, outside the meshed track [{s0:g}, {s1:g}] m; "
+                              "move the observation point onto the track.")
+
+
+def track_extent(track) -> tuple[float, float]:
+    """Centreline arc-length range (m) of the scenario's meshed track (first and last sleeper)."""
+    from track_fe.mesh import sleeper_stations
+
+    geometry = track.build_geometry()
+    s0 = float(getattr(geometry, "s_begin", 0.0))
+    s = sleeper_stations(track.structure, s0, s0 + float(geometry.length))
+    return float(s[0]), float(s[-1])
 
 
 class Derailed(RuntimeError):

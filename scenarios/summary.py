@@ -20,6 +20,7 @@ from typing import Sequence
 import numpy as np
 
 from scenarios.records import N_WHEELS, WheelForceHistory, wheel_index
+from track_fe.safe_files import open_new, write_new_text
 
 __all__ = ["Section", "track_sections", "outer_side", "section_of", "section_force_rows", "curve_ratio_rows",
            "write_summary", "markdown_table", "FORCE_COLUMNS", "RATIO_COLUMNS"]
@@ -196,7 +197,7 @@ def markdown_table(rows: Sequence[dict], columns: Sequence[str]) -> str:
 
 
 def _write_csv(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> None:
-    with path.open("w", newline="") as fh:
+    with open_new(path, "w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(columns))
         wr.writeheader()
         for r in rows:
@@ -229,5 +230,5 @@ def write_summary(forces: Sequence[WheelForceHistory], geometry, out_dir, refere
           f"(none: no curve where the leading wheelset has samples of both the {reference} and another "
           "analysis)\n",
           "## Per wheel and section", "", markdown_table(frows, FORCE_COLUMNS)]
-    paths["markdown"].write_text("\n".join(md))
+    write_new_text(paths["markdown"], "\n".join(md))
     return paths

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from track_fe.mesh import BEAM_PROP_COLUMNS, ELEMENT_TYPES, TrackMesh
+from track_fe.safe_files import fresh_path, save_figure, write_new_text
 
 __all__ = ["write_mesh_vtu", "write_rail_series", "export_npz", "load_npz", "plot_mesh_png", "NPZ_README"]
 
@@ -69,7 +70,7 @@ def write_mesh_vtu(mesh: TrackMesh, path: str | Path, displacement: np.ndarray |
     if displacement is not None:
         point_data["displacement"] = np.asarray(displacement, dtype=float)
     cd = {k: [v] for k, v in _cell_data(mesh).items()}
-    meshio.write(path, meshio.Mesh(mesh.nodes_W, [("line", cells)], point_data=point_data, cell_data=cd),
+    meshio.write(fresh_path(path), meshio.Mesh(mesh.nodes_W, [("line", cells)], point_data=point_data, cell_data=cd),
                  file_format="vtu")
     return path
 
@@ -98,13 +99,13 @@ def write_rail_series(mesh: TrackMesh, times: np.ndarray, frames, vtk_dir: str |
         side = np.concatenate([np.zeros(n, np.int32), np.ones(n, np.int32)])
         name = f"rail_{k:05d}.vtu"
         disp = np.concatenate([fr[0], fr[1]])
-        meshio.write(vtk_dir / name, meshio.Mesh(pts, [("line", lines)], point_data={"displacement": disp,
+        meshio.write(fresh_path(vtk_dir / name), meshio.Mesh(pts, [("line", lines)], point_data={"displacement": disp,
                                                                                         "side": side}),
                      file_format="vtu")
         rel = (vtk_dir / name).relative_to(pvd_path.parent) if vtk_dir.is_relative_to(pvd_path.parent) else vtk_dir / name
         entries.append(f'    <DataSet timestep="{float(t):.6g}" group="" part="0" file="{rel.as_posix()}"/>')
-    pvd_path.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
-                        "  <Collection>\n" + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
+    write_new_text(pvd_path, '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+                   "  <Collection>\n" + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
     return pvd_path
 
 
@@ -113,7 +114,7 @@ def export_npz(mesh: TrackMesh, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
-        path,
+        fresh_path(path),
         readme=np.array(NPZ_README),
         nodes_W=mesh.nodes_W, node_kind=mesh.node_kind, node_s=mesh.node_s, fixed=mesh.fixed,
         lumped_mass=mesh.lumped_mass,
@@ -183,7 +184,7 @@ def plot_mesh_png(mesh: TrackMesh, path: str | Path, closeup: tuple[float, float
     ax3.legend(handles=[Line2D([], [], color=_COLORS[t], label=n) for t, n in ELEMENT_TYPES.items()],
                loc="upper left", fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    save_figure(fig, path, dpi=130)
     plt.close(fig)
     return path
 

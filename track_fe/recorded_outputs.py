@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from track_fe.safe_files import fresh_path, save_figure, write_new_text
+
 from track_fe.simulation import vertical_lateral
 
 __all__ = ["write_recorded_outputs", "net_rail_forces"]
@@ -52,7 +54,7 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
             cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
             data += [result.obs_vertical[:, i, sd], result.obs_lateral[:, i, sd]]
     paths["displacements_csv"] = out / "displacements.csv"
-    np.savetxt(paths["displacements_csv"], np.column_stack(data), delimiter=",", header=",".join(cols),
+    np.savetxt(fresh_path(paths["displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
                comments="", fmt="%.9g")
 
     cols, data = ["t"], [t]
@@ -61,12 +63,12 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
         cols += [f"wheel{w}_{side}_s_rail", f"wheel{w}_{side}_vertical", f"wheel{w}_{side}_lateral"]
         data += [result.wheel_s_rail[:, j], result.wheel_vertical[:, j], result.wheel_lateral[:, j]]
     paths["wheel_displacements_csv"] = out / "wheel_displacements.csv"
-    np.savetxt(paths["wheel_displacements_csv"], np.column_stack(data), delimiter=",", header=",".join(cols),
+    np.savetxt(fresh_path(paths["wheel_displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
                comments="", fmt="%.9g")
 
     forces = net_rail_forces(sim, history)
     paths["forces_csv"] = out / "forces.csv"
-    np.savetxt(paths["forces_csv"], np.column_stack([history.t] + list(forces.values())), delimiter=",",
+    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack([history.t] + list(forces.values())), delimiter=",",
                header=",".join(["t"] + list(forces)), comments="", fmt="%.9g")
 
     n_obs = len(result.observation_points)
@@ -81,7 +83,7 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
             ax.legend()
     fig.tight_layout()
     paths["displacements_png"] = out / "displacements.png"
-    fig.savefig(paths["displacements_png"], dpi=120)
+    save_figure(fig, paths["displacements_png"], dpi=120)
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
@@ -94,7 +96,7 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
     axes[1].set_xlabel("t (s)")
     fig.tight_layout()
     paths["forces_png"] = out / "forces.png"
-    fig.savefig(paths["forces_png"], dpi=120)
+    save_figure(fig, paths["forces_png"], dpi=120)
     plt.close(fig)
 
     if frames:
@@ -103,5 +105,5 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
         paths["pvd"] = write_rail_series(sim.mesh, np.array(frame_t), np.array(frames), out / "vtk",
                                          out / "rail_displacement.pvd")
     paths["summary_json"] = out / "summary.json"
-    paths["summary_json"].write_text(json.dumps(result.summary, indent=2))
+    write_new_text(paths["summary_json"], json.dumps(result.summary, indent=2))
     return paths

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from .strict import ConfigError
 
-__all__ = ["UnsafeOutputError", "open_new", "write_new_text", "check_output_tree"]
+__all__ = ["UnsafeOutputError", "open_new", "write_new_text", "check_output_tree", "save_figure", "fresh_path"]
 
 
 class UnsafeOutputError(ConfigError):
@@ -77,3 +77,30 @@ def check_output_tree(folder: str | Path) -> None:
             if p.is_symlink():
                 raise UnsafeOutputError(f"{p}: a symbolic link inside the output folder; outputs are never written "
                                         "through links. Remove it or choose another output folder")
+
+
+def save_figure(fig, path: str | Path, **kw) -> Path:
+    """``fig.savefig`` into a new file at ``path`` (:func:`open_new`; the format from the suffix)."""
+    path = Path(path)
+    with open_new(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", **kw)
+    return path
+
+
+def fresh_path(path: str | Path) -> Path:
+    """``path`` made safe to be written by a library that opens it itself (numpy.savetxt, meshio): a symbolic
+    link there is an UnsafeOutputError, an existing regular file is removed. (Unlike :func:`open_new` this leaves
+    the instant between the removal and the library's open unprotected; the run folder is checked for links
+    beforehand by :func:`check_output_tree`.)"""
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return path
+    if stat.S_ISLNK(st.st_mode):
+        raise UnsafeOutputError(f"{path}: is a symbolic link; refusing to write through it (remove it, or choose "
+                                "another output folder)")
+    if not stat.S_ISREG(st.st_mode):
+        raise UnsafeOutputError(f"{path}: exists and is not a regular file; refusing to replace it")
+    os.unlink(path)
+    return path

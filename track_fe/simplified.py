@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from track_fe.safe_files import fresh_path, save_figure, write_new_text
+
 from track_fe.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 
 __all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range", "VEHICLE_MASS"]
@@ -232,7 +234,7 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
         "peak_lateral_m": {f"{s:g}": float(np.abs(disp[:, i, :, 1]).max()) for i, s in enumerate(obs)},
     }
     paths["summary_json"] = out / "summary.json"
-    paths["summary_json"].write_text(json.dumps(summary, indent=2))
+    write_new_text(paths["summary_json"], json.dumps(summary, indent=2))
     return paths
 
 
@@ -249,7 +251,7 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
             cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
             data += [disp[:, i, sd, 0], disp[:, i, sd, 1]]
     paths["displacements_csv"] = out / "displacements.csv"
-    np.savetxt(paths["displacements_csv"], np.column_stack(data), delimiter=",", header=",".join(cols),
+    np.savetxt(fresh_path(paths["displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
                comments="", fmt="%.9g")
     vert, lat = _vertical_lateral(W["f_W"], W["xi_W"])  # (k,4,2)
     fcols = ["t", "s_car", "net_vertical_left", "net_lateral_left", "net_vertical_right", "net_lateral_right",
@@ -257,7 +259,7 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
     fdata = [t, s_car, vert[:, :, 0].sum(1), lat[:, :, 0].sum(1), vert[:, :, 1].sum(1), lat[:, :, 1].sum(1),
              vert.sum((1, 2)), lat.sum((1, 2)), vert[:, 0, 0], lat[:, 0, 0]]
     paths["forces_csv"] = out / "forces.csv"
-    np.savetxt(paths["forces_csv"], np.column_stack(fdata), delimiter=",", header=",".join(fcols), comments="",
+    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack(fdata), delimiter=",", header=",".join(fcols), comments="",
                fmt="%.9g")
 
     fig, axes = plt.subplots(len(obs), 2, figsize=(11, 3.2 * len(obs)), squeeze=False)
@@ -274,7 +276,7 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
             ax.legend()
     fig.tight_layout()
     paths["displacements_png"] = out / "displacements.png"
-    fig.savefig(paths["displacements_png"], dpi=120)
+    save_figure(fig, paths["displacements_png"], dpi=120)
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
@@ -287,7 +289,7 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
     axes[1].set_xlabel("car-centre arc length s (m)")
     fig.tight_layout()
     paths["forces_png"] = out / "forces.png"
-    fig.savefig(paths["forces_png"], dpi=120)
+    save_figure(fig, paths["forces_png"], dpi=120)
     plt.close(fig)
 
     if cfg.vtk and frames:
