@@ -11,13 +11,24 @@ subscriber on the peer's key; each side declares the liveliness token ``<prefix>
 peer's, so when the peer process dies (even by SIGKILL) its token is dropped by zenoh and
 :meth:`ZenohTransport.recv` raises :class:`PeerLostError` at once.
 
+Authentication (:mod:`cosim.auth`): anyone who reaches an endpoint can join the session, so every message carries
+an attachment with an HMAC-SHA256 over its bytes and a per-sender message counter, keyed by the run's secret.
+:meth:`ZenohTransport.recv` drops (counts in :attr:`ZenohTransport.rejected`, never acts on, never ends the run
+for) every message without a valid tag or with a counter not above the last accepted one (a replay); the two
+session-local wake-up marks below carry a random nonce that never leaves the process, so a published
+``peer-lost`` attachment is just one more rejected message. Liveliness tokens are not authenticated: a dropped
+token counts as the peer's loss only if no token of the peer's key remains (a third session that declares and
+drops one changes nothing; one that keeps a token alive after the real peer died delays the loss detection to the
+recv timeout). The parent of a child participant also tells the transport directly when the child exits
+(:meth:`ZenohTransport.peer_exited`).
+
 Receiving: the subscriber delivers into zenoh's own FIFO channel and :meth:`ZenohTransport.recv` blocks in it
 (``Handler.recv``, which releases the GIL) in the caller's thread. A Python callback would need a zenoh thread to
 take the GIL for every frame and then wake the caller through a ``queue.Queue`` condition variable: two thread
 hand-offs instead of one (measured on loopback, 3.8 kB -> 10 kB round trip, same run: callback + queue 425-460 us,
 FIFO channel 300-340 us). zenoh's ``recv`` has no timeout, so the two events that must end a wait are delivered
 into the same channel as session-local samples (``Locality.SESSION_LOCAL``, never sent on the network) that carry
-an attachment, which the peer's frames never do (except the chunks of a split frame, see below): "lost" from the
+an attachment of their own (the peer's messages carry their tag, see above): "lost" from the
 liveliness callback when the peer's token goes, queued behind every frame the peer sent before it died; "tick" from
 a watchdog thread when the current :meth:`recv` has waited past its timeout (resolution :data:`TIMEOUT_RESOLUTION`).
 
@@ -28,7 +39,8 @@ with zenoh's shared-memory transport also off 201-214 us (-24 %). The low-latenc
 reliable message above ~49 kB was lost and the link dropped (zenoh reconnects the peers, the message is gone; with
 shared memory on, which carries payloads above 3 kB itself, a first 60 kB message was lost too). So with
 ``lowlatency`` :meth:`ZenohTransport.send` splits a frame longer than :data:`FRAME_CHUNK` into chunks, all but the
-last carrying the attachment :data:`_MORE_MARK`, and :meth:`ZenohTransport.recv` joins them. The low-latency
+last flagged "more" in their tag (unauthenticated: the attachment :data:`_MORE_MARK`), and
+:meth:`ZenohTransport.recv` joins them. The low-latency
 transport is used only when both ends ask for it; a peer or router without it negotiates zenoh's default transport
 (slower, still correct: the chunks are then only smaller messages). Only the exchange uses it: :func:`zenoh_config`
 applies it for ``exchange=True``, so tools that publish whole log messages (replay) keep the fragmenting default.
