@@ -367,3 +367,31 @@ def test_replay_of_an_aborted_log_warns(tmp_path, capsys):
     with pytest.raises(CosimTimeout, match="no subscriber"):  # nobody listens; the warning comes first
         replay(bad, rate=0, settings=ZenohSettings(port=free_port()), wait_subscriber=0.1)
     assert "its data go up to t = 0.2 s" in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from cosim.logread import end_record, read_log
+
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "scenarios.cli", "run", str(SHORT), "--out", str(out), "--only",
+                          "realistic", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    log = out / "realistic" / "extract" / "loads.mcap"
+    t0 = time.monotonic()
+    while not log.exists() and p.poll() is None and time.monotonic() - t0 < 300:
+        time.sleep(0.1)
+    time.sleep(2.0)  # inside the vehicle's time stepping (exudyn and its Python callbacks)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert err.strip().splitlines() == ["railcosim run: interrupted (Ctrl-C); the logs written so far are closed "
+                                        "and marked aborted"]
+    end = end_record(read_log(log))
+    assert end["status"] == "aborted" and end["reason"] == "interrupted (Ctrl-C)" and end["t_last_s"] > 0
+    assert json.loads((out / "run_summary.json").read_text())["modes"]["realistic"]["status"] == "interrupted"
