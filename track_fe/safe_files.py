@@ -50,7 +50,7 @@ def open_new(path: str | Path, mode: str = "wb", **kw):
     except FileExistsError:
         raise UnsafeOutputError(f"{path}: appeared while it was being created (another process writes into "
                                 "this folder?); nothing written") from None
-    except OSError as exc:
+    except OSError:
         if os.path.islink(path):
             raise UnsafeOutputError(f"{path}: is a symbolic link; refusing to write through it") from None
         raise
