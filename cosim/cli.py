@@ -20,6 +20,10 @@ def _clear_errors(func):
         except CosimError as exc:
             print(f"railcosim {args.command}: error: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 2
+        except (FileExistsError, NotADirectoryError) as exc:  # an output folder path names a file
+            print(f"railcosim {args.command}: error: {exc.filename}: exists and is not a folder; choose another "
+                  "output folder", file=sys.stderr)
+            return 2
 
     return run
 

@@ -76,10 +76,10 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
     ``vehicle``: an already built :class:`~cosim.adapters.VehicleAdapter` (else built from the scenario);
     ``log_meta``: the log's ``run`` metadata record (e.g. the scenario file's sha256 and the run id)."""
     case = case_from_scenario(scenario)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0 = time.perf_counter()
-    veh = vehicle if vehicle is not None else make_vehicle(case)
+    veh = vehicle if vehicle is not None else make_vehicle(case)  # reads and checks every input file first
+    out.mkdir(parents=True, exist_ok=True)
     T = duration if duration is not None else vehicle_duration(case, veh.sim)
     iv = case.cosim.extract_interval
     if iv > 0:
@@ -140,10 +140,10 @@ def run_track(scenario, loads: ContactLoads, out_dir, *, t_end: float | None = N
     ``t_end`` (default: the last sample). Logs the rail displacements at ``cosim.observation_points``
     (``/track/observation``) every ``output_interval`` s (0: every track step) and the applied load samples."""
     case = case_from_scenario(scenario)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0w = time.perf_counter()
     tr = track if track is not None else build_track(case, dt)
+    out.mkdir(parents=True, exist_ok=True)
     res = ModeResult(wall={"build": time.perf_counter() - t0w, "track": 0.0, "logging": 0.0})
     field_ = LoadField(loads, "constant")
     t0 = float(loads.t[0])
@@ -255,10 +255,10 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     transport = transport or case.cosim.transport
     if transport not in ("zenoh", "inprocess"):
         raise ConfigError(f"transport = {transport!r}: use 'zenoh' or 'inprocess'.")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0 = time.perf_counter()
-    veh = make_vehicle(case, coupled=True)  # settled on the FE track's static deflection
+    veh = make_vehicle(case, coupled=True)  # settled on the FE track's static deflection (inputs checked first)
+    out.mkdir(parents=True, exist_ok=True)
     contact0 = float(veh.sim.timing.get("contact", 0.0))  # settling is not part of the coupled run
     T = duration if duration is not None else vehicle_duration(case, veh.sim)
     settings = dataclasses.replace(cs, duration=T, **coupling_overrides)
@@ -281,6 +281,15 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     res.info["result"] = r
     res.files["cosim_mcap"] = path
     return res
+
+
+def _out_folder(out_dir) -> Path:
+    """``out_dir`` as a Path; ConfigError at once (before anything is built) if it names something that is not a
+    folder."""
+    out = Path(out_dir)
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise ConfigError(f"{out}: exists and is not a folder; choose another output folder")
+    return out
 
 
 def _log_meta(extra: dict, log_meta: dict | None) -> dict:

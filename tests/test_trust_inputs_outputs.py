@@ -395,3 +395,17 @@ def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):
     end = end_record(read_log(log))
     assert end["status"] == "aborted" and end["reason"] == "interrupted (Ctrl-C)" and end["t_last_s"] > 0
     assert json.loads((out / "run_summary.json").read_text())["modes"]["realistic"]["status"] == "interrupted"
+
+
+def test_cosim_subcommands_check_inputs_before_creating_their_folder(tmp_path, capsys):
+    rail = tmp_path / "rail.prr"
+    _cut(DATA / "MBench_UIC60_v3.prr", rail, 200)
+    scn = scenario(tmp_path, append=f'\n[vehicle.contact]\nrail_profile = "{rail}"\n')
+    out = tmp_path / "x"
+    assert main(["extract", str(scn), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "rail.prr:200: the file ends without 'point.end'" in err and not out.exists()
+    f = tmp_path / "file"
+    f.write_text("keep")
+    assert main(["extract", str(SHORT), "--out", str(f), "--quiet", "--duration", "0.001"]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err and f.read_text() == "keep"
