@@ -38,6 +38,16 @@ zenoh query 440 us under this load, ~215 us on a quiet machine) is at or above t
 What is left of the exchange above the raw frames is the Python codec and checks (~15 numpy arrays per exchange,
 ~1 us each hot) running with cold caches after each wake-up.
 
+Authentication (issue 15: every zenoh message tagged with HMAC-SHA256 and checked, ``cosim.auth``; on by default,
+``--no-auth`` for the baseline), measured 2026-12-21 16:00-16:35 UTC on the saturated shared machine (load
+average 11-16, every number several times its quiet value), ``--n 500`` and ``--n 1000 --no-real``, alternating
+runs with and without: the MAC's own cost per exchange (tag + check of both messages, one process, best of 5)
+122-302 us against the codec's 340-1024 us in the same runs, i.e. 0.2-0.36 of the codec; exchange medians with
+auth 9.1-13.5 ms, without 7.6-10.4 ms (the spread of the medians under this load is larger than the MAC). On a
+quieter machine (codec 121-156 us) that scales to ~30-55 us, 5-9 % of the ~600 us exchange. SHA-256 is the
+fastest stdlib MAC hash here (the CPU has SHA-NI: 59 us per 14 kB at load 10, against 100-106 us for
+HMAC-SHA512, HMAC-BLAKE2b and keyed BLAKE2b).
+
 zenoh transport settings (``[cosim.zenoh] lowlatency = true``, ``shared_memory = false``, the defaults since
 commit 4fba912), measured 2026-12-17 ~13:18 UTC, same machine, other engineers' jobs keeping the load average at
 2.1-2.9, ``--n 2000 --no-real``, medians, three back-to-back pairs (defaults, then ``--zenoh lowlatency=false
