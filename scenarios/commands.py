@@ -13,10 +13,14 @@ def register(subparsers) -> None:
         description="Run the analyses of a scenario file: 'simplified' (EN 1991-2 moving loads on the FE track), "
         "'realistic' (vehicle on a rigid track, extracted contact loads applied to the FE track) and 'coupled' "
         "(vehicle and FE track co-simulated). Outputs go to one folder per run: MCAP logs, CSV tables, PNG figures, "
-        "VTK files. Exit status: 0 done, 2 bad input, 3 a vehicle run derailed (outputs up to then kept).",
+        "VTK files. Every input file is read and checked before anything is written. Exit status: 0 done, 2 bad input "
+        "(nothing written), 3 a vehicle run derailed (outputs up to then kept), 130 interrupted (Ctrl-C; logs "
+        "closed as aborted).",
     )
     p.add_argument("scenario", help="scenario TOML file, e.g. scenarios/suburban-short.toml")
-    p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>)")
+    p.add_argument("--out", default=None, help="output folder (default: runs/<scenario name>): new, empty, or the "
+                   "folder of an earlier run of the same scenario file (the analyses run again are moved to "
+                   "<analysis>.previous); another scenario's folder, foreign files or symbolic links are refused")
     p.add_argument("--only", default=None,
                    help="comma-separated subset of the scenario's [run].modes, e.g. --only simplified")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
