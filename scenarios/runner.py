@@ -176,6 +176,8 @@ def prepare_output(out: Path, scn: Scenario, modes) -> str:
         own = Path(scn.path).resolve().parent == out.resolve()
         if entries and not own:
             stamp = out / STAMP
+            if not stamp.exists() and (out / "run_summary.json").is_file():
+                stamp = out / "run_summary.json"  # a run of a railcosim version before the stamp: same field
             try:
                 old = json.loads(stamp.read_text())
                 old_sha = old["sha256"]

@@ -409,3 +409,19 @@ def test_cosim_subcommands_check_inputs_before_creating_their_folder(tmp_path, c
     f.write_text("keep")
     assert main(["extract", str(SHORT), "--out", str(f), "--quiet", "--duration", "0.001"]) == 2
     assert "exists and is not a folder" in capsys.readouterr().err and f.read_text() == "keep"
+
+
+def test_a_folder_of_an_earlier_railcosim_version_is_taken_by_its_run_summary(tmp_path):
+    from scenarios.config import load_scenario
+    from scenarios.runner import prepare_output
+
+    scn = load_scenario(SHORT)
+    out = tmp_path / "old"
+    (out / "simplified").mkdir(parents=True)
+    (out / "run_summary.json").write_text(json.dumps({"scenario": str(SHORT), "sha256": scn.sha256}))
+    prepare_output(out, scn, ("simplified",))
+    assert (out / "simplified.previous").is_dir() and (out / "run_scenario.json").is_file()
+    (out / "run_scenario.json").unlink()
+    (out / "run_summary.json").write_text(json.dumps({"scenario": "x.toml", "sha256": "0" * 64}))
+    with pytest.raises(ConfigError, match="holds the results of another scenario"):
+        prepare_output(out, scn, ("simplified",))
