@@ -153,7 +153,11 @@ class _ChildWatcher:
             code = self._child.poll()
             if code is not None:
                 if code != 0:
-                    self._transport.peer_exited(f"the track process exited with code {code}")
+                    tr = self._transport
+                    # once the track is up its liveliness token normally reports the loss first (with the frames
+                    # it sent before); the exit is the fallback (e.g. someone else holds a token of its key)
+                    if not (tr.peer_seen() and tr.wait_lost(1.0)):
+                        tr.peer_exited(f"the track process exited with code {code}")
                 return
 
     def stop(self) -> None:

@@ -296,6 +296,14 @@ class ZenohTransport(Transport):
     def _reject(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
 
+    def peer_seen(self) -> bool:
+        """The peer's liveliness token has been seen."""
+        return self._peer_seen.is_set()
+
+    def wait_lost(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` s for the peer's loss to be noticed; True if it was."""
+        return self._peer_lost.wait(timeout)
+
     def peer_exited(self, reason: str) -> None:
         """The peer process is known to be gone (e.g. the parent saw its child exit): end a wait for it at once."""
         self._exit_reason = reason
