@@ -38,6 +38,16 @@ zenoh query 440 us under this load, ~215 us on a quiet machine) is at or above t
 What is left of the exchange above the raw frames is the Python codec and checks (~15 numpy arrays per exchange,
 ~1 us each hot) running with cold caches after each wake-up.
 
+Authentication (issue 15: every zenoh message tagged with HMAC-SHA256 and checked, ``cosim.auth``; on by default,
+``--no-auth`` for the baseline), measured 2026-12-21 16:00-16:35 UTC on the saturated shared machine (load
+average 11-16, every number several times its quiet value), ``--n 500`` and ``--n 1000 --no-real``, alternating
+runs with and without: the MAC's own cost per exchange (tag + check of both messages, one process, best of 5)
+122-302 us against the codec's 340-1024 us in the same runs, i.e. 0.2-0.36 of the codec; exchange medians with
+auth 9.1-13.5 ms, without 7.6-10.4 ms (the spread of the medians under this load is larger than the MAC). On a
+quieter machine (codec 121-156 us) that scales to ~30-55 us, 5-9 % of the ~600 us exchange. SHA-256 is the
+fastest stdlib MAC hash here (the CPU has SHA-NI: 59 us per 14 kB at load 10, against 100-106 us for
+HMAC-SHA512, HMAC-BLAKE2b and keyed BLAKE2b).
+
 zenoh transport settings (``[cosim.zenoh] lowlatency = true``, ``shared_memory = false``, the defaults since
 commit 4fba912), measured 2026-12-17 ~13:18 UTC, same machine, other engineers' jobs keeping the load average at
 2.1-2.9, ``--n 2000 --no-real``, medians, three back-to-back pairs (defaults, then ``--zenoh lowlatency=false
@@ -124,7 +134,7 @@ def serve(port: int, overrides: list[str]) -> None:
     from cosim.transport_zenoh import ZenohTransport
 
     _, _, rail = _messages()
-    tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench")
+    tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench", secret=_secret())
     q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b"", express=True))
     ch = Channel(tr, 30.0)
     ch.handshake("bench", {})
@@ -160,9 +170,9 @@ def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> 
     port = free_port()
     zs = zenoh_settings(port, list(overrides))
     child = subprocess.Popen([sys.executable, __file__, "--serve", str(port)]
-                             + [f"--zenoh={o}" for o in overrides])
+                             + [f"--zenoh={o}" for o in overrides], env=dict(os.environ))
     try:
-        tr = ZenohTransport("vehicle", zs, "bench")
+        tr = ZenohTransport("vehicle", zs, "bench", secret=_secret())
         ch = Channel(tr, 30.0)
         ch.handshake("bench", {})
         loads, st, _ = _messages()
@@ -194,6 +204,31 @@ def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> 
         child.wait(timeout=20)
     return {"exchange_us": np.percentile(ex, [50, 90, 99]) * 1e6, "bare_query_us": np.percentile(bare, [50, 90, 99]) * 1e6,
             "raw_us": np.percentile(raw, [50, 90, 99]) * 1e6, "bytes": size}
+
+
+def _secret() -> bytes | None:
+    """The benchmark's secret (both processes; BENCH_NO_AUTH=1: unauthenticated, for the same-harness baseline)."""
+    return None if os.environ.get("BENCH_NO_AUTH") else b"bench-secret-not-for-real-runs-0"
+
+
+def auth_cost(n: int = 2000, repeat: int = 5) -> float:
+    """HMAC-SHA256 tag + check of both messages of one exchange (cosim.auth.MessageAuth, what the two
+    ZenohTransports add per exchange), us, one process, best of ``repeat`` blocks of ``n``."""
+    from cosim.auth import MessageAuth
+    from cosim.protocol import encode, rail_state_message
+
+    loads, st, rail = _messages()
+    frames = [encode_probe(loads, st), encode(rail_state_message(rail, 1, 0, meta={"wall_track": 1e-5}), 0)]
+    key = _secret() or b"x" * 32
+    a, b = MessageAuth(key, "bench", "vehicle", "track"), MessageAuth(key, "bench", "track", "vehicle")
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            b.check(frames[0], a.tag(frames[0]))
+            a.check(frames[1], b.tag(frames[1]))
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    return best
 
 
 def encode_probe(loads, st) -> bytes:
@@ -243,11 +278,15 @@ def main() -> None:
     ap.add_argument("--no-real", action="store_true")
     ap.add_argument("--duration", type=float, default=0.05)
     ap.add_argument("--dampers", action="store_true", help="LOADS with the optional contact dampers c_W, v_ref_W")
+    ap.add_argument("--no-auth", action="store_true", help="unauthenticated zenoh messages (baseline of the MAC's "
+                    "cost; real runs are always authenticated)")
     ap.add_argument("--zenoh", action="append", default=[], metavar="KEY=VALUE",
                     help="a [cosim.zenoh] setting for both processes, e.g. lowlatency=false (repeatable)")
     args = ap.parse_args()
     if args.dampers:
         os.environ["BENCH_DAMPERS"] = "1"
+    if args.no_auth:
+        os.environ["BENCH_NO_AUTH"] = "1"
     if args.serve:
         serve(args.serve, args.zenoh)
         return
@@ -262,6 +301,10 @@ def main() -> None:
     print(f"  raw frames  median {w[0]:7.1f} us   p90 {w[1]:7.1f} us   p99 {w[2]:7.1f} us   (same transport, no codec)")
     print(f"  codec (encode + decode + checks of both messages, one process, best of 5): {codec_cost():.1f} us")
     print(f"  ratio exchange / bare query (median): {e[0] / b[0]:.2f}   exchange / raw frames: {e[0] / w[0]:.2f}")
+    a = auth_cost()
+    print(f"  authentication (HMAC-SHA256 tag + check of both messages, one process, best of 5): {a:.1f} us = "
+          f"{100 * a / e[0]:.1f} % of the exchange median ({'off: --no-auth' if args.no_auth else 'on'} in the "
+          "exchange above)")
     if not args.no_real:
         w = real_split(args.duration)
         sim = args.duration

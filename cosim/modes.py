@@ -69,16 +69,17 @@ def _bar(progress: bool, total: float, desc: str):
 
 
 def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 0.01, progress: bool = True,
-            vehicle=None) -> ModeResult:
+            vehicle=None, log_meta: dict | None = None) -> ModeResult:
     """Vehicle alone on the rigid track (section 3.2): the contact loads of every vehicle step (every
     ``[cosim] extract_interval`` s if set, point samples) -> ``loads.mcap``.
 
-    ``vehicle``: an already built :class:`~cosim.adapters.VehicleAdapter` (else built from the scenario)."""
+    ``vehicle``: an already built :class:`~cosim.adapters.VehicleAdapter` (else built from the scenario);
+    ``log_meta``: the log's ``run`` metadata record (e.g. the scenario file's sha256 and the run id)."""
     case = case_from_scenario(scenario)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0 = time.perf_counter()
-    veh = vehicle if vehicle is not None else make_vehicle(case)
+    veh = vehicle if vehicle is not None else make_vehicle(case)  # reads and checks every input file first
+    out.mkdir(parents=True, exist_ok=True)
     T = duration if duration is not None else vehicle_duration(case, veh.sim)
     iv = case.cosim.extract_interval
     if iv > 0:
@@ -94,7 +95,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
 
     bar = _bar(progress, T, "extract (rigid track)")
     with LogWriter(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                   extra_metadata={"mode": {"mode": "extract"}}) as w:
+                   extra_metadata=_log_meta({"mode": {"mode": "extract"}}, log_meta)) as w:
         rec = CosimRecorder(w)
         first = veh.initial_loads()
         t_start = veh.t
@@ -114,6 +115,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
                     rec.record_loads(loads, k + 1)
                 res.info["derailment"] = str(exc)
                 w.write("/vehicle/derailment", veh.t, {"t": veh.t, "message": str(exc)})
+                w.mark_aborted(f"derailment: {exc}")
                 break
             res.wall["vehicle"] += time.perf_counter() - c
             parts.append(loads)
@@ -138,10 +140,10 @@ def run_track(scenario, loads: ContactLoads, out_dir, *, t_end: float | None = N
     ``t_end`` (default: the last sample). Logs the rail displacements at ``cosim.observation_points``
     (``/track/observation``) every ``output_interval`` s (0: every track step) and the applied load samples."""
     case = case_from_scenario(scenario)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0w = time.perf_counter()
     tr = track if track is not None else build_track(case, dt)
+    out.mkdir(parents=True, exist_ok=True)
     res = ModeResult(wall={"build": time.perf_counter() - t0w, "track": 0.0, "logging": 0.0})
     field_ = LoadField(loads, "constant")
     t0 = float(loads.t[0])
@@ -235,14 +237,15 @@ def track_simplified(scenario, out_dir, *, t_end: float | None = None, dt: float
 
 def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str | None = None,
                 duration: float | None = None, progress: bool = True, log_process: bool = True,
-                **coupling_overrides) -> ModeResult:
+                log_meta: dict | None = None, **coupling_overrides) -> ModeResult:
     """Coupled vehicle-track co-simulation of a scenario (``[cosim]`` table) into ``out_dir/cosim.mcap``.
 
     ``transport`` ("zenoh": the track in a second OS process, the default; "inprocess": a thread), ``scheme``,
     ``duration`` (s) and any :class:`~cosim.schemes.CouplingSettings` field override the scenario. Returns a
     :class:`ModeResult` with ``wall`` = {vehicle, track, exchange, logging, total} and ``info["result"]`` the
     :class:`~cosim.schemes.CouplingResult`. ``log_process``: write the MCAP file from a separate process
-    (:mod:`cosim.logproc`), which keeps the logging cost of the run near zero on a multi-core machine."""
+    (:mod:`cosim.logproc`), which keeps the logging cost of the run near zero on a multi-core machine.
+    ``log_meta``: the log's ``run`` metadata record (e.g. the scenario file's sha256 and the run id)."""
     from .runner import run_inprocess, run_two_process
 
     case = case_from_scenario(scenario)
@@ -252,10 +255,10 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     transport = transport or case.cosim.transport
     if transport not in ("zenoh", "inprocess"):
         raise ConfigError(f"transport = {transport!r}: use 'zenoh' or 'inprocess'.")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(out_dir)
     t0 = time.perf_counter()
-    veh = make_vehicle(case, coupled=True)  # settled on the FE track's static deflection
+    veh = make_vehicle(case, coupled=True)  # settled on the FE track's static deflection (inputs checked first)
+    out.mkdir(parents=True, exist_ok=True)
     contact0 = float(veh.sim.timing.get("contact", 0.0))  # settling is not part of the coupled run
     T = duration if duration is not None else vehicle_duration(case, veh.sim)
     settings = dataclasses.replace(cs, duration=T, **coupling_overrides)
@@ -264,7 +267,7 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     path = out / "cosim.mcap"
     writer = ProcessLogWriter if log_process else LogWriter
     with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                extra_metadata={"mode": {"mode": "coupled", "transport": transport}}) as w:
+                extra_metadata=_log_meta({"mode": {"mode": "coupled", "transport": transport}}, log_meta)) as w:
         rec = CosimRecorder(w, every=case.cosim.log_every)
         if transport == "inprocess":
             r = run_inprocess(veh, build_track(case), settings, _hash(case), rec, progress)
@@ -278,6 +281,19 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     res.info["result"] = r
     res.files["cosim_mcap"] = path
     return res
+
+
+def _out_folder(out_dir) -> Path:
+    """``out_dir`` as a Path; ConfigError at once (before anything is built) if it names something that is not a
+    folder."""
+    out = Path(out_dir)
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise ConfigError(f"{out}: exists and is not a folder; choose another output folder")
+    return out
+
+
+def _log_meta(extra: dict, log_meta: dict | None) -> dict:
+    return {**extra, "run": dict(log_meta)} if log_meta else extra
 
 
 def _hash(case: RealCase) -> str:
