@@ -30,26 +30,31 @@ from track_fe.strict import ConfigError
 from . import _kernels as K
 from .wheelset import WheelsetContactModel, geometry_search
 
-__all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track"]
+__all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track",
+           "gauge_point_offset"]
 
 
 def straight_track(model: WheelsetContactModel, gauge: float, inclination: str | float, length: float = 20.0):
-    """A straight ``track_fe.geometry.TrackGeometry`` whose gauge-face offset is taken from the model's rail profile
-    (gauge point 14 mm below the crown of the un-inclined profile, the convention of track_fe.geometry)."""
+    """A straight ``track_fe.geometry.TrackGeometry`` with gauge ``gauge`` (m) measured as EN 13848-1 and the
+    Manchester benchmark do: 14 mm below the top of the laid (inclined) rails, horizontally in the track plane, the
+    gauge point taken from the model's own rail profile at that inclination (:func:`gauge_point_offset`)."""
     from track_fe.geometry import TrackGeometry
+    from track_fe.segments import parse_inclination
 
-    rail = model.rails[0]
-    gfo = gauge_face_offset(rail)
+    alpha = math.atan(parse_inclination(inclination))
     z = np.zeros(2)
     return TrackGeometry.from_table(np.array([0.0, length]), z, z, z, gauge=gauge, inclination=inclination,
-                                    gauge_face_offset=gfo)
+                                    gauge_point_offset=gauge_point_offset(model.rails[0], alpha))
 
 
-def gauge_face_offset(rail, depth: float = 0.014) -> float:
-    """Lateral distance (m) from the crown to the gauge face ``depth`` below the crown of the un-inclined profile."""
+def gauge_point_offset(rail, inclination: float, depth: float = 0.014) -> float:
+    """Lateral distance (m) in the track plane from the crown (profile origin) of ``rail`` (a
+    :class:`contact.profiles.RailProfile`) laid at ``inclination`` (rad) to its gauge point ``depth`` (m) below the
+    top of the laid rail (EN 13848-1), positive towards the track centre
+    (:func:`contact.profiles.rail_top_and_gauge_point`)."""
     from .profiles import rail_top_and_gauge_point
 
-    return -rail_top_and_gauge_point(rail, 0.0, depth)[2]
+    return -rail_top_and_gauge_point(rail, inclination, depth)[2]
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from contact.geometry_table import gauge_face_offset
+from contact.geometry_table import gauge_point_offset
 from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, evaluate_wheelset
 
 R, CANT, S0, V = 300.0, 0.10, 50.0, 16.7
@@ -34,7 +34,8 @@ def curve():
     model = WheelsetContactModel.from_config(ContactConfig())
     s = np.array([0.0, 100.0])
     geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
-                                   inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))
+                                   inclination="1/40",
+                                   gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
     r_c, A_T = geo.centreline(np.array([S0]))
     return model, geo, r_c[0], A_T[0]
 

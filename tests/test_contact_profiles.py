@@ -51,28 +51,46 @@ def test_uic60_uncanted_is_symmetric_with_r300_crown():
 
 
 def test_gauge_between_gauge_points_equals_configured_gauge():
+    """The rails placed by track_fe have the configured gauge between the EN 13848-1 gauge points of the contact
+    model's own profile: 14 mm below the top of the laid (inclined) rail, horizontally in the track plane.
+    (Before the convention change the gauge point was the un-inclined profile's point 14 mm below the crown,
+    carried by the inclination; that made the track 0.43 mm (1:20) / 0.16 mm (1:40) wider than EN.)"""
     from track_fe.geometry import TrackGeometry
 
     r = load_rail_profile("UIC60")
     sp = ProfileSpline.from_points(r.y, r.z)
-    # gauge-face point 14 mm below the crown, found independently on the spline by bisection
-    lo, hi = sp.u0, float(sp.u_at_y(0.0))
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if sp.z(mid) < -0.014 else (lo, mid)
-    y_g = float(sp.y(lo))
-    assert abs(-y_g - (-rail_top_and_gauge_point(r, 0.0)[2])) < 1e-7
+    u = np.linspace(sp.u0, sp.u1, 4001)
     for gauge, inc in ((1.435, "1/40"), (1.668, "1/20")):
+        a = math.atan(1 / float(inc[2:]))
         z = np.zeros(2)
-        geo = TrackGeometry.from_table(np.array([0.0, 50.0]), z, z, z, gauge=gauge, inclination=inc,
-                                       gauge_face_offset=-y_g)
-        pts = []
+        geo = TrackGeometry.from_table(np.array([0.0, 50.0]), z, z, z, gauge=gauge, inclination=inc)
+        _, A_T = geo.centreline(np.array([10.0]))
+        eta, zeta = A_T[0, :, 1], A_T[0, :, 2]
+        y_g = []
         for side, sig in ((0, 1.0), (1, -1.0)):
             pose = geo.rail(side, np.array([10.0]))
-            p_R = np.array([0.0, sig * y_g, -0.014])  # left rail y_p = +y, right rail y_p = -y
-            pts.append(pose.r_head_W[0] + pose.A_rail_W[0] @ p_R)
-        _, A_T = geo.centreline(np.array([10.0]))
-        assert abs((pts[0] - pts[1]) @ A_T[0, :, 1] - gauge) < 1e-6
+            # the profile placed as the contact model places it: left rail y_p = +y, right rail y_p = -y
+            pts = pose.r_head_W[0] + np.outer(sig * sp.y(u), pose.A_rail_W[0][:, 1]) + np.outer(sp.z(u),
+                                                                                                  pose.A_rail_W[0][:, 2])
+            lat, up = pts @ eta, pts @ zeta
+            # top of the laid rail, then bisection for the gauge-side point 14 mm lower
+            i = int(np.argmax(up))
+            level = up[i] - 0.014
+            step = -1 if (lat[i - 1] - lat[i]) * -sig > 0 else 1   # along u towards the gauge side (centre)
+            j = i
+            while up[j] > level:
+                j += step
+            lo, hi = (u[j], u[i]) if j < i else (u[i], u[j])
+            f = lambda uu: (pose.r_head_W[0] + sig * sp.y(uu) * pose.A_rail_W[0][:, 1]  # noqa: E731
+                            + sp.z(uu) * pose.A_rail_W[0][:, 2]) @ zeta - level
+            for _ in range(60):
+                m = 0.5 * (lo + hi)
+                lo, hi = (m, hi) if (f(m) > 0) == (f(lo) > 0) else (lo, m)
+            y_g.append(float((pose.r_head_W[0] + sig * sp.y(lo) * pose.A_rail_W[0][:, 1]
+                              + sp.z(lo) * pose.A_rail_W[0][:, 2]) @ eta))
+        assert abs((y_g[0] - y_g[1]) - gauge) < 2e-6, (inc, y_g[0] - y_g[1] - gauge)
+        # the same point as rail_top_and_gauge_point's on the inclined profile
+        assert abs(geo.gauge_point.offset + rail_top_and_gauge_point(r, a)[2]) < 2e-6
 
 
 @settings(max_examples=30, deadline=None)

@@ -171,14 +171,14 @@ def test_centred_wheelset_on_a_canted_curve_matches_the_straight(setup, radius, 
     consistent (differences only from the curvature over the ~cm lead of the contact point)."""
     from track_fe.geometry import TrackGeometry
 
-    from contact.geometry_table import gauge_face_offset
+    from contact.geometry_table import gauge_point_offset
 
     model, geo_s, zc = setup
     k = 1.0 / radius
     s = np.array([0.0, 50.0, 400.0])
     h = -np.sign(k) * abs(cant)   # outer rail raised: h < 0 on a left curve (docs/interfaces.md)
     geo_c = TrackGeometry.from_table(s, np.full(3, k), np.full(3, h), np.zeros(3), gauge=1.435, inclination="1/40",
-                                     gauge_face_offset=gauge_face_offset(model.rails[0]))
+                                     gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
     results = []
     for geo in (geo_s, geo_c):
         s0 = 30.0
@@ -203,12 +203,13 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
     section that contains the rail contact point (independent check with track_fe's s_from_rail and rail pose)."""
     from track_fe.geometry import TrackGeometry
 
-    from contact.geometry_table import gauge_face_offset
+    from contact.geometry_table import gauge_point_offset
 
     model = setup[0]
     k = 1.0 / 300.0
     geo = TrackGeometry.from_table(np.array([0.0, 60.0]), np.full(2, k), np.full(2, -0.1), np.zeros(2), gauge=1.435,
-                                   inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))
+                                   inclination="1/40",
+                                   gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
     s0 = 30.0
     r_c, A_T = geo.centreline(np.array([s0]))
     A_T = A_T[0]
@@ -234,11 +235,12 @@ def test_far_off_s_hint_is_corrected(setup):
     """The wheelset's own position decides the rail section, not the caller's hint (here 8 m off on a curve)."""
     from track_fe.geometry import TrackGeometry
 
-    from contact.geometry_table import gauge_face_offset
+    from contact.geometry_table import gauge_point_offset
 
     model = setup[0]
     geo = TrackGeometry.from_table(np.array([0.0, 60.0]), np.full(2, 1 / 150.0), np.zeros(2), np.zeros(2),
-                                   gauge=1.435, inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))
+                                   gauge=1.435, inclination="1/40",
+                                   gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
     r_c, A_T = geo.centreline(np.array([30.0]))
     head = geo.rail(0, np.array([30.0]))
     dz = (head.r_head_W[0] - r_c[0]) @ A_T[0][:, 2]

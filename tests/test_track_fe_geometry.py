@@ -7,7 +7,6 @@ import pytest
 from scipy.special import fresnel
 
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from track_fe.rail_section import GAUGE_DEPTH
 from track_fe.segments import GeometryConfig
 from track_fe.strict import from_mapping
 
@@ -142,8 +141,10 @@ def test_inclination_and_gauge_measured_back(incl, n):
         # the centroid is centroid_depth below the crown along zeta_r
         np.testing.assert_allclose(np.linalg.norm(p.r_head_W - p.r_centroid_W, axis=1), g.centroid_depth,
                                    atol=1e-14)
-        # gauge point of the profile: (y_p, z_p) = (-sigma gauge_face_offset, -14 mm) in the rail frame
-        gp = p.r_head_W + (-sigma * g.gauge_face_offset) * p.A_rail_W[:, :, 1] - GAUGE_DEPTH * p.A_rail_W[:, :, 2]
+        # EN 13848-1 gauge point (since the gauge-convention change: no longer the un-inclined profile's point
+        # 14 mm below the crown carried by the inclination): offset towards the centre in the track plane and
+        # its height, both from the crown in track-aligned axes
+        gp = p.r_head_W - sigma * g.gauge_point.offset * A[:, :, 1] + g.gauge_point.height * A[:, :, 2]
         pts.append(gp)
     np.testing.assert_allclose(np.linalg.norm(pts[0] - pts[1], axis=1), G, atol=1e-12)
     # and the gauge points lie on the track's eta axis direction (symmetric about the centreline)

@@ -67,11 +67,14 @@ def test_inclination_notations(n):
 
 @given(st.floats(0.6, 2.0, **finite), st.floats(0.0, 0.1, **finite), st.floats(0.01, 0.05, **finite),
        st.floats(0.05, 0.12, **finite))
-def test_rail_distance_geometry(G, alpha, gfo, c):
-    """D puts the inclined gauge points (-gfo, -14 mm) of both rails exactly G apart."""
-    D = rail_distance_D(G, alpha, gfo, c)
-    # left rail: centroid at y = D/2, rail frame rolled by +alpha, gauge point (y_p, z_p) = (-gfo, c - 0.014)
-    # measured from the centroid; lateral position in the track frame:
-    y_left = D / 2 + math.cos(alpha) * (-gfo) - math.sin(alpha) * (c - 0.014)
+def test_rail_distance_geometry(G, alpha, gpo, c):
+    """D puts the EN 13848-1 gauge points of both rails exactly G apart: each lies gpo (m) from its crown towards
+    the centre in the track plane (the gauge point is measured horizontally on the laid rail, so no inclination
+    factor on gpo; before the convention change gpo was an un-inclined profile offset and took cos(alpha))."""
+    D = rail_distance_D(G, alpha, gpo, c)
+    # left rail: centroid at y = D/2; crown = centroid + c zeta_r, zeta_r = (0, -sin(alpha), cos(alpha)) in the
+    # track frame; the gauge point gpo further towards the centre (-y)
+    crown = np.array([D / 2, 0.0]) + c * np.array([-math.sin(alpha), math.cos(alpha)])
+    y_left = crown[0] - gpo
     assert abs(2 * y_left - G) < 1e-12
-    assert rail_distance_D(G, 0.0, gfo, c) == G + 2 * gfo
+    assert rail_distance_D(G, 0.0, gpo, c) == G + 2 * gpo

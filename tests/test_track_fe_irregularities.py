@@ -10,7 +10,6 @@ from scipy.signal import welch
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from track_fe.irregularities import Irregularities, IrregularityConfig, build_irregularities
 from track_fe.psd import CHANNEL_NAMES, psd, synthesize, synthetic_irregularities
-from track_fe.rail_section import GAUGE_DEPTH
 from track_fe.strict import ConfigError, from_mapping
 
 
@@ -29,10 +28,18 @@ def test_zero_irregularity_reproduces_design_exactly(geo):
 
 
 def gauge_points(g, s):
+    """The EN 13848-1 gauge points of the design rails (offset towards the centre, height along the track normal,
+    both in track-aligned axes at the crown), carried rigidly with each rail's own frame: in rail-frame coordinates
+    y_p = c q_lat + s q_up, z_p = -s q_lat + c q_up with (c, s) of the rail's roll sigma alpha."""
     pts = []
+    gp = g.gauge_point
     for side, sigma in ((0, 1.0), (1, -1.0)):
         p = g.rail(side, s)
-        pts.append(p.r_head_W - sigma * g.gauge_face_offset * p.A_rail_W[:, :, 1] - GAUGE_DEPTH * p.A_rail_W[:, :, 2])
+        a = sigma * g.inclination
+        q_lat, q_up = -sigma * gp.offset, gp.height
+        y_p = math.cos(a) * q_lat + math.sin(a) * q_up
+        z_p = -math.sin(a) * q_lat + math.cos(a) * q_up
+        pts.append(p.r_head_W + y_p * p.A_rail_W[:, :, 1] + z_p * p.A_rail_W[:, :, 2])
     return pts
 
 

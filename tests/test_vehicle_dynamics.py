@@ -23,7 +23,7 @@ G = 9.81
 
 def geometry(segments, gauge=1.435, inclination="1/40"):
     return TrackGeometry.from_config(from_mapping(GeometryConfig, {
-        "gauge": gauge, "inclination": inclination, "gauge_face_offset": 0.035981, "centroid_depth": 0.09105,
+        "gauge": gauge, "inclination": inclination, "centroid_depth": 0.09105,
         "segments": segments}))
 
 

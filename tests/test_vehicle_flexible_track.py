@@ -29,7 +29,7 @@ T_RAMP = 0.5
 @pytest.fixture(scope="module")
 def geo():
     return TrackGeometry.from_config(from_mapping(GeometryConfig, {
-        "gauge": 1.435, "inclination": "1/20", "gauge_face_offset": 0.035981, "centroid_depth": 0.09105,
+        "gauge": 1.435, "inclination": "1/20", "centroid_depth": 0.09105,
         "segments": [{"kind": "straight", "start": 0.0, "length": 200.0}]}))
 
 

@@ -18,7 +18,7 @@ from vehicle_mbs.track import FlexibleTrack, PrescribedRailMotion
 @pytest.fixture(scope="module")
 def straight():
     return TrackGeometry.from_config(from_mapping(GeometryConfig, {
-        "gauge": 1.435, "inclination": "1/40", "gauge_face_offset": 0.035981, "centroid_depth": 0.09105,
+        "gauge": 1.435, "inclination": "1/40", "centroid_depth": 0.09105,
         "segments": [{"kind": "straight", "start": 0.0, "length": 120.0}]}))
 
 

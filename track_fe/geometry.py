@@ -1,7 +1,7 @@
 """Track design geometry (paper section 2.1, Table 1, Figures 1-3) and the rails placed on it (equation 11).
 
 Input: :class:`track_fe.segments.GeometryConfig` (TOML field names: ``gauge``, ``inclination``,
-``gauge_face_offset``, ``centroid_depth``, ``segments`` = [[segments]] tables with ``kind``, ``length``,
+``gauge_point_offset`` (optional), ``centroid_depth``, ``segments`` = [[segments]] tables with ``kind``, ``length``,
 ``radius``, ``direction``, ``cant``, ``grade``, ``start``; or ``table`` (CSV s, curvature, cross_level, grade);
 ``s_start``, ``s_end``, ``origin``, ``heading``, ``table_ds``). Shipped data: ``track_fe/data/geometry_suburban.toml``
 (paper Figure 9) and ``track_fe/data/geometry_sharp_curves.toml`` (Figure 6), see :func:`load_geometry_toml`.
@@ -18,7 +18,9 @@ Model (conventions of docs/interfaces.md):
 * Rail ``side`` (0 left, sigma = +1; 1 right, sigma = -1): centroid r_c + A_T (0, sigma D/2, 0); rail frame
   A_R = A_T Rx(sigma alpha) (top turned to the track centre, alpha = atan(inclination)); head (profile origin)
   = centroid + A_R (0, 0, centroid_depth).
-  D = G + 2 (gauge_face_offset cos alpha + (centroid_depth - 0.014) sin alpha)  (:func:`rail_distance_D`).
+  D = G + 2 (gauge_point_offset + centroid_depth sin alpha)  (:func:`rail_distance_D`): the gauge G runs between
+  the EN 13848-1 gauge points, 14 mm below the top of the laid (inclined) rails, horizontally in the track plane
+  (:class:`track_fe.rail_section.GaugePoint`; UIC60 computed from its profile file at the inclination).
 * Rail arc length s_rail along the centroid axis (the FE rail beam axis), integrated from the line's start
   (global even in a window) with the closed-form speed |d r_centroid/ds|, cubic Hermite between samples.
 * h is the height difference of the rail centroid axes (D sin phi); the crowns differ by
@@ -38,6 +40,7 @@ import numpy as np
 
 from .geometry_fast import rail_point, rail_rows, s_from_rail_scalar
 from .geometry_kernels import _GL_W, _GL_X, _frame, _hermite5, _omega
+from .rail_section import GaugePoint
 from .segments import (GeometryConfig, Pieces, load_geometry_toml, pieces_from_segments, pieces_from_table,
                        read_geometry_csv, rail_distance_D, validate_table)
 from .strict import ConfigError, from_mapping
@@ -72,7 +75,8 @@ class TrackGeometry:
     """Tabulated design geometry of one track (see the module docstring). Build with :meth:`from_config`.
 
     Scalars: gauge G (m), D (m) between rail centroid axes, inclination alpha (rad), centroid_depth (m),
-    s_begin/s_end (m, global arc lengths of the covered range). Arrays: the pieces (design functions), the
+    gauge_point (:class:`track_fe.rail_section.GaugePoint`: the EN gauge point of the laid rails, offset/height in m
+    from the crown in track-aligned axes, with its source), s_begin/s_end (m, global arc lengths of the covered range). Arrays: the pieces (design functions), the
     table nodes ``node_s`` (N+1,), per-interval piece index and quintic coefficients ``coef`` (N,6,3) of r_c,
     and per side the rail arc length at the nodes with one-sided derivatives.
     """
@@ -81,7 +85,7 @@ class TrackGeometry:
     D: float
     inclination: float
     centroid_depth: float
-    gauge_face_offset: float
+    gauge_point: GaugePoint
     s_begin: float
     s_end: float
     heading0: float
@@ -119,7 +123,7 @@ class TrackGeometry:
         if len(set(shapes.values())) != 1 or t["s"].ndim != 1:
             raise ConfigError(f"design table columns must be 1-D arrays of equal length, got {shapes}.")
         base = {} if cfg is None else {k: getattr(cfg, k) for k in (
-            "gauge", "inclination", "gauge_face_offset", "centroid_depth", "s_start", "s_end", "origin",
+            "gauge", "inclination", "gauge_point_offset", "centroid_depth", "s_start", "s_end", "origin",
             "heading", "table_ds")}
         base.update(overrides)
         base["segments"] = ()
@@ -132,7 +136,8 @@ class TrackGeometry:
     @classmethod
     def _build(cls, P: Pieces, cfg: GeometryConfig, irregularities: Any) -> "TrackGeometry":
         alpha = math.atan(cfg.inclination_ratio)
-        D = rail_distance_D(cfg.gauge, alpha, cfg.gauge_face_offset, cfg.centroid_depth)
+        gp = cfg.gauge_point
+        D = rail_distance_D(cfg.gauge, alpha, gp.offset, cfg.centroid_depth)
         hmax = float(np.max(np.abs(np.concatenate([P.h0, P.h0 + P.h1 * (P.s1 - P.s0)]))))
         if not hmax < cfg.gauge:
             raise ConfigError(f"cross-level {hmax:g} m is not smaller than the gauge {cfg.gauge:g} m.")
@@ -159,7 +164,7 @@ class TrackGeometry:
         mid = 0.5 * (nodes[:-1] + nodes[1:])
         ivp = np.clip(np.searchsorted(P.s0, mid, "right") - 1, 0, len(L) - 1)
         geo = cls(gauge=cfg.gauge, D=D, inclination=alpha, centroid_depth=cfg.centroid_depth,
-                  gauge_face_offset=cfg.gauge_face_offset, s_begin=float(sa), s_end=float(sb),
+                  gauge_point=gp, s_begin=float(sa), s_end=float(sb),
                   heading0=cfg.heading, pieces=P, theta0=theta0, node_s=nodes, iv_piece=ivp,
                   coef=np.zeros((len(mid), 6, 3)), srail=np.zeros((2, len(nodes))),
                   srail_d=np.zeros((2, len(mid), 2)), irregularities=irregularities)

@@ -81,8 +81,6 @@ def plot_geometry(geo, path: str | Path, marks: tuple[float, ...] = (), ds: floa
 def plot_cross_section(geo, s: float, path: str | Path, profile: np.ndarray | None = None) -> Path:
     """Cross-section at ``s`` (m) in the horizontal-normal plane: rail frames, centroids, crowns and gauge points
     (``profile``: optional (n,2) rail profile (y_p, z_p) in m, drawn in both rail frames)."""
-    from .rail_section import GAUGE_DEPTH
-
     plt = _plt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -101,7 +99,11 @@ def plot_cross_section(geo, s: float, path: str | Path, profile: np.ndarray | No
     for side, sigma, col in ((0, 1.0, "C0"), (1, -1.0, "C1")):
         p = geo.rail_point(side, s, irregular=False)
         c, h = yz(p.r_centroid_W), yz(p.r_head_W)
-        gpt = yz(p.r_head_W - sigma * geo.gauge_face_offset * p.A_rail_W[:, 1] - GAUGE_DEPTH * p.A_rail_W[:, 2])
+        # EN 13848-1 gauge point: offset towards the centre in the track plane, height along its normal (drawn
+        # at -depth when only the offset is known)
+        gp = geo.gauge_point
+        height = -gp.depth if gp.height is None else gp.height
+        gpt = yz(p.r_head_W - sigma * gp.offset * A[:, 1] + height * A[:, 2])
         zoom = axes[2 - 2 * side]  # left rail on the right panel (looking forward, left is +y)
         for ax in (axes[1], zoom):
             ax.plot(*c, "o", color=col, label=f"{'left' if side == 0 else 'right'} centroid")

@@ -2,9 +2,10 @@
 
 TOML (loaded with :func:`track_fe.strict.from_mapping` into :class:`GeometryConfig`)::
 
-    gauge = 1.668                 # m, between the gauge faces 14 mm below the crown
+    gauge = 1.668                 # m, EN 13848-1: 14 mm below the top of the laid rails, in the track plane
     inclination = "1/20"          # rail inclination 1:n ("1/20", "1:20" or the number 0.05)
-    # gauge_face_offset = 0.035981  centroid_depth = 0.09105   (UIC60 defaults, m)
+    # gauge_point_offset = 0.0350215  (m; default: computed from the UIC60 profile at the inclination)
+    # centroid_depth = 0.09105        (UIC60 default, m)
     # s_start = 150.0  s_end = 600.0    optional window, keeps the line's global arc length
     [[segments]]
     kind = "straight"             # "straight" | "transition" | "curve"
@@ -39,7 +40,7 @@ from typing import Literal
 
 import numpy as np
 
-from .rail_section import GAUGE_DEPTH, UIC60_CENTROID_DEPTH, UIC60_GAUGE_FACE_OFFSET
+from .rail_section import GAUGE_DEPTH, UIC60_CENTROID_DEPTH, GaugePoint, uic60_gauge_point
 from .strict import ConfigError, from_mapping, load_toml, param, read_numeric_csv
 
 __all__ = ["SegmentConfig", "GeometryConfig", "load_geometry_toml", "Pieces", "pieces_from_segments", "read_geometry_csv",
@@ -82,27 +83,30 @@ def parse_inclination(value: float | str, where: str = "inclination") -> float:
     return ratio
 
 
-def rail_distance_D(gauge: float, inclination_angle: float, gauge_face_offset: float, centroid_depth: float):
-    """Distance D (m) between the rail centroid axes (paper Figure 3).
+def rail_distance_D(gauge: float, inclination_angle: float, gauge_point_offset: float, centroid_depth: float):
+    """Distance D (m) between the rail centroid axes (paper Figure 3) for the gauge G (m) of EN 13848-1.
 
-    The left rail section is the track frame rolled by +alpha (top turned to the centre); its gauge point sits at
-    (y_p, z_p) = (-gauge_face_offset, -0.014) from the crown, the centroid at (0, -centroid_depth). In the track
-    frame the gauge point is D/2 - gauge_face_offset cos(alpha) - (centroid_depth - 0.014) sin(alpha) from the
-    centre line, so  D = G + 2 (gauge_face_offset cos(alpha) + (centroid_depth - 0.014) sin(alpha)).
+    The left rail section is the track frame rolled by +alpha (rad, top turned to the centre); its crown (profile
+    origin) sits ``centroid_depth`` (m) above the centroid along zeta_r, i.e. centroid_depth sin(alpha) nearer the
+    track centre than the centroid. The gauge point of the laid rail (:class:`track_fe.rail_section.GaugePoint`,
+    14 mm below the top of the inclined rail, in the track plane) lies ``gauge_point_offset`` (m) further towards
+    the centre, so G/2 = D/2 - centroid_depth sin(alpha) - gauge_point_offset and
+    D = G + 2 (gauge_point_offset + centroid_depth sin(alpha)).
     """
-    ca, sa = math.cos(inclination_angle), math.sin(inclination_angle)
-    return gauge + 2.0 * (gauge_face_offset * ca + (centroid_depth - GAUGE_DEPTH) * sa)
+    return gauge + 2.0 * (gauge_point_offset + centroid_depth * math.sin(inclination_angle))
 
 
 @dataclass(frozen=True)
 class GeometryConfig:
     """Track design geometry: the segments (or a CSV table), the gauge, the inclination and the rail section."""
 
-    gauge: float = param(1.435, "m", "track gauge between the gauge faces 14 mm below the crown", gt=0.3, lt=3.0)
+    gauge: float = param(1.435, "m", "track gauge (EN 13848-1): between the gauge faces 14 mm below the top of the "
+                         "laid (inclined) rails, in the track plane", gt=0.3, lt=3.0)
     inclination: float | str = param("1/40", "-", "rail inclination 1:n, e.g. \"1/20\", \"1/40\" or 0.05")
-    gauge_face_offset: float = param(UIC60_GAUGE_FACE_OFFSET, "m",
-                                     "crown centre to gauge-face point 14 mm below the crown (UIC60: 0.035981)",
-                                     gt=0.0, lt=0.2)
+    gauge_point_offset: float | None = param(
+        None, "m", "lateral distance in the track plane from the rail's crown (profile origin) to its gauge point "
+        "14 mm below the top of the laid rail, towards the track centre, at the configured inclination; default: "
+        "computed from the UIC60 profile file (UIC60: 0.0350215 at 1/20, 0.0355409 at 1/40)", gt=0.0, lt=0.2)
     centroid_depth: float = param(UIC60_CENTROID_DEPTH, "m", "crown to section centroid (UIC60: 0.09105)",
                                   gt=GAUGE_DEPTH, lt=0.5)
     segments: tuple[SegmentConfig, ...] = param((), "-", "design segments in running order")
@@ -157,6 +161,16 @@ class GeometryConfig:
     def inclination_ratio(self) -> float:
         """tan of the rail inclination angle (-), e.g. 0.05 for 1:20."""
         return parse_inclination(self.inclination)
+
+    @property
+    def gauge_point(self) -> GaugePoint:
+        """The EN 13848-1 gauge point of the laid rails: ``gauge_point_offset`` as given, or the UIC60's computed
+        from its profile file at this inclination (:func:`track_fe.rail_section.uic60_gauge_point`)."""
+        alpha = math.atan(self.inclination_ratio)
+        if self.gauge_point_offset is None:
+            return uic60_gauge_point(alpha)
+        return GaugePoint(alpha, float(self.gauge_point_offset), None, GAUGE_DEPTH,
+                          "geometry.gauge_point_offset (configured)")
 
 
 @dataclass(frozen=True)
