@@ -1,12 +1,30 @@
-"""Contact geometry functions of a wheelset on a straight rail pair, and the equivalent conicity.
+"""Contact geometry functions of a wheelset on a straight rail pair, the elastic patches at a given wheel load, and
+the equivalent conicity.
 
-For each lateral displacement ``y`` (m, wheelset to the left positive) and yaw ``psi`` (rad) the wheelset's height
-``z`` and roll ``phi`` are solved so that *both* wheels just touch their rails (rigid contact: the largest
-penetration of each wheel's valid candidate points is zero; 2x2 Newton with finite differences). At that pose the
-table reports, per side, the contact point on the wheel (``u_wheel``, from the tape circle, field side positive) and
-on the rail (``u_rail``, from the crown, field side positive), the contact angle, the rolling radius, and
-``delta_r = r_left - r_right`` with the wheelset roll. A second point of a wheel is reported when its gap is below
-``two_point_gap`` (m).
+Rigid contact. For each lateral displacement ``y`` (m, wheelset to the left positive) and yaw ``psi`` (rad) the
+wheelset's height ``z`` and roll ``phi`` are solved so that *both* wheels just touch their rails: the largest
+interpenetration of each *whole* wheel profile (tread and flange together) is zero (2x2 damped Newton with finite
+differences). The largest interpenetration of a wheel is its closest approach to the rail: the minimum over the wheel
+profile coordinate u_w of the strip gap of :func:`contact._kernels.wheel_strips` (equation 14 with u_w fixed, the
+strips of the conformal model), on the strip grid and then by a bounded 1-D minimization of the same exact strip gap
+between the deepest strip's neighbours (:func:`wheel_closest_approach`). That minimum is continuous in the pose and
+exists for every pose near contact; it does not depend on a local minimum staying inside one of the rigid search's
+two fixed wheel sets (tread, flange), which vanished under a 1 um perturbation near the flange jump and made the
+table fail (issue 14). At that pose the table reports, per side, the contact point on the wheel (``u_wheel``, from
+the tape circle, field side positive) and on the rail (``u_rail``, from the crown, field side positive), the contact
+angle (:func:`contact_angles`: relative to the axle, i.e. in the wheelset frame, and relative to the track plane),
+the rolling radius, whether the point lies on the flange (outside the tread set of the model), and
+``delta_r = r_left - r_right`` with the wheelset roll. A second point of a wheel is reported when another local
+minimum of its strip gap is below ``two_point_gap`` (m).
+
+Elastic patches (:func:`elastic_patches`). The Manchester contact benchmark reports the contact of a wheelset
+carrying a vertical load on each wheel (10 kN); the conformal (semi-Hertzian) model of :mod:`contact.conformal`
+gives the patches of that elastic contact. From the rigid pose both wheels are lowered (the wheelset's height and
+roll) until the vertical (track-normal) component of each wheel's patch normal forces equals the wheel load: two
+1-D root finds, one per wheel lowering w_k, coupled only through the wheelset's roll (fixed-point iteration
+``w_k <- w_k (W / Q_k)^(2/3)``, Hertz's law, until |Q_k - W| < 1e-4 W). The wheelset does not roll (no creepage, no
+tangential forces). Per patch (up to :data:`contact._kernels.NPATCH` per wheel): its load centre on the wheel and on
+the rail, its contact angle (axle and track frames), its normal load N (N) and vertical load (N).
 
 Equivalent conicity (EN 15302, linearization of the Delta-r function): for amplitude ``A`` the wheelset moves as
 ``y = A sin(theta)``; the equivalent conicity is the first-harmonic (sinusoidally weighted least-squares) slope of
@@ -28,7 +46,9 @@ import numpy as np
 from track_fe.strict import ConfigError
 
 from . import _kernels as K
-from .wheelset import WheelsetContactModel, geometry_search
+from .conformal import ConformalParams, wheel_strips
+from .search import pack_candidates
+from .wheelset import WheelsetContactModel, _prepare
 
 __all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track",
            "gauge_point_offset"]
@@ -60,8 +80,9 @@ def gauge_point_offset(rail, inclination: float, depth: float = 0.014) -> float:
 @dataclass(frozen=True)
 class ContactGeometryRow:
     """One pose: y (m), psi (rad), z (m) centre height over the rail heads' mean, phi (rad) roll; per side
-    (index 0 left, 1 right): u_wheel, u_rail (m), angle (rad), radius (m), flange (bool, the flange set holds the
-    point), two_point (bool); delta_r (m) = radius[0] - radius[1]."""
+    (index 0 left, 1 right): u_wheel, u_rail (m), angle (rad, contact angle relative to the axle: in the wheelset
+    frame), angle_track (rad, relative to the track plane), radius (m), flange (bool, the point lies outside the
+    model's tread set), two_point (bool); delta_r (m) = radius[0] - radius[1]."""
 
     y: float
     psi: float
@@ -74,6 +95,7 @@ class ContactGeometryRow:
     flange: tuple[bool, bool]
     two_point: tuple[bool, bool]
     delta_r: float
+    angle_track: tuple[float, float] = (math.nan, math.nan)
 
 
 def _rot(psi: float, phi: float) -> np.ndarray:
@@ -84,53 +106,144 @@ def _rot(psi: float, phi: float) -> np.ndarray:
     return Rz @ Rx
 
 
-def _side_pen(model, geometry, s0, y, psi, z, phi):
+#: a wheel that must drop more than this (m) below its nominal rolling circle over the rail heads to touch its rail
+#: does not run on it (S1002 is 2.5 mm below its rolling circle only at its field-side end, 58 mm from the tape
+#: circle; a larger drop means the wheel's edge rests on the rail's gauge corner, e.g. a gauge far too wide)
+MAX_DROP = 3e-3
+#: strips for the rigid closest approach: the conformal model's grid, fine strips wherever a coarse gap < 0.5 mm
+_STRIPS = ConformalParams(window_gap=5e-4)
+
+
+def _candidate_rows(model, geometry, s0, y, psi, z, phi):
+    """Candidate rows (4, NF), (4, 4) of :func:`contact._kernels.pack` for the wheelset at (s0, y, z) (m) with yaw
+    psi and roll phi (rad) on a straight track along x (the table's setting)."""
     p = np.array([[s0, y, z]])
-    out, _, _, _, _ = geometry_search(model, geometry, p, _rot(psi, phi)[None], np.array([s0]))
-    o = out[0]
-    ok = o[..., K.O_OK] > 0.5
-    pen = np.where(ok, o[..., K.O_PEN], -np.inf)
-    return pen.max(axis=1), o, ok
+    A = _rot(psi, phi)[None]
+    _, exps, _ = _prepare(model, geometry, p, np.array([s0]), None, None)
+    return pack_candidates(model.pack, p, A, model.L, model.r0, exps)
+
+
+def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.ndarray, side: int,
+                           two_point_gap: float = 1e-5):
+    """Rigid closest approach of the whole wheel ``side`` (0 left, 1 right) to its rail.
+
+    ``cf, ci``: the wheelset's candidate rows (:func:`contact.search.pack_candidates`). The strips of
+    :func:`contact.conformal.wheel_strips` sample the gap g(u_w) (m) over the whole wheel profile; the deepest strip
+    and its two grid neighbours bracket the minimum, which a bounded scalar minimization (scipy, xatol 1e-10 m) of
+    the same strip gap refines. Returns (pen (m) = -min g, or -inf when no strip comes within 0.5 mm of the rail;
+    the strip record (NSC,) at the minimum or None; second (bool): another strict local minimum of the strip gap,
+    separated from the deepest by at least one strip, is below ``two_point_gap`` (m)). A closest approach at an end
+    of the wheel profile counts as no contact (-inf): the rail lies beyond the wheel."""
+    from scipy.optimize import minimize_scalar
+
+    j = 2 * side
+    row = cf[j]
+    S = wheel_strips(row, model.pack, side, _STRIPS)
+    ok = S[:, K.S_OK] > 0.5
+    if not ok.any():
+        return -math.inf, None, False
+    g = np.where(ok, S[:, K.S_G], np.inf)
+    u = S[:, K.S_U]
+    i = int(np.argmin(g))
+    h = _STRIPS.strip_spacing
+    if min(u[i] - model.pack.flange[side, 0], model.pack.tread[side, 1] - u[i]) < 0.5 * h:
+        # the closest approach at an end of the wheel profile is no contact (the rail is beyond the wheel)
+        return -math.inf, None, False
+    # grid neighbours of the same window (wheel_strips drops the window separators)
+    nb = np.zeros(len(S) + 1, dtype=bool)   # nb[k]: strips k-1 and k are neighbours on the grid
+    nb[1:-1] = (np.abs(np.diff(u) - h) < 1e-9) & ok[1:] & ok[:-1]
+    lo = u[i - 1] if nb[i] else u[i]
+    hi = u[i + 1] if nb[i + 1] else u[i]
+    pk = model.pack
+    iw0, iw1, ir0, ir1 = (int(v) for v in ci[j])
+    rec = S[i].copy()
+    res = np.empty(K.NSC)
+    n0 = (float(rec[K.S_N]), float(rec[K.S_N + 1]), float(rec[K.S_N + 2]))
+
+    def gap(uw):
+        K._strip(row, pk.B, pk.CY, pk.CZ, iw0, iw1, ir0, ir1, float(uw), -1, math.nan, n0, res)
+        return float(res[K.S_G]) if res[K.S_OK] > 0.5 else math.inf
+
+    if hi > lo:
+        r = minimize_scalar(gap, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        if gap(r.x) < rec[K.S_G]:
+            rec = res.copy()
+    # a second contact: another strict local minimum of the sampled gap (interior of a window)
+    loc = np.zeros(len(S), dtype=bool)
+    loc[1:-1] = nb[1:-2] & nb[2:-1] & (g[1:-1] < g[:-2]) & (g[1:-1] < g[2:])
+    loc[max(i - 1, 0):i + 2] = False
+    second = bool(np.any(loc & (g < two_point_gap)))
+    return -float(rec[K.S_G]), rec, second
+
+
+def contact_angles(row: np.ndarray, rec: np.ndarray, A_track_W: np.ndarray) -> tuple[float, float]:
+    """Contact angle (rad) of a strip record ``rec`` (or a slot row's normal, given as rec) of the wheel of
+    candidate row ``row``: (relative to the axle: in the wheelset frame (ey, ez of the row), relative to the track
+    plane: in the track frame A_track_W (3, 3), columns xi, eta, zeta); positive when the normal turns towards the
+    flange, as :data:`contact._kernels.O_ANGLE`."""
+    n = rec[K.S_N:K.S_N + 3]
+    return _angles(row, n, A_track_W)
+
+
+def _angles(row, n, A_track_W):
+    sig = row[K.F_SIGW]
+    ey, ez = row[K.F_EY:K.F_EY + 3], row[K.F_EZ:K.F_EZ + 3]
+    axle = math.atan2(-sig * float(n @ ey), float(n @ ez))
+    track = math.atan2(-sig * float(n @ A_track_W[:, 1]), float(n @ A_track_W[:, 2]))
+    return axle, track
+
+
+def _side_pen(model, geometry, s0, y, psi, z, phi):
+    cf, ci = _candidate_rows(model, geometry, s0, y, psi, z, phi)
+    out = [wheel_closest_approach(model, cf, ci, side) for side in (0, 1)]
+    return np.array([o[0] for o in out]), out, cf
 
 
 def solve_pose(model: WheelsetContactModel, geometry, y: float, psi: float = 0.0, s0: float = 10.0,
                tol: float = 1e-9):
-    """Height z (m) and roll phi (rad) with both wheels just touching; returns (z, phi, out, ok) where out/ok are
-    the search results (2 sides x 2 sets) at that pose. Damped 2x2 Newton (finite differences; a step that loses
-    a wheel's contact points is halved). Raises ConfigError if a wheel never meets its rail."""
+    """Height z (m) and roll phi (rad) with both wheels just touching (largest interpenetration of each whole wheel
+    zero, :func:`wheel_closest_approach`); returns (z, phi, per-side (pen, record, second), candidate rows cf).
+    Damped 2x2 Newton (finite differences; a step that does not reduce the residual is halved). Raises ConfigError
+    if a wheel never meets its rail."""
     heads = [geometry.rail(k, np.array([s0])).r_head_W[0] for k in (0, 1)]
     zc = 0.5 * (heads[0][2] + heads[1][2])
     half = 0.5 * abs(heads[0][1] - heads[1][1])
     z, phi = zc + model.r0, 0.0
-    pen, o, ok = _side_pen(model, geometry, s0, y, psi, z, phi)
-    for _ in range(30):   # start from a pose where both wheels have a contact candidate
+    pen, o, cf = _side_pen(model, geometry, s0, y, psi, z, phi)
+    for _ in range(int(round(MAX_DROP / 2.5e-4))):   # start where both wheels are within the strips' window
         if np.all(np.isfinite(pen)):
             break
-        z -= 5e-4
-        pen, o, ok = _side_pen(model, geometry, s0, y, psi, z, phi)
+        z -= 2.5e-4
+        pen, o, cf = _side_pen(model, geometry, s0, y, psi, z, phi)
     if not np.all(np.isfinite(pen)):
         raise ConfigError(
             f"at lateral displacement y = {y * 1e3:.2f} mm the wheel on side {int(np.argmin(np.isfinite(pen)))} "
             "never meets its rail: check gauge, flange_back_spacing and the profiles' lateral origins.")
     for _ in range(60):
         if np.max(np.abs(pen)) < tol:
-            return z, phi, o, ok
+            drop = zc + model.r0 - z + half * abs(phi)
+            if drop > MAX_DROP:
+                raise ConfigError(
+                    f"at lateral displacement y = {y * 1e3:.2f} mm a wheel meets its rail only {drop * 1e3:.1f} mm "
+                    "below its nominal rolling circle (beyond its running surface): it never meets its rail as a "
+                    "running wheel; check gauge, flange_back_spacing and the profiles' lateral origins.")
+            return z, phi, o, cf
         h = 1e-6
         J = np.empty((2, 2))
         J[:, 0] = (_side_pen(model, geometry, s0, y, psi, z - h, phi)[0] - pen) / -h
         J[:, 1] = (_side_pen(model, geometry, s0, y, psi, z, phi - h / half)[0] - pen) / (-h / half)
-        if not np.all(np.isfinite(J)):
-            raise ConfigError(f"contact pose at y = {y * 1e3:.2f} mm: a wheel loses its contact point under a "
-                              "1 um perturbation (profiles that barely meet?).")
+        if not np.all(np.isfinite(J)) or abs(np.linalg.det(J)) < 1e-12:
+            # near contact the closest approach always exists; fall back to the rigid-wheelset Jacobian
+            J = np.array([[-1.0, -half], [-1.0, half]])
         step = np.linalg.solve(J, -pen)
         step = np.clip(step, -0.002, 0.002)
-        for _ in range(12):
-            p2, o2, ok2 = _side_pen(model, geometry, s0, y, psi, z + step[0], phi + step[1])
+        for _ in range(20):
+            p2, o2, cf2 = _side_pen(model, geometry, s0, y, psi, z + step[0], phi + step[1])
             if np.all(np.isfinite(p2)) and np.max(np.abs(p2)) < max(np.max(np.abs(pen)), tol) * 1.5:
                 break
             step = 0.5 * step
         z, phi = z + float(step[0]), phi + float(step[1])
-        pen, o, ok = p2, o2, ok2
+        pen, o, cf = p2, o2, cf2
     raise ConfigError(f"contact pose at y = {y * 1e3:.2f} mm did not converge (profiles that never meet?).")
 
 
@@ -139,26 +252,26 @@ def contact_table(model: WheelsetContactModel, geometry, ys, psi: float = 0.0, s
     """Contact geometry rows for lateral displacements ys (m) at yaw psi (rad); see the module docstring."""
     rows = []
     zc = 0.5 * sum(geometry.rail(k, np.array([s0])).r_head_W[0, 2] for k in (0, 1))
+    _, A_T = geometry.centreline(np.array([s0]))
     for y in np.atleast_1d(np.asarray(ys, float)):
-        z, phi, o, ok = solve_pose(model, geometry, float(y), psi, s0)
-        vals = {k: [] for k in ("u_wheel", "u_rail", "angle", "radius", "flange", "two")}
+        z, phi, o, cf = solve_pose(model, geometry, float(y), psi, s0)
+        # the closest approach again with the two-point threshold asked for
+        cf_, ci_ = _candidate_rows(model, geometry, s0, float(y), psi, z, phi)
+        vals = {k: [] for k in ("u_wheel", "u_rail", "angle", "angle_track", "radius", "flange", "two")}
         for side in range(2):
-            pen = np.where(ok[side], o[side, :, K.O_PEN], -np.inf)
-            same = ok[side].all() and abs(o[side, 0, K.O_YW] - o[side, 1, K.O_YW]) < 1e-3
-            k = int(np.argmax(pen))
-            if same:
-                k = 0
-            other = 1 - k
-            vals["u_wheel"].append(float(o[side, k, K.O_YW]))
-            vals["u_rail"].append(float(o[side, k, K.O_YR]))
-            vals["angle"].append(float(o[side, k, K.O_ANGLE]))
-            vals["radius"].append(float(o[side, k, K.O_RHO]))
-            vals["flange"].append(bool(k == 1))
-            vals["two"].append(bool(not same and np.isfinite(pen[other]) and pen[other] > -two_point_gap))
+            _, rec, second = wheel_closest_approach(model, cf_, ci_, side, two_point_gap)
+            ax, tr = contact_angles(cf_[2 * side], rec, A_T[0])
+            vals["u_wheel"].append(float(rec[K.S_YW]))
+            vals["u_rail"].append(float(rec[K.S_YR]))
+            vals["angle"].append(ax)
+            vals["angle_track"].append(tr)
+            vals["radius"].append(float(rec[K.S_RHO]))
+            vals["flange"].append(bool(rec[K.S_U] < model.pack.tread[side, 0]))
+            vals["two"].append(second)
         rows.append(ContactGeometryRow(float(y), float(psi), float(z - zc), float(phi), tuple(vals["u_wheel"]),
                                        tuple(vals["u_rail"]), tuple(vals["angle"]), tuple(vals["radius"]),
                                        tuple(vals["flange"]), tuple(vals["two"]),
-                                       vals["radius"][0] - vals["radius"][1]))
+                                       vals["radius"][0] - vals["radius"][1], tuple(vals["angle_track"])))
     return rows
 
 
