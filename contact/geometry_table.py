@@ -51,7 +51,7 @@ from .search import pack_candidates
 from .wheelset import WheelsetContactModel, _prepare
 
 __all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track",
-           "gauge_point_offset"]
+           "gauge_point_offset", "wheel_closest_approach", "contact_angles"]
 
 
 def straight_track(model: WheelsetContactModel, gauge: float, inclination: str | float, length: float = 20.0):
@@ -128,11 +128,12 @@ def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.n
     """Rigid closest approach of the whole wheel ``side`` (0 left, 1 right) to its rail.
 
     ``cf, ci``: the wheelset's candidate rows (:func:`contact.search.pack_candidates`). The strips of
-    :func:`contact.conformal.wheel_strips` sample the gap g(u_w) (m) over the whole wheel profile; the deepest strip
-    and its two grid neighbours bracket the minimum, which a bounded scalar minimization (scipy, xatol 1e-10 m) of
-    the same strip gap refines. Returns (pen (m) = -min g, or -inf when no strip comes within 0.5 mm of the rail;
-    the strip record (NSC,) at the minimum or None; second (bool): another strict local minimum of the strip gap,
-    separated from the deepest by at least one strip, is below ``two_point_gap`` (m)). A closest approach at an end
+    :func:`contact.conformal.wheel_strips` sample the gap g(u_w) (m) over the whole wheel profile; each local
+    minimum of the samples within 5 um of the deepest is refined between its grid neighbours by a bounded scalar
+    minimization (scipy, xatol 1e-10 m) of the same exact strip gap, and the deepest refined one is the closest
+    approach (near the flange jump root and flank are within nanometres of each other). Returns (pen (m) = -min g, or -inf when no strip comes within 0.5 mm of the rail;
+    the strip record (NSC,) at the minimum or None; second (bool): another local minimum of the strip gap, at least
+    two strips away from the deepest, is below ``two_point_gap`` (m)). A closest approach at an end
     of the wheel profile counts as no contact (-inf): the rail lies beyond the wheel."""
     from scipy.optimize import minimize_scalar
 
@@ -152,27 +153,38 @@ def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.n
     # grid neighbours of the same window (wheel_strips drops the window separators)
     nb = np.zeros(len(S) + 1, dtype=bool)   # nb[k]: strips k-1 and k are neighbours on the grid
     nb[1:-1] = (np.abs(np.diff(u) - h) < 1e-9) & ok[1:] & ok[:-1]
-    lo = u[i - 1] if nb[i] else u[i]
-    hi = u[i + 1] if nb[i + 1] else u[i]
     pk = model.pack
     iw0, iw1, ir0, ir1 = (int(v) for v in ci[j])
-    rec = S[i].copy()
     res = np.empty(K.NSC)
-    n0 = (float(rec[K.S_N]), float(rec[K.S_N + 1]), float(rec[K.S_N + 2]))
 
-    def gap(uw):
-        K._strip(row, pk.B, pk.CY, pk.CZ, iw0, iw1, ir0, ir1, float(uw), -1, math.nan, n0, res)
-        return float(res[K.S_G]) if res[K.S_OK] > 0.5 else math.inf
+    def refine(k):
+        """The strip record at the minimum of the exact strip gap between the grid neighbours of strip k."""
+        lo = u[k - 1] if nb[k] else u[k]
+        hi = u[k + 1] if nb[k + 1] else u[k]
+        n0 = (float(S[k, K.S_N]), float(S[k, K.S_N + 1]), float(S[k, K.S_N + 2]))
 
-    if hi > lo:
-        r = minimize_scalar(gap, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
-        if gap(r.x) < rec[K.S_G]:
-            rec = res.copy()
-    # a second contact: another strict local minimum of the sampled gap (interior of a window)
+        def gap(uw):
+            K._strip(row, pk.B, pk.CY, pk.CZ, iw0, iw1, ir0, ir1, float(uw), -1, math.nan, n0, res)
+            return float(res[K.S_G]) if res[K.S_OK] > 0.5 else math.inf
+
+        if hi > lo:
+            r = minimize_scalar(gap, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+            if gap(r.x) < S[k, K.S_G]:
+                return res.copy()
+        return S[k].copy()
+
+    # every local minimum of the sampled gap that may be the deepest once refined (near the flange jump two
+    # minima, root and flank, are within nanometres, and the grid's sampling error is ~g'' h^2 / 8 < 2 um)
     loc = np.zeros(len(S), dtype=bool)
-    loc[1:-1] = nb[1:-2] & nb[2:-1] & (g[1:-1] < g[:-2]) & (g[1:-1] < g[2:])
-    loc[max(i - 1, 0):i + 2] = False
-    second = bool(np.any(loc & (g < two_point_gap)))
+    loc[1:-1] = nb[1:-2] & nb[2:-1] & (g[1:-1] <= g[:-2]) & (g[1:-1] <= g[2:])
+    loc[i] = True
+    cand = np.flatnonzero(loc & (g < g[i] + 5e-6))
+    recs = [refine(k) for k in cand]
+    best = int(np.argmin([r_[K.S_G] for r_ in recs]))
+    rec = recs[best]
+    # a second contact: another local minimum, at least two strips away, with a gap below two_point_gap
+    others = np.flatnonzero(loc & (g < two_point_gap) & (np.abs(u - rec[K.S_U]) > 1.5 * h))
+    second = any(refine(k)[K.S_G] < two_point_gap for k in others)
     return -float(rec[K.S_G]), rec, second
 
 

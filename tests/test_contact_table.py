@@ -72,3 +72,53 @@ def test_yawed_table_reaches_flange_contact(bench):
     rows = contact_table(model, geo, [0.0, 0.009], psi=0.005)
     assert not rows[0].flange[0] and rows[1].flange[0] and rows[1].angle[0] > 0.8
     assert abs(rows[0].delta_r) < 1e-4   # centred: yaw alone barely changes the radii
+
+
+@pytest.fixture(scope="module")
+def bench_old_gauge(bench):
+    """The benchmark setup with the rails placed by the gauge convention before issue 14 (gauge point 14 mm below
+    the crown of the un-inclined profile, carried by the 1:40 inclination): where the three crashes were found."""
+    import math
+
+    from contact.geometry_table import gauge_point_offset
+    from track_fe.geometry import TrackGeometry
+
+    model, _ = bench
+    a = math.atan(1 / 40)
+    g_old = gauge_point_offset(model.rails[0], 0.0) * math.cos(a) - 0.014 * math.sin(a)
+    z = np.zeros(2)
+    return model, TrackGeometry.from_table(np.array([0.0, 20.0]), z, z, z, gauge=1.435, inclination="1/40",
+                                           gauge_point_offset=g_old)
+
+
+def _dense_min_gap(model, geo, row, side):
+    """Independent check of a solved pose: the wheel's gap on a 50 um strip grid (5x finer than the table's),
+    minimum over the grid: the true minimum lies within curvature * h^2 / 8 (< 1e-7 m here) below it."""
+    from contact import _kernels as K
+    from contact.conformal import ConformalParams, wheel_strips
+    from contact.geometry_table import _candidate_rows
+
+    cf, ci = _candidate_rows(model, geo, 10.0, row.y, row.psi, row.z + 0.5 * sum(
+        geo.rail(k, np.array([10.0])).r_head_W[0, 2] for k in (0, 1)), row.phi)
+    S = wheel_strips(cf[2 * side], model.pack, side, ConformalParams(strip_spacing=5e-5, window_gap=2e-4))
+    g = S[S[:, K.S_OK] > 0.5]
+    k = int(np.argmin(g[:, K.S_G]))
+    return float(g[k, K.S_G]), float(g[k, K.S_YW])
+
+
+@pytest.mark.parametrize("psi, y", [(0.0, 0.00634), (0.018, 0.007), (0.024, 0.0065)])
+def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
+    """The three poses of issue 14 ('a wheel loses its contact point under a 1 um perturbation') and their
+    neighbours, on the old-convention track where they failed and on the EN-gauge track: every row is solved, both
+    wheels just touch (dense independent gap scan: min gap in [-5e-9, 1e-7] m) and the left wheel is in flange
+    contact (root or flank: the contact angle relative to the axle above 0.4 rad)."""
+    for model, geo in (bench_old_gauge, bench):
+        rows = contact_table(model, geo, [y - 2e-5, y, y + 2e-5], psi=psi)
+        for r in rows:
+            assert np.isfinite([r.z, r.phi, *r.u_wheel, *r.angle, *r.angle_track, *r.radius]).all()
+            for side in (0, 1):
+                g, _ = _dense_min_gap(model, geo, r, side)
+                # -5e-9: the strip gap itself depends on its warm-start normal at the nm level (two passes of
+                # contact._kernels._strip), the dense scan warm-starts from its neighbour
+                assert -5e-9 <= g < 1e-7, (side, g)
+            assert r.flange[0] and r.angle[0] > 0.4
