@@ -39,7 +39,7 @@ grid and interpolated linearly; the integral uses 256-point Gauss-Legendre in th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -51,7 +51,8 @@ from .search import pack_candidates
 from .wheelset import WheelsetContactModel, _prepare
 
 __all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track",
-           "gauge_point_offset", "wheel_closest_approach", "contact_angles"]
+           "gauge_point_offset", "wheel_closest_approach", "contact_angles", "ElasticPatch", "ElasticRow",
+           "elastic_patches"]
 
 
 def straight_track(model: WheelsetContactModel, gauge: float, inclination: str | float, length: float = 20.0):
@@ -285,6 +286,110 @@ def contact_table(model: WheelsetContactModel, geometry, ys, psi: float = 0.0, s
                                        tuple(vals["flange"]), tuple(vals["two"]),
                                        vals["radius"][0] - vals["radius"][1], tuple(vals["angle_track"])))
     return rows
+
+
+@dataclass(frozen=True)
+class ElasticPatch:
+    """One elastic patch of the conformal model: u_wheel, u_rail (m, load centre on the wheel and on the rail, same
+    coordinates as :class:`ContactGeometryRow`), angle (rad, contact angle relative to the axle: in the wheelset
+    frame), angle_track (rad, relative to the track plane), N (N) normal load, Q (N) its vertical load (component of
+    the normal force along the track normal), a, b (m) semi-axes of its equivalent ellipse (a rolling direction)."""
+
+    u_wheel: float
+    u_rail: float
+    angle: float
+    angle_track: float
+    N: float
+    Q: float
+    a: float
+    b: float
+
+
+@dataclass(frozen=True)
+class ElasticRow:
+    """The elastic contact at one (y, psi) (m, rad) under the vertical wheel load ``wheel_load`` (N) on each wheel:
+    z (m) wheelset centre height over the rail heads' mean and phi (rad) roll at that load; Q (N) the vertical
+    load reached per side (0 left, 1 right); patches per side, sorted by decreasing normal load (at most
+    :data:`contact._kernels.NPATCH` each)."""
+
+    y: float
+    psi: float
+    wheel_load: float
+    z: float
+    phi: float
+    Q: tuple[float, float]
+    patches: tuple[tuple[ElasticPatch, ...], tuple[ElasticPatch, ...]]
+
+
+def _conformal_model(model: WheelsetContactModel) -> WheelsetContactModel:
+    if model.config.normal_model == "conformal":
+        return model
+    return WheelsetContactModel.from_config(replace(model.config, normal_model="conformal"))
+
+
+def _elastic_eval(mc, geometry, s0, y, psi, z, phi, A_T):
+    """The conformal model at the pose (no rolling): the batch and the vertical load per side (N)."""
+    from .wheelset import evaluate_arrays
+
+    p = np.array([[s0, y, z]])
+    A = _rot(psi, phi)[None]
+    zero = np.zeros((1, 3))
+    batch, _ = evaluate_arrays(mc, geometry, p, A, zero, zero, np.array([s0]))
+    ns = K.NPATCH
+    up = batch.f_normal_W[0] @ A_T[:, 2]
+    act = batch.active[0]
+    Q = np.array([float(np.sum(np.where(act[k * ns:(k + 1) * ns], up[k * ns:(k + 1) * ns], 0.0))) for k in (0, 1)])
+    return batch, Q
+
+
+def elastic_patches(model: WheelsetContactModel, geometry, rows, wheel_load: float = 10e3, s0: float = 10.0,
+                    rtol: float = 1e-4) -> list[ElasticRow]:
+    """The elastic patches of the conformal model (:mod:`contact.conformal`) at the rigid poses ``rows``
+    (:func:`contact_table`, same geometry and s0 (m)) with the vertical load ``wheel_load`` (N) on each wheel.
+
+    Both wheels are lowered from the rigid pose by w_0, w_1 (m): z = z_rigid - (w_0 + w_1)/2, phi = phi_rigid -
+    (w_0 - w_1)/(2 e) (e half the lateral distance of the rail heads), each w_k updated by Hertz's law
+    w_k <- w_k (W / Q_k)^(2/3) (doubled while the wheel carries nothing) until |Q_k - W| < rtol W on both sides
+    (Q_k the track-normal component of the side's patch normal forces). ``model``: any model of the profiles (a
+    conformal copy is made when its normal_model is not "conformal")."""
+    if not (math.isfinite(wheel_load) and wheel_load > 0):
+        raise ConfigError(f"wheel_load = {wheel_load!r} N must be finite and > 0.")
+    mc = _conformal_model(model)
+    heads = [geometry.rail(k, np.array([s0])).r_head_W[0] for k in (0, 1)]
+    zc = 0.5 * (heads[0][2] + heads[1][2])
+    half = 0.5 * abs(heads[0][1] - heads[1][1])
+    _, A_T = geometry.centreline(np.array([s0]))
+    A_T = A_T[0]
+    ns = K.NPATCH
+    out = []
+    for r in rows:
+        w = np.full(2, 5e-5)
+        for _ in range(80):
+            z = r.z + zc - 0.5 * (w[0] + w[1])
+            phi = r.phi - (w[0] - w[1]) / (2 * half)
+            batch, Q = _elastic_eval(mc, geometry, s0, r.y, r.psi, z, phi, A_T)
+            if np.all(np.abs(Q - wheel_load) < rtol * wheel_load):
+                break
+            w = np.where(Q > 0, w * (wheel_load / np.maximum(Q, 1e-300)) ** (2.0 / 3.0), 2.0 * w)
+        else:
+            raise ConfigError(f"elastic contact at y = {r.y * 1e3:.2f} mm: the wheel loads {Q} N did not reach "
+                              f"{wheel_load:g} N (profiles that barely meet?).")
+        sides = []
+        for k, sig in ((0, 1.0), (1, -1.0)):
+            pats = []
+            for j in range(k * ns, (k + 1) * ns):
+                if not batch.active[0, j]:
+                    continue
+                n = batch.A_contact_W[0, j][:, 2]
+                tr = math.atan2(-sig * float(n @ A_T[:, 1]), float(n @ A_T[:, 2]))
+                pats.append(ElasticPatch(float(batch.u_wheel[0, j]), float(batch.u_rail[0, j]),
+                                         float(batch.contact_angle[0, j]), tr, float(batch.N[0, j]),
+                                         float(batch.f_normal_W[0, j] @ A_T[:, 2]), float(batch.a[0, j]),
+                                         float(batch.b[0, j])))
+            sides.append(tuple(sorted(pats, key=lambda p_: -p_.N)))
+        out.append(ElasticRow(r.y, r.psi, float(wheel_load), float(z - zc), float(phi), (float(Q[0]), float(Q[1])),
+                              (sides[0], sides[1])))
+    return out
 
 
 def equivalent_conicity(y_grid: np.ndarray, delta_r: np.ndarray, amplitudes) -> np.ndarray:

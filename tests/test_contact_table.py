@@ -50,6 +50,12 @@ def test_cli_writes_csv_and_png(tmp_path, capsys):
     data = np.genfromtxt(tmp_path / "contact_table.csv", delimiter=",", names=True)
     assert len(data) == 3 and np.allclose(data["y_m"], [0, 0.001, 0.002])
     assert abs(data["radius_left_m"][0] - 0.46) < 1e-3
+    # the angles name their frame; the elastic patches at the default 10 kN wheel load
+    assert abs(data["angle_axle_left_rad"][0] - data["angle_axle_right_rad"][0]) < 1e-9   # centred: mirror image
+    assert abs(data["angle_axle_left_rad"][0] - data["angle_track_left_rad"][0]) < 1e-4   # no roll when centred
+    assert np.allclose(data["Q_left_N"], 1e4, rtol=2e-4) and np.allclose(data["Q_right_N"], 1e4, rtol=2e-4)
+    assert np.all(data["patches_left"] >= 1)
+    assert np.allclose(data["patch0_Q_left_N"] + np.nan_to_num(data["patch1_Q_left_N"]), data["Q_left_N"], rtol=1e-9)
     assert (tmp_path / "contact_table.png").stat().st_size > 1000
     assert "equivalent conicity" in capsys.readouterr().out
 
@@ -57,7 +63,7 @@ def test_cli_writes_csv_and_png(tmp_path, capsys):
 @pytest.mark.parametrize("args, msg", [
     (["--gauge", "nan"], "gauge"), (["--wheel", "/no/such/file.prw"], "not found"),
     (["--r0", "-1"], "r0"), (["--inclination", "1/x"], "inclination"),
-    (["--gauge", "1.60"], "never meets"),
+    (["--gauge", "1.60"], "never meets"), (["--wheel-load", "-1"], "wheel-load"),
 ])
 def test_cli_bad_input(tmp_path, capsys, args, msg):
     rc = main(["contact-table", "--y-max", "0.001", "--dy", "0.001", "--amplitudes", "0.001",
@@ -122,3 +128,51 @@ def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
                 # contact._kernels._strip), the dense scan warm-starts from its neighbour
                 assert -5e-9 <= g < 1e-7, (side, g)
             assert r.flange[0] and r.angle[0] > 0.4
+
+
+def test_elastic_patches_carry_the_wheel_load(bench):
+    """Centred: both wheels carry 10 kN through mirror-image patches near the rigid point; off-centre on the tread
+    (y = 3 mm, right wheel: a nearly circular Hertz contact) the conformal patch's normal load equals the Hertz
+    model's at the same loaded pose (the conformal model reduces to Hertz on elliptic gaps) within 3 %."""
+    from contact import _kernels as K
+    from contact.geometry_table import _rot, elastic_patches
+    from contact.wheelset import evaluate_arrays
+
+    model, geo = bench
+    rows = contact_table(model, geo, [0.0, 0.003])
+    el = elastic_patches(model, geo, rows, wheel_load=1e4)
+    e0 = el[0]
+    assert np.allclose(e0.Q, 1e4, rtol=1e-4)
+    for k in (0, 1):
+        assert 1 <= len(e0.patches[k]) <= K.NPATCH
+        assert abs(sum(p.Q for p in e0.patches[k]) - e0.Q[k]) < 1e-6 * e0.Q[k]
+        # the patch centre lies inside the patch around the rigid point (semi-axis b laterally)
+        assert abs(e0.patches[k][0].u_wheel - rows[0].u_wheel[k]) < e0.patches[k][0].b
+    pl, pr = e0.patches
+    assert abs(pl[0].u_wheel - pr[0].u_wheel) < 1e-7 and abs(pl[0].N - pr[0].N) < 1e-3 * pl[0].N
+    assert abs(e0.phi) < 1e-12
+    # the Hertz model at the loaded pose of y = 3 mm
+    e3 = el[1]
+    zc = 0.5 * sum(geo.rail(k, np.array([10.0])).r_head_W[0, 2] for k in (0, 1))
+    p = np.array([[10.0, 0.003, e3.z + zc]])
+    zero = np.zeros((1, 3))
+    hb, _ = evaluate_arrays(model, geo, p, _rot(0.0, e3.phi)[None], zero, zero, np.array([10.0]))
+    n_hertz = float(np.sum(hb.N[0, 2:4][hb.active[0, 2:4]]))       # right wheel: slots 2, 3 (tread, flange)
+    assert len(e3.patches[1]) == 1
+    assert abs(e3.patches[1][0].N - n_hertz) < 0.03 * n_hertz
+
+
+def test_elastic_flange_patch_angle_frames(bench):
+    """In flange contact (y = 9 mm, left wheel) the patch carries the wheel load at a steep angle; its vertical load
+    is N cos(angle relative to the track) (the normal lies in the cross-section at zero yaw), and the angle to
+    the axle differs from the one to the track by the wheelset roll."""
+    from contact.geometry_table import elastic_patches
+
+    model, geo = bench
+    rows = contact_table(model, geo, [0.009])
+    e = elastic_patches(model, geo, rows)[0]
+    fl = [p for p in e.patches[0] if p.angle > 0.8]
+    assert fl and abs(e.Q[0] - 1e4) < 1.0
+    for p in e.patches[0]:
+        assert abs(p.Q - p.N * np.cos(p.angle_track)) < 1e-6 * p.N
+        assert abs((p.angle_track - p.angle) - e.phi) < 1e-6       # left wheel: the roll turns the axle by phi
