@@ -111,8 +111,9 @@ def _rot(psi: float, phi: float) -> np.ndarray:
 #: does not run on it (S1002 is 2.5 mm below its rolling circle only at its field-side end, 58 mm from the tape
 #: circle; a larger drop means the wheel's edge rests on the rail's gauge corner, e.g. a gauge far too wide)
 MAX_DROP = 3e-3
-#: strips for the rigid closest approach: the conformal model's grid, fine strips wherever a coarse gap < 0.5 mm
-_STRIPS = ConformalParams(window_gap=5e-4)
+#: strips for the rigid closest approach: the conformal model's grid, walked down from every coarse local minimum
+#: with a gap below 2 mm (the gap can dip ~0.5 mm between two coarse samples 2 mm apart on the flange)
+_STRIPS = ConformalParams(window_gap=2e-3)
 
 
 def _candidate_rows(model, geometry, s0, y, psi, z, phi):
@@ -129,10 +130,11 @@ def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.n
     """Rigid closest approach of the whole wheel ``side`` (0 left, 1 right) to its rail.
 
     ``cf, ci``: the wheelset's candidate rows (:func:`contact.search.pack_candidates`). The strips of
-    :func:`contact.conformal.wheel_strips` sample the gap g(u_w) (m) over the whole wheel profile; each local
+    :func:`contact.conformal.wheel_strips` sample the gap g(u_w) (m) around every local minimum of a coarse pass
+    over the whole wheel profile (gap below 2 mm); each local
     minimum of the samples within 5 um of the deepest is refined between its grid neighbours by a bounded scalar
     minimization (scipy, xatol 1e-10 m) of the same exact strip gap, and the deepest refined one is the closest
-    approach (near the flange jump root and flank are within nanometres of each other). Returns (pen (m) = -min g, or -inf when no strip comes within 0.5 mm of the rail;
+    approach (near the flange jump root and flank are within nanometres of each other). Returns (pen (m) = -min g, or -inf when no strip comes within 2 mm of the rail;
     the strip record (NSC,) at the minimum or None; second (bool): another local minimum of the strip gap, at least
     two strips away from the deepest, is below ``two_point_gap`` (m)). A closest approach at an end
     of the wheel profile counts as no contact (-inf): the rail lies beyond the wheel."""
@@ -223,7 +225,7 @@ def solve_pose(model: WheelsetContactModel, geometry, y: float, psi: float = 0.0
     half = 0.5 * abs(heads[0][1] - heads[1][1])
     z, phi = zc + model.r0, 0.0
     pen, o, cf = _side_pen(model, geometry, s0, y, psi, z, phi)
-    for _ in range(int(round(MAX_DROP / 2.5e-4))):   # start where both wheels are within the strips' window
+    for _ in range(round(MAX_DROP / 2.5e-4)):   # start where both wheels are within the strips' window
         if np.all(np.isfinite(pen)):
             break
         z -= 2.5e-4
@@ -267,13 +269,13 @@ def contact_table(model: WheelsetContactModel, geometry, ys, psi: float = 0.0, s
     zc = 0.5 * sum(geometry.rail(k, np.array([s0])).r_head_W[0, 2] for k in (0, 1))
     _, A_T = geometry.centreline(np.array([s0]))
     for y in np.atleast_1d(np.asarray(ys, float)):
-        z, phi, o, cf = solve_pose(model, geometry, float(y), psi, s0)
+        z, phi, _, _ = solve_pose(model, geometry, float(y), psi, s0)
         # the closest approach again with the two-point threshold asked for
-        cf_, ci_ = _candidate_rows(model, geometry, s0, float(y), psi, z, phi)
+        cf, ci = _candidate_rows(model, geometry, s0, float(y), psi, z, phi)
         vals = {k: [] for k in ("u_wheel", "u_rail", "angle", "angle_track", "radius", "flange", "two")}
         for side in range(2):
-            _, rec, second = wheel_closest_approach(model, cf_, ci_, side, two_point_gap)
-            ax, tr = contact_angles(cf_[2 * side], rec, A_T[0])
+            _, rec, second = wheel_closest_approach(model, cf, ci, side, two_point_gap)
+            ax, tr = contact_angles(cf[2 * side], rec, A_T[0])
             vals["u_wheel"].append(float(rec[K.S_YW]))
             vals["u_rail"].append(float(rec[K.S_YR]))
             vals["angle"].append(ax)

@@ -27,7 +27,7 @@ import pytest
 
 from contact import _kernels as K
 from contact.conformal import ConformalParams, hertz_extent_table, patch_summaries, strip_patches, wheel_strips
-from contact.geometry_table import gauge_face_offset, straight_track
+from contact.geometry_table import gauge_point_offset, straight_track
 from contact.hertz import hertz_from_penetration
 from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, _prepare, evaluate_arrays
 
@@ -166,7 +166,8 @@ def curve():
     model = WheelsetContactModel.from_config(ContactConfig())
     s = np.array([0.0, 100.0])
     geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
-                                   inclination="1/40", gauge_face_offset=gauge_face_offset(model.rails[0]))
+                                   inclination="1/40",
+                                   gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
     r_c, A_T = geo.centreline(np.array([S0]))
     return model, geo, r_c[0], A_T[0]
 

@@ -50,6 +50,15 @@ def test_uic60_uncanted_is_symmetric_with_r300_crown():
     assert abs((yc[i] - yc[0]) - (raw.y[j] - raw.y[0])) < 5e-4
 
 
+def _placed(pose, sig, sp, uu):
+    """World point of the profile parameter uu placed as the contact model places it (y_p = sig y)."""
+    return pose.r_head_W[0] + sig * sp.y(uu) * pose.A_rail_W[0][:, 1] + sp.z(uu) * pose.A_rail_W[0][:, 2]
+
+
+def _up(pose, sig, sp, uu, zeta):
+    return float(_placed(pose, sig, sp, uu) @ zeta)
+
+
 def test_gauge_between_gauge_points_equals_configured_gauge():
     """The rails placed by track_fe have the configured gauge between the EN 13848-1 gauge points of the contact
     model's own profile: 14 mm below the top of the laid (inclined) rail, horizontally in the track plane.
@@ -70,8 +79,8 @@ def test_gauge_between_gauge_points_equals_configured_gauge():
         for side, sig in ((0, 1.0), (1, -1.0)):
             pose = geo.rail(side, np.array([10.0]))
             # the profile placed as the contact model places it: left rail y_p = +y, right rail y_p = -y
-            pts = pose.r_head_W[0] + np.outer(sig * sp.y(u), pose.A_rail_W[0][:, 1]) + np.outer(sp.z(u),
-                                                                                                  pose.A_rail_W[0][:, 2])
+            pts = (pose.r_head_W[0] + np.outer(sig * sp.y(u), pose.A_rail_W[0][:, 1])
+                   + np.outer(sp.z(u), pose.A_rail_W[0][:, 2]))
             lat, up = pts @ eta, pts @ zeta
             # top of the laid rail, then bisection for the gauge-side point 14 mm lower
             i = int(np.argmax(up))
@@ -81,13 +90,11 @@ def test_gauge_between_gauge_points_equals_configured_gauge():
             while up[j] > level:
                 j += step
             lo, hi = (u[j], u[i]) if j < i else (u[i], u[j])
-            f = lambda uu: (pose.r_head_W[0] + sig * sp.y(uu) * pose.A_rail_W[0][:, 1]  # noqa: E731
-                            + sp.z(uu) * pose.A_rail_W[0][:, 2]) @ zeta - level
             for _ in range(60):
                 m = 0.5 * (lo + hi)
-                lo, hi = (m, hi) if (f(m) > 0) == (f(lo) > 0) else (lo, m)
-            y_g.append(float((pose.r_head_W[0] + sig * sp.y(lo) * pose.A_rail_W[0][:, 1]
-                              + sp.z(lo) * pose.A_rail_W[0][:, 2]) @ eta))
+                above = _up(pose, sig, sp, m, zeta) > level
+                lo, hi = (m, hi) if above == (_up(pose, sig, sp, lo, zeta) > level) else (lo, m)
+            y_g.append(float(_placed(pose, sig, sp, lo) @ eta))
         assert abs((y_g[0] - y_g[1]) - gauge) < 2e-6, (inc, y_g[0] - y_g[1] - gauge)
         # the same point as rail_top_and_gauge_point's on the inclined profile
         assert abs(geo.gauge_point.offset + rail_top_and_gauge_point(r, a)[2]) < 2e-6

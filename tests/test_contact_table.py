@@ -98,15 +98,16 @@ def bench_old_gauge(bench):
 
 
 def _dense_min_gap(model, geo, row, side):
-    """Independent check of a solved pose: the wheel's gap on a 50 um strip grid (5x finer than the table's),
-    minimum over the grid: the true minimum lies within curvature * h^2 / 8 (< 1e-7 m here) below it."""
+    """Check of a solved pose: the wheel's gap walked downhill on a 150 um strip grid (the finest that covers the
+    whole S1002 profile within the kernel's MAX_STRIPS; the table's grid is 250 um, then refined), minimum over the
+    grid: the true minimum lies within curvature * h^2 / 8 (< 3e-7 m here) below it."""
     from contact import _kernels as K
     from contact.conformal import ConformalParams, wheel_strips
     from contact.geometry_table import _candidate_rows
 
-    cf, ci = _candidate_rows(model, geo, 10.0, row.y, row.psi, row.z + 0.5 * sum(
+    cf, _ = _candidate_rows(model, geo, 10.0, row.y, row.psi, row.z + 0.5 * sum(
         geo.rail(k, np.array([10.0])).r_head_W[0, 2] for k in (0, 1)), row.phi)
-    S = wheel_strips(cf[2 * side], model.pack, side, ConformalParams(strip_spacing=5e-5, window_gap=2e-4))
+    S = wheel_strips(cf[2 * side], model.pack, side, ConformalParams(strip_spacing=1.5e-4, window_gap=2e-3))
     g = S[S[:, K.S_OK] > 0.5]
     k = int(np.argmin(g[:, K.S_G]))
     return float(g[k, K.S_G]), float(g[k, K.S_YW])
@@ -116,7 +117,7 @@ def _dense_min_gap(model, geo, row, side):
 def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
     """The three poses of issue 14 ('a wheel loses its contact point under a 1 um perturbation') and their
     neighbours, on the old-convention track where they failed and on the EN-gauge track: every row is solved, both
-    wheels just touch (dense independent gap scan: min gap in [-5e-9, 1e-7] m) and the left wheel is in flange
+    wheels just touch (a finer gap scan: min gap in [-5e-9, 3e-7] m) and the left wheel is in flange
     contact (root or flank: the contact angle relative to the axle above 0.4 rad)."""
     for model, geo in (bench_old_gauge, bench):
         rows = contact_table(model, geo, [y - 2e-5, y, y + 2e-5], psi=psi)
@@ -126,7 +127,7 @@ def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
                 g, _ = _dense_min_gap(model, geo, r, side)
                 # -5e-9: the strip gap itself depends on its warm-start normal at the nm level (two passes of
                 # contact._kernels._strip), the dense scan warm-starts from its neighbour
-                assert -5e-9 <= g < 1e-7, (side, g)
+                assert -5e-9 <= g < 3e-7, (side, g)
             assert r.flange[0] and r.angle[0] > 0.4
 
 

@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from contact.profiles import load_rail_profile
-from track_fe.rail_section import (GAUGE_DEPTH, UIC60_CENTROID_DEPTH, UIC60_GAUGE_FACE_OFFSET, gauge_point_from_points,
-                                   uic60_gauge_point)
+from track_fe.rail_section import (
+    GAUGE_DEPTH,
+    UIC60_CENTROID_DEPTH,
+    UIC60_GAUGE_FACE_OFFSET,
+    gauge_point_from_points,
+    uic60_gauge_point,
+)
 from track_fe.segments import GeometryConfig, rail_distance_D
 from track_fe.strict import ConfigError, from_mapping
 
