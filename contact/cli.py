@@ -69,6 +69,7 @@ def _run(args) -> int:
     from track_fe.strict import ConfigError
 
     from . import _kernels as K
+    from .conformal import ConformalParams
     from .geometry_table import contact_table, elastic_patches, equivalent_conicity, straight_track
     from .wheelset import ContactConfig, WheelsetContactModel
 
@@ -78,7 +79,8 @@ def _run(args) -> int:
     except ValueError:
         raise ConfigError(f"--amplitudes = {args.amplitudes!r}: give comma-separated numbers in m.") from None
     cfg = ContactConfig(wheel_profile=args.wheel, rail_profile=args.rail, rail_file_cant=args.rail_file_cant,
-                        flange_back_spacing=args.flange_back, nominal_radius=args.r0, normal_model="conformal")
+                        flange_back_spacing=args.flange_back, nominal_radius=args.r0, normal_model="conformal",
+                        conformal=ConformalParams(window_gap=2e-3))   # see geometry_table._conformal_model
     model = WheelsetContactModel.from_config(cfg)
     geo = straight_track(model, args.gauge, args.inclination)
     n = int(round(args.y_max / args.dy))

@@ -21,8 +21,8 @@ Elastic patches (:func:`elastic_patches`). The Manchester contact benchmark repo
 carrying a vertical load on each wheel (10 kN); the conformal (semi-Hertzian) model of :mod:`contact.conformal`
 gives the patches of that elastic contact. From the rigid pose both wheels are lowered (the wheelset's height and
 roll) until the vertical (track-normal) component of each wheel's patch normal forces equals the wheel load: two
-1-D root finds, one per wheel lowering w_k, coupled only through the wheelset's roll (fixed-point iteration
-``w_k <- w_k (W / Q_k)^(2/3)``, Hertz's law, until |Q_k - W| < 1e-4 W). The wheelset does not roll (no creepage, no
+1-D root finds, one per wheel lowering w_k, coupled only through the wheelset's roll (Gauss-Seidel over the
+wheels, bracketed root finds, until |Q_k - W| < 1e-4 W). The wheelset does not roll (no creepage, no
 tangential forces). Per patch (up to :data:`contact._kernels.NPATCH` per wheel): its load centre on the wheel and on
 the rail, its contact angle (axle and track frames), its normal load N (N) and vertical load (N).
 
@@ -324,9 +324,14 @@ class ElasticRow:
 
 
 def _conformal_model(model: WheelsetContactModel) -> WheelsetContactModel:
-    if model.config.normal_model == "conformal":
+    """The model's profiles with the conformal normal model; its coarse pass looks at every coarse gap below 2 mm
+    (the default window_gap of 0.1 mm misses a yawed flange contact whose gap dips between two coarse samples:
+    at yaw 0.024 rad, y = 6.5 mm the left wheel had no patch at all)."""
+    cfg = model.config
+    if cfg.normal_model == "conformal" and cfg.conformal.window_gap >= _STRIPS.window_gap:
         return model
-    return WheelsetContactModel.from_config(replace(model.config, normal_model="conformal"))
+    return WheelsetContactModel.from_config(replace(cfg, normal_model="conformal", conformal=replace(
+        cfg.conformal, window_gap=max(cfg.conformal.window_gap, _STRIPS.window_gap))))
 
 
 def _elastic_eval(mc, geometry, s0, y, psi, z, phi, A_T):
@@ -350,10 +355,12 @@ def elastic_patches(model: WheelsetContactModel, geometry, rows, wheel_load: flo
     (:func:`contact_table`, same geometry and s0 (m)) with the vertical load ``wheel_load`` (N) on each wheel.
 
     Both wheels are lowered from the rigid pose by w_0, w_1 (m): z = z_rigid - (w_0 + w_1)/2, phi = phi_rigid -
-    (w_0 - w_1)/(2 e) (e half the lateral distance of the rail heads), each w_k updated by Hertz's law
-    w_k <- w_k (W / Q_k)^(2/3) (doubled while the wheel carries nothing) until |Q_k - W| < rtol W on both sides
-    (Q_k the track-normal component of the side's patch normal forces). ``model``: any model of the profiles (a
+    (w_0 - w_1)/(2 e) (e half the lateral distance of the rail heads); Q_k, the track-normal component of side k's
+    patch normal forces, grows with w_k: Gauss-Seidel over the two wheels, each a bracketed root find of
+    Q_k(w_k) = W (scipy brentq on [0, w_hi], w_hi doubled until Q_k >= W), until |Q_k - W| < rtol W on both sides. ``model``: any model of the profiles (a
     conformal copy is made when its normal_model is not "conformal")."""
+    from scipy.optimize import brentq
+
     if not (math.isfinite(wheel_load) and wheel_load > 0):
         raise ConfigError(f"wheel_load = {wheel_load!r} N must be finite and > 0.")
     mc = _conformal_model(model)
@@ -365,14 +372,26 @@ def elastic_patches(model: WheelsetContactModel, geometry, rows, wheel_load: flo
     ns = K.NPATCH
     out = []
     for r in rows:
-        w = np.full(2, 5e-5)
-        for _ in range(80):
-            z = r.z + zc - 0.5 * (w[0] + w[1])
-            phi = r.phi - (w[0] - w[1]) / (2 * half)
-            batch, Q = _elastic_eval(mc, geometry, s0, r.y, r.psi, z, phi, A_T)
+        w = np.zeros(2)
+
+        def at(w_, r=r):
+            z_ = r.z + zc - 0.5 * (w_[0] + w_[1])
+            phi_ = r.phi - (w_[0] - w_[1]) / (2 * half)
+            return z_, phi_, *_elastic_eval(mc, geometry, s0, r.y, r.psi, z_, phi_, A_T)
+
+        for _ in range(40):   # Gauss-Seidel over the two wheels, each a bracketed 1-D root find
+            for k in (0, 1):
+                def f(wk, k=k, w=w, at=at):
+                    w2 = w.copy()
+                    w2[k] = wk
+                    return at(w2)[3][k] - wheel_load
+                hi = max(2.0 * w[k], 1e-4)
+                while f(hi) < 0.0 and hi < MAX_DROP:
+                    hi *= 2.0
+                w[k] = brentq(f, 0.0, hi, xtol=1e-13, rtol=1e-12) if f(hi) >= 0.0 else hi
+            z, phi, batch, Q = at(w)
             if np.all(np.abs(Q - wheel_load) < rtol * wheel_load):
                 break
-            w = np.where(Q > 0, w * (wheel_load / np.maximum(Q, 1e-300)) ** (2.0 / 3.0), 2.0 * w)
         else:
             raise ConfigError(f"elastic contact at y = {r.y * 1e3:.2f} mm: the wheel loads {Q} N did not reach "
                               f"{wheel_load:g} N (profiles that barely meet?).")

@@ -118,9 +118,15 @@ def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
     """The three poses of issue 14 ('a wheel loses its contact point under a 1 um perturbation') and their
     neighbours, on the old-convention track where they failed and on the EN-gauge track: every row is solved, both
     wheels just touch (a finer gap scan: min gap in [-5e-9, 3e-7] m) and the left wheel is in flange
-    contact (root or flank: the contact angle relative to the axle above 0.4 rad)."""
+    contact (root or flank: the contact angle relative to the axle above 0.4 rad); the elastic contact there carries
+    the 10 kN wheel load on both wheels (at yaw 0.024 rad the conformal model's default coarse window missed the
+    yawed flange contact: no patch at all)."""
+    from contact.geometry_table import elastic_patches
+
     for model, geo in (bench_old_gauge, bench):
         rows = contact_table(model, geo, [y - 2e-5, y, y + 2e-5], psi=psi)
+        for e in elastic_patches(model, geo, rows):
+            assert np.allclose(e.Q, 1e4, rtol=1e-4) and all(len(p) >= 1 for p in e.patches)
         for r in rows:
             assert np.isfinite([r.z, r.phi, *r.u_wheel, *r.angle, *r.angle_track, *r.radius]).all()
             for side in (0, 1):
@@ -151,7 +157,7 @@ def test_elastic_patches_carry_the_wheel_load(bench):
         assert abs(e0.patches[k][0].u_wheel - rows[0].u_wheel[k]) < e0.patches[k][0].b
     pl, pr = e0.patches
     assert abs(pl[0].u_wheel - pr[0].u_wheel) < 1e-7 and abs(pl[0].N - pr[0].N) < 1e-3 * pl[0].N
-    assert abs(e0.phi) < 1e-12
+    assert abs(e0.phi) < 1e-9   # Gauss-Seidel solves one wheel first: symmetric to the root-find tolerance
     # the Hertz model at the loaded pose of y = 3 mm
     e3 = el[1]
     zc = 0.5 * sum(geo.rail(k, np.array([10.0])).r_head_W[0, 2] for k in (0, 1))
