@@ -346,7 +346,8 @@ class VehicleAdapter:
         if last is None:
             return {}
         b, w, p = last.bodies, last.wheels, last.points
-        return {"t_record": np.array([last.t]), "speed": np.array([last.speed]), "p_W": b["p_W"], "v_W": b["v_W"],
+        return {"t_record": np.array([last.t]), "speed": np.array([last.speed]), "p_W": b["p_W"], "A_W": b["A_W"],
+                "v_W": b["v_W"],
                 "omega_W": b["omega_W"], "s": b["s"], "Q": w["Q"], "Y": w["Y"], "YQ": w["YQ"],
                 "wheel_flange": w["flange"],
                 "point_active": p["active"].ravel(), "point_side": p["side"].ravel(), "point_patch": p["patch"].ravel(),

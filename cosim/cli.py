@@ -1,4 +1,4 @@
-"""``railcosim`` subcommands of the cosim package: extract, track, cosim, replay, inspect, plot."""
+"""``railcosim`` subcommands of the cosim package: extract, track, cosim, replay, scene, inspect, plot."""
 
 from __future__ import annotations
 
@@ -85,6 +85,16 @@ def _plot(args) -> int:
     return 0
 
 
+def _scene(args) -> int:
+    from .scene import SceneSettings, write_scene
+
+    cfg = SceneSettings(rate=args.rate, rail_scale=args.rail_scale, force_scale=args.force_scale)
+    info = write_scene(args.log, args.out, cfg)
+    print(f"scene: {args.out} ({info['frames']} frames, {info['messages']} messages, {info['bytes']} bytes; bodies "
+          f"from {'/vehicle/state' if info['vehicle_states'] else 'the contact loads'})")
+    return 0
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("extract", help="vehicle alone on the rigid track -> contact-load history (MCAP)")
     p.add_argument("scenario", help="scenario TOML")
@@ -121,6 +131,15 @@ def register(subparsers) -> None:
     p.add_argument("--session", default="replay")
     p.add_argument("--wait", type=float, default=30.0, help="s to wait for a subscriber")
     p.set_defaults(func=_clear_errors(_replay))
+
+    p = subparsers.add_parser("scene", help="the run as a Foxglove 3D scene (MCAP with foxglove schemas); open it "
+                              "with docs/foxglove-layout.json")
+    p.add_argument("log", help="a railcosim MCAP log (extract loads.mcap, cosim.mcap, a track run's log)")
+    p.add_argument("--out", required=True, help="scene MCAP file to write")
+    p.add_argument("--rate", type=float, default=50.0, help="frames per simulated second (Hz)")
+    p.add_argument("--rail-scale", type=float, default=100.0, help="magnification of the rail displacement (-)")
+    p.add_argument("--force-scale", type=float, default=1e-5, help="force arrow length (m/N; 1e-5: 1 m = 100 kN)")
+    p.set_defaults(func=_clear_errors(_scene))
 
     p = subparsers.add_parser("inspect", help="summarize an MCAP log")
     p.add_argument("log")

@@ -131,6 +131,21 @@ class LogWriter:
             self._t_flushed = t
         self.wall += time.perf_counter() - c
 
+    def write_proto(self, topic: str, t: float, message: Any) -> None:
+        """Log the protobuf ``message`` (e.g. a ``foxglove_schemas_protobuf`` one: its file descriptor set is the
+        channel's schema) on ``topic`` at simulated time ``t`` (s)."""
+        c = time.perf_counter()
+        cid = self._channels.get(topic)
+        if cid is None:
+            from mcap_protobuf.schema import register_schema
+
+            cid = self._w.register_channel(topic, "protobuf", register_schema(self._w, type(message)))
+            self._channels[topic], self._seq[topic] = cid, 0
+        self._w.add_message(cid, log_time=int(round(t * 1e9)), data=message.SerializeToString(),
+                            publish_time=time.time_ns(), sequence=self._seq[topic])
+        self._seq[topic] += 1
+        self.wall += time.perf_counter() - c
+
     def flush(self) -> None:
         """Close the current chunk and push everything to the OS (survives a SIGKILL of this process)."""
         self._w.flush()

@@ -1,0 +1,633 @@
+"""The run as a Foxglove 3D scene: car body, bogies, wheelsets, rails, contact patches and forces (issue 19).
+
+Written with Foxglove's well-known schemas (``foxglove_schemas_protobuf``, protobuf encoding) into MCAP by
+``railcosim scene LOG.mcap --out scene.mcap`` (:func:`write_scene`, from any railcosim log) or during a run
+(``[cosim] scene = true``: :class:`SceneStream` is fed by the log writer, the scene topics land in the run's own
+log). Open either file in Foxglove with ``docs/foxglove-layout.json``.
+
+Topics (log time = simulated time, ns; every frame ``rate`` Hz, default 50):
+
+======================  ====================================================================================
+``/tf``                 ``foxglove.FrameTransforms``: ``world`` -> ``track`` (the track frame A_T at the car
+                        body's centreline arc length, origin on the centreline r_c) -> ``car_body``,
+                        ``bogie_front``, ``bogie_rear``, ``wheelset_1`` .. ``wheelset_4`` (body CG, body axes)
+``/scene/track``        ``foxglove.SceneUpdate``: design rail heads over the meshed window, the sleepers (every
+                        ``static_every`` s, lifetime 0) and the displaced rails (every frame, displacement x
+                        ``rail_scale``) at the logged rail-state stations; markers at the observation points
+``/scene/vehicle``      ``foxglove.SceneUpdate``: boxes and cylinders in the body frames (:func:`body_sizes`)
+``/scene/contact``      ``foxglove.SceneUpdate``: per active contact point the force on the rail as an arrow
+                        (``force_scale`` m/N) ending at the contact point and the contact ellipse (semi-axes a,
+                        b, when the log has them), coloured by the wheel's Y/Q against Nadal's limit; a Y/Q text
+                        per wheel
+``/scene/labels``       ``foxglove.SceneUpdate``: time, position, speed and the scales as text in ``track``
+``/plot/wheels``        Q, Y, Y/Q (N, N, -) per wheel ``w = 2 * wheelset + side`` from the contact loads, at most
+                        ``plot_rate`` Hz (for the plot panels)
+``/plot/rail``          rail displacement (m): ``u_z_wheel`` (8,) vertical under each wheel from the rail-state
+                        stations (coupled runs), ``vertical``/``lateral`` (p*2,) at the observation points
+======================  ====================================================================================
+
+Where the pieces come from: the track geometry is rebuilt from the scenario the log records in its ``scenario``
+metadata (``doc`` = the scenario TOML mapping, ``base_dir`` for its relative paths: ``[track]`` and
+``[vehicle] file``), not from the log's messages. Body poses come from ``/vehicle/state`` (``p_W``, ``s``, and
+``A_W`` when logged; without ``A_W`` a body takes the track frame at its own arc length); a log without
+``/vehicle/state`` (the FE-track-only runs) places the wheelsets at the centreline arc length of their contact
+points and the bogies and car body between them. Contact points and forces: ``/cosim/loads``. Rail displacement:
+``/cosim/rail_state`` (coupled runs), else only the observation points of ``/track/observation``.
+
+Q, Y and Y/Q follow :mod:`vehicle_mbs.outputs`: Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
+on the rail), Y = +/- sum f_W . eta_c (left wheel +, right wheel -: positive towards the outside of the rail), with
+the track frame at each contact point's centreline arc length.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+__all__ = ["SceneSettings", "SceneStream", "SceneGeometry", "body_sizes", "write_scene", "wheel_forces",
+           "BODY_FRAMES", "SCENE_TOPICS", "nadal_colour"]
+
+#: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
+BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
+SCENE_TOPICS = ("/tf", "/scene/track", "/scene/vehicle", "/scene/contact", "/scene/labels", "/plot/wheels",
+                "/plot/rail")
+
+#: display-only dimensions that a vehicle file does not hold (m): wheel width (S1002 wheels are 135 mm wide),
+#: axle diameter, bogie frame height, sleeper width
+WHEEL_WIDTH, AXLE_DIAMETER, BOGIE_HEIGHT, SLEEPER_WIDTH = 0.135, 0.18, 0.30, 0.25
+
+
+@dataclass(frozen=True)
+class SceneSettings:
+    """Scene rates and scales: ``rate`` Hz frames, ``plot_rate`` Hz plot samples at most, ``rail_scale`` (-)
+    magnification of the rail displacement, ``force_scale`` m/N arrow length (1e-5: 1 m = 100 kN),
+    ``static_every`` s between re-sends of the static track (Foxglove shows it after a seek), ``ds_rail`` m
+    spacing of the design rail polylines."""
+
+    rate: float = 50.0
+    plot_rate: float = 1000.0
+    rail_scale: float = 100.0
+    force_scale: float = 1.0e-5
+    static_every: float = 2.0
+    ds_rail: float = 0.5
+
+    def __post_init__(self) -> None:
+        from track_fe.strict import ConfigError
+
+        for name in ("rate", "plot_rate", "rail_scale", "force_scale", "static_every", "ds_rail"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"scene {name} = {v!r} must be a finite number > 0.")
+
+
+def body_sizes(vehicle) -> dict[str, Any]:
+    """Display sizes (m) of the bodies from a ``vehicle_mbs.config.VehicleParams`` (each box centred on the body's
+    CG, the body frame's origin):
+
+    * car body box: length 2 (bogie_semi_spacing + semi_wheelbase + wheel_radius), width
+      2 secondary_lateral_semi_spacing + 0.8, from secondary_height above the rail up to 2 cg_height -
+      secondary_height (symmetric about the CG);
+    * bogie frame box: length 2 (semi_wheelbase + wheel_radius), width 2 primary_lateral_semi_spacing, height
+      BOGIE_HEIGHT;
+    * wheelset: two wheels (cylinders of radius wheel_radius, WHEEL_WIDTH wide, inner faces at +-
+      flange_back_spacing / 2) and the axle (AXLE_DIAMETER, flange_back_spacing long).
+    """
+    lay, ws = vehicle.layout, vehicle.wheelset
+    cb = vehicle.car_body
+    h_car = max(2.0 * (cb.cg_height - lay.secondary_height), 0.5)
+    return {"car_body": (2 * (lay.bogie_semi_spacing + lay.semi_wheelbase + ws.wheel_radius),
+                         2 * lay.secondary_lateral_semi_spacing + 0.8, h_car),
+            "bogie": (2 * (lay.semi_wheelbase + ws.wheel_radius), 2 * lay.primary_lateral_semi_spacing,
+                      BOGIE_HEIGHT),
+            "wheel_radius": ws.wheel_radius, "wheel_y": 0.5 * ws.flange_back_spacing + 0.5 * WHEEL_WIDTH,
+            "axle_length": ws.flange_back_spacing,
+            "cg_height": {"car_body": cb.cg_height, "bogie": vehicle.bogie.cg_height, "wheelset": ws.wheel_radius},
+            "semi_spacing": lay.bogie_semi_spacing, "semi_wheelbase": lay.semi_wheelbase}
+
+
+def nadal_colour(yq: float, limit: float) -> tuple[float, float, float, float]:
+    """RGBA for a wheel's Y/Q: green at 0, yellow at half Nadal's ``limit``, red at the limit, magenta above."""
+    x = yq / limit if limit > 0 else 0.0
+    if not math.isfinite(x):
+        x = 0.0
+    if x > 1.0:
+        return (1.0, 0.0, 1.0, 1.0)
+    x = max(x, 0.0)
+    return (min(1.0, 2 * x), min(1.0, 2 * (1 - x)), 0.0, 1.0)
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions x, y, z, w of rotation matrices R (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    shp = R.shape[:-2]
+    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(*shp, 4)
+
+
+def _x_to(d: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3,3) turning +x onto the unit vector ``d`` (3,) (arrows point along their pose's +x)."""
+    d = d / np.linalg.norm(d)
+    a = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    y = np.cross(a, d)
+    y /= np.linalg.norm(y)
+    return np.column_stack([d, y, np.cross(d, y)])
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    """What the scene needs from the scenario: the ``TrackGeometry``, the sleeper stations (m) and sizes, the
+    vehicle's display sizes (:func:`body_sizes`) and Nadal's limit (-)."""
+
+    geometry: Any
+    sleeper_s: np.ndarray
+    sleeper_size: tuple[float, float, float]
+    sleeper_depth: float
+    sizes: dict
+    nadal: float
+
+    @classmethod
+    def from_scenario(cls, meta: Mapping[str, Any]) -> "SceneGeometry":
+        """From a log's ``scenario`` metadata (``doc``, ``base_dir``; see the module docstring)."""
+        from track_fe.config import track_config_from_mapping
+        from track_fe.mesh import sleeper_stations
+        from track_fe.strict import ConfigError
+        from vehicle_mbs.config import load_vehicle_config
+
+        doc = meta.get("doc") or {}
+        if "track" not in doc:
+            raise ConfigError("the log's scenario metadata has no [track] table: the scene needs the scenario the "
+                              "log was written from (logs of railcosim extract/track/cosim/run record it).")
+        base = Path(meta.get("base_dir") or ".")
+        tcfg = track_config_from_mapping(doc["track"], "track", base_dir=base)
+        geo = tcfg.build_geometry()
+        st = tcfg.structure
+        sl = sleeper_stations(st, float(geo.s_begin), float(geo.s_begin + geo.length))
+        sg = st.sleeper_geometry
+        vfile = Path((doc.get("vehicle") or {}).get("file", "manchester_passenger_iberian"))
+        if not vfile.is_absolute() and (base / vfile).is_file():
+            vfile = base / vfile
+        veh = load_vehicle_config(vfile).vehicle
+        return cls(geo, sl, (SLEEPER_WIDTH, sg.L, sg.height_at_rail_seat), sg.l_eff, body_sizes(veh),
+                   float(veh.nadal_limit))
+
+    def frame_at(self, s) -> tuple[np.ndarray, np.ndarray]:
+        """(r_c_W (n,3) m, A_track_W (n,3,3)) at centreline arc lengths ``s`` (n,) m."""
+        return self.geometry.centreline(np.atleast_1d(np.asarray(s, dtype=float)))
+
+    def s_of_rail(self, side: np.ndarray, s_rail: np.ndarray) -> np.ndarray:
+        """Centreline arc lengths (n,) m of rail arc lengths ``s_rail`` (n,) on rails ``side`` (n,)."""
+        out = np.empty(s_rail.shape)
+        lo, hi = float(self.geometry.s_begin), float(self.geometry.s_end)
+        for sd in (0, 1):
+            sel = side == sd
+            if sel.any():
+                tab = self.geometry.srail[sd]
+                out[sel] = np.clip(self.geometry.s_from_rail(sd, np.clip(s_rail[sel], tab[0], tab[-1])), lo, hi)
+        return out
+
+
+def wheel_forces(sg: SceneGeometry, side, wheel, s_rail, f_W, active, n_wheels: int = 8):
+    """Q, Y, Y/Q (n_wheels,) (N, N, -) of one load sample (the module docstring's definitions): ``side``,
+    ``wheel`` (n,) int, ``s_rail`` (n,) m, ``f_W`` (n,3) N on the rail, ``active`` (n,) bool."""
+    side, wheel = np.asarray(side, int), np.asarray(wheel, int)
+    act = np.asarray(active, bool)
+    f = np.asarray(f_W, float).reshape(-1, 3)
+    Q, Y = np.zeros(n_wheels), np.zeros(n_wheels)
+    if act.any():
+        s_c = sg.s_of_rail(side[act], np.asarray(s_rail, float)[act])
+        _, A = sg.frame_at(s_c)
+        fa = f[act]
+        fz = np.einsum("ij,ij->i", fa, A[:, :, 2])
+        fy = np.einsum("ij,ij->i", fa, A[:, :, 1]) * np.where(side[act] == 0, 1.0, -1.0)
+        np.add.at(Q, wheel[act], -fz)
+        np.add.at(Y, wheel[act], fy)
+    YQ = np.divide(Y, Q, out=np.zeros(n_wheels), where=Q > 0)
+    return Q, Y, YQ
+
+
+def _pb():
+    """The foxglove protobuf classes (imported on first use: the package is needed only for scenes)."""
+    from foxglove_schemas_protobuf import (ArrowPrimitive_pb2, Color_pb2, CubePrimitive_pb2, CylinderPrimitive_pb2,
+                                           FrameTransform_pb2, FrameTransforms_pb2, LinePrimitive_pb2, Point3_pb2,
+                                           Pose_pb2, Quaternion_pb2, SceneEntity_pb2, SceneUpdate_pb2,
+                                           SpherePrimitive_pb2, TextPrimitive_pb2, Vector3_pb2)
+
+    return {"Arrow": ArrowPrimitive_pb2.ArrowPrimitive, "Color": Color_pb2.Color, "Cube": CubePrimitive_pb2.CubePrimitive,
+            "Cylinder": CylinderPrimitive_pb2.CylinderPrimitive, "FT": FrameTransform_pb2.FrameTransform,
+            "FTs": FrameTransforms_pb2.FrameTransforms, "Line": LinePrimitive_pb2.LinePrimitive,
+            "P3": Point3_pb2.Point3, "Pose": Pose_pb2.Pose, "Q": Quaternion_pb2.Quaternion,
+            "Entity": SceneEntity_pb2.SceneEntity, "Update": SceneUpdate_pb2.SceneUpdate,
+            "Sphere": SpherePrimitive_pb2.SpherePrimitive, "Text": TextPrimitive_pb2.TextPrimitive,
+            "V3": Vector3_pb2.Vector3}
+
+
+class _Msgs:
+    """Small helpers building foxglove messages (poses, colours, entities)."""
+
+    def __init__(self):
+        self.pb = _pb()
+
+    def pose(self, p=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0, 1.0)):
+        pb = self.pb
+        return pb["Pose"](position=pb["V3"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                          orientation=pb["Q"](x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+
+    def color(self, rgba):
+        return self.pb["Color"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+
+    def entity(self, t_ns: int, frame: str, eid: str, lifetime_ns: int = 0, frame_locked: bool = False):
+        e = self.pb["Entity"](frame_id=frame, id=eid, frame_locked=frame_locked)
+        e.timestamp.FromNanoseconds(t_ns)
+        if lifetime_ns:
+            e.lifetime.FromNanoseconds(lifetime_ns)
+        return e
+
+    def line(self, points: np.ndarray, rgba, thickness: float, kind: int = 0):
+        P3 = self.pb["P3"]
+        ln = self.pb["Line"](type=kind, thickness=thickness, scale_invariant=False, color=self.color(rgba),
+                             pose=self.pose())
+        ln.points.extend([P3(x=a, y=b, z=c) for a, b, c in np.asarray(points, float).tolist()])
+        return ln
+
+    def text(self, p, text: str, size: float = 14.0, rgba=(1.0, 1.0, 1.0, 1.0)):
+        return self.pb["Text"](pose=self.pose(p), billboard=True, font_size=size, scale_invariant=True,
+                               color=self.color(rgba), text=text)
+
+
+_TOPIC_ORDER = {"/cosim/loads": 0, "/cosim/rail_state": 1, "/track/observation": 2, "/vehicle/state": 3}
+
+
+class SceneStream:
+    """Turns a run's log messages, fed in log-time order by :meth:`feed`, into scene messages.
+
+    A frame is emitted at the first ``/vehicle/state`` (or, for logs without vehicle states, ``/cosim/loads``)
+    message at or after each multiple of 1 / ``rate``; it shows that state with the latest load sample and rail
+    state (zero-order hold, what the contact model does over a step). :meth:`feed` returns a list of
+    ``(topic, t, message)``: foxglove protobuf messages for the scene topics, dicts for ``/plot/*``."""
+
+    def __init__(self, sg: SceneGeometry, settings: SceneSettings | None = None, *, vehicle_states: bool = True):
+        self.sg, self.cfg = sg, settings or SceneSettings()
+        self.vehicle_states = vehicle_states
+        self.m = _Msgs()
+        # recent load samples and rail states (t s, data): a frame shows the ones at its vehicle state's time
+        self._loads_buf: deque = deque(maxlen=1024)
+        self._rail_buf: deque = deque(maxlen=16)
+        self._loads: dict | None = None
+        self._rail: dict | None = None
+        self._obs: dict | None = None
+        self._k_frame = -1
+        self._k_plot = {"wheels": -1, "rail": -1, "rail_wheels": -1}
+        self._t_static = -math.inf
+        self._wheel = (np.zeros(8), np.zeros(8), np.zeros(8))
+        self.frames = 0
+
+    @classmethod
+    def from_scenario(cls, meta: Mapping[str, Any], settings: SceneSettings | None = None, **kw) -> "SceneStream":
+        return cls(SceneGeometry.from_scenario(meta), settings, **kw)
+
+    # ------------------------------------------------------------------ input
+    def feed(self, topic: str, t: float, data: Mapping[str, Any]) -> list[tuple[str, float, Any]]:
+        out: list[tuple[str, float, Any]] = []
+        if topic == "/cosim/loads":
+            self._loads = data
+            self._loads_buf.append((t, data))
+            kp = math.floor(t * self.cfg.plot_rate + 1e-6)
+            if kp > self._k_plot["wheels"]:
+                self._k_plot["wheels"] = kp
+                Q, Y, YQ = wheel_forces(self.sg, data["side"], data["wheel"], data["s_rail"], data["f_W"],
+                                        data["active"])
+                out.append(("/plot/wheels", t, {"t": t, "Q": Q, "Y": Y, "YQ": YQ}))
+            if not self.vehicle_states:
+                out += self._maybe_frame(t, None)
+        elif topic == "/cosim/rail_state":
+            self._rail = data
+            self._rail_buf.append((t, data))
+            kp = math.floor(t * self.cfg.plot_rate + 1e-6)
+            if kp > self._k_plot["rail_wheels"] and self._loads is not None:
+                self._k_plot["rail_wheels"] = kp
+                out.append(("/plot/rail", t, {"t": t, "u_z_wheel": self._rail_under_wheels()}))
+        elif topic == "/track/observation":
+            self._obs = data
+            kp = math.floor(t * self.cfg.plot_rate + 1e-6)
+            if kp > self._k_plot["rail"] and "vertical" in data:
+                self._k_plot["rail"] = kp
+                out.append(("/plot/rail", t, {"t": t, "s_obs": np.asarray(data.get("s_obs", data.get("s", [])), float),
+                                              "vertical": np.asarray(data["vertical"], float).ravel(),
+                                              "lateral": np.asarray(data["lateral"], float).ravel()}))
+        elif topic == "/vehicle/state" and self.vehicle_states:
+            # the state is that of the vehicle's last recorded output (t_record <= the message's time)
+            tr = data.get("t_record")
+            out += self._maybe_frame(float(np.ravel(tr)[0]) if tr is not None else t, data)
+        return out
+
+    @staticmethod
+    def _at(buf: deque, t: float):
+        """The latest buffered (time, data) item at or before ``t`` (the earliest if none is)."""
+        pick = buf[0][1] if buf else None
+        for ti, d in reversed(buf):
+            if ti <= t + 1e-9:
+                return d
+        return pick
+
+    def _maybe_frame(self, t: float, state) -> list:
+        k = math.floor(t * self.cfg.rate + 1e-6)
+        if k <= self._k_frame:
+            return []
+        self._k_frame = k
+        latest = (self._loads, self._rail)
+        self._loads, self._rail = self._at(self._loads_buf, t), self._at(self._rail_buf, t)
+        L = self._loads
+        if L is not None:
+            self._wheel = wheel_forces(self.sg, L["side"], L["wheel"], L["s_rail"], L["f_W"], L["active"])
+        try:
+            return self.frame(t, state)
+        finally:
+            self._loads, self._rail = latest
+
+    # ------------------------------------------------------------------ pieces
+    def _rail_under_wheels(self) -> np.ndarray:
+        """Vertical rail displacement (m, world z) at each wheel's most loaded contact point (8,), linear in the
+        rail-state stations (NaN without contact or outside the stations)."""
+        r, L = self._rail, self._loads
+        side, s = np.asarray(r["side"], int), np.asarray(r["s_rail"], float)
+        uz = np.asarray(r["u_W"], float).reshape(-1, 3)[:, 2]
+        out = np.full(8, np.nan)
+        act = np.asarray(L["active"], bool)
+        f = np.linalg.norm(np.asarray(L["f_W"], float).reshape(-1, 3), axis=1)
+        wheel, lside, ls = np.asarray(L["wheel"], int), np.asarray(L["side"], int), np.asarray(L["s_rail"], float)
+        for w in range(8):
+            idx = np.flatnonzero((wheel == w) & act)
+            if idx.size == 0:
+                continue
+            j = idx[np.argmax(f[idx])]
+            sel = side == lside[j]
+            ss, order = s[sel], np.argsort(s[sel])
+            if ss.size and ss[order[0]] <= ls[j] <= ss[order[-1]]:
+                out[w] = np.interp(ls[j], ss[order], uz[sel][order])
+        return out
+
+    def _body_poses(self, state) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """(s_car m, s (7,) m, p_W (7,3) m, A_W (7,3,3)) from a vehicle state, else from the load sample."""
+        sg = self.sg
+        if state is not None:
+            s = np.asarray(state["s"], float).reshape(7)
+            p = np.asarray(state["p_W"], float).reshape(7, 3)
+            if "A_W" in state:
+                A = np.asarray(state["A_W"], float).reshape(7, 3, 3)
+            else:
+                A = sg.frame_at(s)[1]
+            return float(s[0]), s, p, A
+        L = self._loads
+        side, wheel = np.asarray(L["side"], int), np.asarray(L["wheel"], int)
+        act = np.asarray(L["active"], bool)
+        s_c = sg.s_of_rail(side, np.asarray(L["s_rail"], float))
+        s_ws = np.array([s_c[(wheel // 2 == i) & act].mean() if ((wheel // 2 == i) & act).any()
+                         else s_c[wheel // 2 == i].mean() for i in range(4)])
+        s = np.concatenate([[s_ws.mean()], [s_ws[:2].mean(), s_ws[2:].mean()], s_ws])
+        r, A = sg.frame_at(s)
+        z = sg.geometry.centroid_depth + np.array([sg.sizes["cg_height"][k] for k in
+                                                   ("car_body", "bogie", "bogie", "wheelset", "wheelset",
+                                                    "wheelset", "wheelset")])
+        return float(s[0]), s, r + A[:, :, 2] * z[:, None], A
+
+    def frame(self, t: float, state) -> list[tuple[str, float, Any]]:
+        """The scene messages of one frame at time ``t`` (s) for the vehicle ``state`` (None: from the loads)."""
+        if state is None and self._loads is None:
+            return []
+        pb, m, cfg, sg = self.m.pb, self.m, self.cfg, self.sg
+        t_ns = int(round(t * 1e9))
+        s_car, s, p, A = self._body_poses(state)
+        r_T, A_T = sg.frame_at(s_car)
+        r_T, A_T = r_T[0], A_T[0]
+        out: list[tuple[str, float, Any]] = []
+        # /tf: world -> track (at the car) -> bodies
+        tfs = pb["FTs"]()
+        q_T = _quat(A_T)
+        rel_p = (p - r_T) @ A_T  # A_T^T (p - r_T), row-wise
+        q_b = _quat(np.einsum("ji,njk->nik", A_T, A))
+        for parent, child, tr, q in [("world", "track", r_T, q_T)] + [
+                ("track", BODY_FRAMES[i], rel_p[i], q_b[i]) for i in range(7)]:
+            ft = tfs.transforms.add(parent_frame_id=parent, child_frame_id=child)
+            ft.timestamp.FromNanoseconds(t_ns)
+            ft.translation.x, ft.translation.y, ft.translation.z = (float(v) for v in tr)
+            ft.rotation.x, ft.rotation.y, ft.rotation.z, ft.rotation.w = (float(v) for v in q)
+        out.append(("/tf", t, tfs))
+        if t - self._t_static >= cfg.static_every - 1e-9:
+            self._t_static = t
+            out.append(("/scene/track", t, self._static_track(t_ns)))
+        out.append(("/scene/track", t, self._rail_entities(t_ns)))
+        out.append(("/scene/vehicle", t, self._vehicle_entities(t_ns)))
+        out.append(("/scene/contact", t, self._contact_entities(t_ns, state)))
+        speed = float(np.asarray(state["speed"]).ravel()[0]) if state is not None and "speed" in state else None
+        lab = pb["Update"]()
+        e = lab.entities.add()
+        e.CopyFrom(m.entity(t_ns, "track", "labels"))
+        txt = f"t = {t:.3f} s   s = {s_car:.2f} m" + (f"   v = {3.6 * speed:.1f} km/h" if speed else "")
+        txt += (f"\nrail displacement x {cfg.rail_scale:g}   force arrows 1 m = {1e-3 / cfg.force_scale:g} kN"
+                f"\nY/Q colour: green 0, red at Nadal's limit {sg.nadal:.2f}, magenta above")
+        e.texts.append(m.text((0.0, 0.0, 4.5), txt, 13.0))
+        out.append(("/scene/labels", t, lab))
+        self.frames += 1
+        return out
+
+    def _static_track(self, t_ns: int):
+        """Design rail heads (line strips every ds_rail over the meshed window) and the sleepers (boxes)."""
+        pb, m, sg = self.m.pb, self.m, self.sg
+        geo = sg.geometry
+        s0, s1 = float(sg.sleeper_s[0]), float(sg.sleeper_s[-1])
+        s = np.linspace(s0, s1, max(2, int(math.ceil((s1 - s0) / self.cfg.ds_rail)) + 1))
+        up = pb["Update"]()
+        e = up.entities.add()
+        e.CopyFrom(m.entity(t_ns, "world", "rails/design"))
+        for sd in (0, 1):
+            e.lines.append(m.line(geo.rail(sd, s, irregular=False).r_head_W, (0.75, 0.75, 0.8, 1.0), 0.07))
+        e2 = up.entities.add()
+        e2.CopyFrom(m.entity(t_ns, "world", "sleepers"))
+        r, A = sg.frame_at(sg.sleeper_s)
+        c = r - A[:, :, 2] * sg.sleeper_depth
+        q = _quat(A)
+        size = pb["V3"](x=sg.sleeper_size[0], y=sg.sleeper_size[1], z=sg.sleeper_size[2])
+        col = m.color((0.55, 0.55, 0.5, 1.0))
+        for ci, qi in zip(c.tolist(), q.tolist()):
+            e2.cubes.append(pb["Cube"](pose=m.pose(ci, qi), size=size, color=col))
+        return up
+
+    def _rail_entities(self, t_ns: int):
+        """Displaced rail heads (x rail_scale) along the contiguous runs of rail-state stations; spheres at the
+        observation points with their displacement."""
+        pb, m, sg, k = self.m.pb, self.m, self.sg, self.cfg.rail_scale
+        geo = sg.geometry
+        up = pb["Update"]()
+        e = up.entities.add()
+        e.CopyFrom(m.entity(t_ns, "world", "rails/displaced"))
+        r = self._rail
+        if r is not None:
+            side, s_r = np.asarray(r["side"], int), np.asarray(r["s_rail"], float)
+            u = np.asarray(r["u_W"], float).reshape(-1, 3)
+            for sd in (0, 1):
+                sel = np.flatnonzero(side == sd)
+                if sel.size < 2:
+                    continue
+                sel = sel[np.argsort(s_r[sel])]
+                ss = s_r[sel]
+                gap = np.diff(ss)
+                step = np.median(gap[gap > 0]) if (gap > 0).any() else 0.0
+                cuts = np.flatnonzero(gap > 1.5 * step) + 1
+                head = geo.rail(sd, sg.s_of_rail(np.full(ss.size, sd), ss), irregular=False).r_head_W
+                pts = head + k * u[sel]
+                for grp in np.split(np.arange(ss.size), cuts):
+                    if grp.size >= 2:
+                        e.lines.append(m.line(pts[grp], (1.0, 0.55, 0.0, 1.0), 0.04))
+        ob = self._obs
+        if ob is not None and "vertical" in ob:
+            s_obs = np.asarray(ob.get("s_obs", ob.get("s", [])), float)
+            vert = np.asarray(ob["vertical"], float).reshape(-1, 2)
+            lat = np.asarray(ob["lateral"], float).reshape(-1, 2)
+            for sd in (0, 1):
+                if not s_obs.size:
+                    break
+                rp = geo.rail(sd, s_obs, irregular=False)
+                lat_dir = np.cross(np.array([0.0, 0.0, 1.0]), rp.A_rail_W[:, :, 0])
+                pts = rp.r_head_W + k * (vert[:, sd, None] * np.array([0.0, 0.0, 1.0]) + lat[:, sd, None] * lat_dir)
+                for j, pt in enumerate(pts):
+                    e.spheres.append(pb["Sphere"](pose=m.pose(pt), size=pb["V3"](x=0.08, y=0.08, z=0.08),
+                                                  color=m.color((0.2, 0.6, 1.0, 1.0))))
+                    e.texts.append(m.text(pt + np.array([0.0, 0.0, 0.3]),
+                                          f"{'LR'[sd]} s={s_obs[j]:g} m: u_z {1e3 * vert[j, sd]:.2f} mm", 11.0,
+                                          (0.6, 0.8, 1.0, 1.0)))
+        return up
+
+    def _vehicle_entities(self, t_ns: int):
+        """Boxes and cylinders in the body frames (frame-locked: they move with /tf)."""
+        pb, m, z = self.m.pb, self.m, self.sizes
+        up = pb["Update"]()
+        V3 = pb["V3"]
+        for i, name in enumerate(BODY_FRAMES):
+            e = up.entities.add()
+            e.CopyFrom(m.entity(t_ns, name, name, frame_locked=True))
+            if i == 0:
+                e.cubes.append(pb["Cube"](pose=m.pose(), size=V3(x=z["car_body"][0], y=z["car_body"][1],
+                                                                  z=z["car_body"][2]),
+                                          color=m.color((0.3, 0.45, 0.7, 0.35))))
+            elif i < 3:
+                e.cubes.append(pb["Cube"](pose=m.pose(), size=V3(x=z["bogie"][0], y=z["bogie"][1], z=z["bogie"][2]),
+                                          color=m.color((0.35, 0.35, 0.35, 0.8))))
+            else:
+                qy = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # cylinder axis z -> body y
+                d = 2 * z["wheel_radius"]
+                for y in (z["wheel_y"], -z["wheel_y"]):
+                    e.cylinders.append(pb["Cylinder"](pose=m.pose((0.0, y, 0.0), qy), size=V3(x=d, y=d, z=WHEEL_WIDTH),
+                                                      bottom_scale=1.0, top_scale=1.0,
+                                                      color=m.color((0.6, 0.6, 0.62, 1.0))))
+                e.cylinders.append(pb["Cylinder"](pose=m.pose((0.0, 0.0, 0.0), qy),
+                                                  size=V3(x=AXLE_DIAMETER, y=AXLE_DIAMETER, z=z["axle_length"]),
+                                                  bottom_scale=1.0, top_scale=1.0, color=m.color((0.4, 0.4, 0.4, 1.0))))
+                # a spoke, so that the wheel's rotation shows
+                e.cubes.append(pb["Cube"](pose=m.pose((0.0, z["wheel_y"] + 0.5 * WHEEL_WIDTH + 0.005, 0.0)),
+                                          size=V3(x=d * 0.9, y=0.01, z=0.05), color=m.color((0.9, 0.2, 0.2, 1.0))))
+        return up
+
+    @property
+    def sizes(self) -> dict:
+        return self.sg.sizes
+
+    def _contact_entities(self, t_ns: int, state):
+        """Per active contact point: force on the rail (arrow ending at the point), contact ellipse; Y/Q text."""
+        pb, m, cfg, sg = self.m.pb, self.m, self.cfg, self.sg
+        up = pb["Update"]()
+        e = up.entities.add()
+        e.CopyFrom(m.entity(t_ns, "world", "contact"))
+        L = self._loads
+        if L is None:
+            return up
+        Q, Y, YQ = self._wheel
+        wheel = np.asarray(L["wheel"], int)
+        act = np.asarray(L["active"], bool)
+        p = np.asarray(L["p_contact_W"], float).reshape(-1, 3)
+        f = np.asarray(L["f_W"], float).reshape(-1, 3)
+        ab = nrm = None
+        if state is not None and "point_a" in state and np.size(state["point_a"]) == wheel.size:
+            ab = np.column_stack([np.ravel(state["point_a"]), np.ravel(state["point_b"])])
+            nrm = np.asarray(state.get("point_f_normal_W", np.zeros((wheel.size, 3))), float).reshape(-1, 3)
+        V3 = pb["V3"]
+        for j in np.flatnonzero(act):
+            fn = float(np.linalg.norm(f[j]))
+            if fn <= 0:
+                continue
+            col = m.color(nadal_colour(YQ[wheel[j]], sg.nadal))
+            Lh = fn * cfg.force_scale
+            d = f[j] / fn
+            q = _quat(_x_to(d))
+            e.arrows.append(pb["Arrow"](pose=m.pose(p[j] - Lh * d, q), shaft_length=0.8 * Lh, head_length=0.2 * Lh,
+                                        shaft_diameter=0.02, head_diameter=0.05, color=col))
+            if ab is not None and ab[j].min() > 0 and np.linalg.norm(nrm[j]) > 0:
+                n_ = nrm[j] / np.linalg.norm(nrm[j])
+                R = _x_to(n_)[:, [1, 2, 0]]  # patch z along the normal
+                e.cylinders.append(pb["Cylinder"](pose=m.pose(p[j], _quat(R)),
+                                                  size=V3(x=2 * ab[j, 0], y=2 * ab[j, 1], z=0.002),
+                                                  bottom_scale=1.0, top_scale=1.0, color=col))
+            else:
+                e.spheres.append(pb["Sphere"](pose=m.pose(p[j]), size=V3(x=0.02, y=0.02, z=0.02), color=col))
+        for w in range(8):
+            idx = np.flatnonzero((wheel == w) & act)
+            if idx.size:
+                top = p[idx].mean(axis=0) + np.array([0.0, 0.0, 1.1])
+                e.texts.append(m.text(top, f"{w // 2 + 1}{'LR'[w % 2]} Y/Q {YQ[w]:.2f}  Q {Q[w] * 1e-3:.0f} kN", 11.0,
+                                      nadal_colour(YQ[w], sg.nadal)))
+        return up
+
+
+def _log_stream(log):
+    """(topic, t, data) of the messages a scene needs, in log-time order (loads before states at equal t)."""
+    items = []
+    for topic in _TOPIC_ORDER:
+        for t_ns, msg in log.messages.get(topic, []):
+            items.append((t_ns, _TOPIC_ORDER[topic], topic, msg))
+    items.sort(key=lambda x: (x[0], x[1]))
+    for t_ns, _, topic, msg in items:
+        yield topic, t_ns * 1e-9, msg
+
+
+def write_scene(log_path, out_path, settings: SceneSettings | None = None, progress: bool = False) -> dict:
+    """``railcosim scene``: the scene of the log ``log_path`` into ``out_path`` (MCAP: the scene topics and the
+    source's metadata, plus ``scene`` metadata). Returns {"frames", "messages", "bytes", "vehicle_states"}."""
+    from track_fe.strict import ConfigError
+
+    from .log import LogWriter
+    from .logread import read_log
+
+    log = read_log(log_path, topics=set(_TOPIC_ORDER))
+    if not log.messages.get("/cosim/loads"):
+        raise ConfigError(f"{log_path}: no /cosim/loads messages, nothing to show (is it a railcosim log?).")
+    cfg = settings or SceneSettings()
+    has_state = bool(log.messages.get("/vehicle/state"))
+    stream = SceneStream.from_scenario(log.scenario, cfg, vehicle_states=has_state)
+    out = Path(out_path)
+    tmp = out.with_name(out.name + ".part")  # a failed run never leaves a half-written scene under the name
+    n = 0
+    meta = {"scene": {"source": str(Path(log_path).resolve()), "rate_hz": repr(cfg.rate),
+                      "rail_scale": repr(cfg.rail_scale), "force_scale_m_per_N": repr(cfg.force_scale),
+                      "bodies_from": "/vehicle/state" if has_state else "/cosim/loads",
+                      "geometry_from": "scenario metadata"}}
+    for k, v in log.metadata.items():
+        if k not in ("scenario", "software"):
+            meta[k] = v
+    try:
+        with LogWriter(tmp, log.scenario, extra_metadata=meta) as w:
+            for topic, t, msg in _log_stream(log):
+                for tp, tt, m in stream.feed(topic, t, msg):
+                    if isinstance(m, dict):
+                        w.write(tp, tt, m)
+                    else:
+                        w.write_proto(tp, tt, m)
+                    n += 1
+        tmp.replace(out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return {"frames": stream.frames, "messages": n, "bytes": out.stat().st_size, "vehicle_states": has_state}
