@@ -10,6 +10,7 @@
     log_flush_sim = 0.5            # s simulated time between MCAP chunk flushes
     log_every = 1                  # rail and vehicle states every N macro steps (1: all)
     track_dt = 1.0e-4              # s FE track step inside the macro step (0: the track's [track.integration] dt)
+    scene = false                  # true: the Foxglove scene topics (cosim.scene) in the run's log too
 
     [cosim.coupling]               # cosim.schemes.CouplingSettings
     scheme = "gauss-seidel"        # gauss-seidel | jacobi | implicit
@@ -48,6 +49,8 @@ class CosimConfig:
     extract_interval: float = param(0.0, "s", "sample interval of the extracted load history, a multiple of the "
                                     "vehicle step (0: every vehicle step)", ge=0.0, le=0.01)
     duration: float = param(0.0, "s", "coupled run length (0: the vehicle's run.t_end / s_end)", ge=0.0)
+    scene: bool = param(False, "-", "also write the Foxglove scene topics of cosim.scene (/tf, /scene/*, /plot/*) "
+                        "into the extract and coupled logs (else: railcosim scene LOG.mcap afterwards)")
     coupling: CouplingSettings = field(default_factory=CouplingSettings,
                                        metadata={"unit": "-", "doc": "coupling scheme ([cosim.coupling])"})
     zenoh: ZenohSettings = field(default_factory=ZenohSettings,

@@ -81,7 +81,8 @@ class LogWriter:
     """Thin MCAP writer: ``write(topic, t, data)`` with a JSON Schema registered from the first message."""
 
     def __init__(self, path: str | Path, scenario: Mapping[str, Any] | None = None, *, flush_sim: float = 0.5,
-                 flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None):
+                 flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None,
+                 scene: bool = False):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
@@ -103,6 +104,12 @@ class LogWriter:
         for name, data in (extra_metadata or {}).items():
             self._w.add_metadata(name, {k: (v if isinstance(v, str) else json.dumps(_plain(v)))
                                         for k, v in data.items()})
+        # ``scene``: the Foxglove scene topics of cosim.scene written alongside, from the messages as they come
+        self._scene = None
+        if scene:
+            from .scene import SceneStream
+
+            self._scene = SceneStream.from_scenario(_plain(scenario or {}))
         self.flush()
 
     def _channel(self, topic: str, sample: dict) -> int:
@@ -124,6 +131,12 @@ class LogWriter:
         self._w.add_message(cid, log_time=int(round(t * 1e9)), data=payload, publish_time=time.time_ns(),
                             sequence=self._seq[topic])
         self._seq[topic] += 1
+        if self._scene is not None and not topic.startswith("/plot/"):
+            for tp, tt, msg in self._scene.feed(topic, t, data):
+                if isinstance(msg, dict):
+                    self.write(tp, tt, msg)
+                else:
+                    self.write_proto(tp, tt, msg)
         if self._t_flushed is None:
             self._t_flushed = t
         if t - self._t_flushed >= self.flush_sim or time.monotonic() - self._wall_flushed >= self.flush_wall:
@@ -184,8 +197,12 @@ class CosimRecorder:
         return msg
 
     def record_loads(self, loads, step: int = 0, it: int = 0) -> None:
-        for i in range(loads.m):
-            self.w.write("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it))
+        items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it)) for i in range(loads.m)]
+        if hasattr(self.w, "write_many"):  # one queue put for the lot (cosim.logproc)
+            self.w.write_many(items)
+        else:
+            for item in items:
+                self.w.write(*item)
 
     def record_rail(self, rail, step: int = 0) -> None:
         self.w.write("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()})

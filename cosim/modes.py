@@ -93,8 +93,11 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
     from vehicle_mbs.simulation import Derailment
 
     bar = _bar(progress, T, "extract (rigid track)")
-    with LogWriter(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                   extra_metadata={"mode": {"mode": "extract"}}) as w:
+    # with the Foxglove scene the log is written by a separate process (as in run_coupled), which builds the
+    # scene there: the run pays one queue put per chunk (in process the scene cost ~7 % of the vehicle's time)
+    writer = ProcessLogWriter if case.cosim.scene else LogWriter
+    with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
+                extra_metadata={"mode": {"mode": "extract"}}, scene=case.cosim.scene) as w:
         rec = CosimRecorder(w)
         first = veh.initial_loads()
         t_start = veh.t
@@ -264,7 +267,7 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     path = out / "cosim.mcap"
     writer = ProcessLogWriter if log_process else LogWriter
     with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                extra_metadata={"mode": {"mode": "coupled", "transport": transport}}) as w:
+                extra_metadata={"mode": {"mode": "coupled", "transport": transport}}, scene=case.cosim.scene) as w:
         rec = CosimRecorder(w, every=case.cosim.log_every)
         if transport == "inprocess":
             r = run_inprocess(veh, build_track(case), settings, _hash(case), rec, progress)

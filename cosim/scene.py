@@ -42,6 +42,7 @@ the track frame at each contact point's centreline arc length.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -130,12 +131,13 @@ def _quat(R: np.ndarray) -> np.ndarray:
 
 
 def _x_to(d: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3,3) turning +x onto the unit vector ``d`` (3,) (arrows point along their pose's +x)."""
-    d = d / np.linalg.norm(d)
-    a = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    """Rotation matrices (n,3,3) turning +x onto the directions ``d`` (n,3) (an arrow points along its pose's
+    +x); the second column is horizontal-ish (z x d, or y x d for near-vertical d)."""
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    a = np.where((np.abs(d[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0])
     y = np.cross(a, d)
-    y /= np.linalg.norm(y)
-    return np.column_stack([d, y, np.cross(d, y)])
+    y /= np.linalg.norm(y, axis=1, keepdims=True)
+    return np.stack([d, y, np.cross(d, y)], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -180,15 +182,13 @@ class SceneGeometry:
         return self.geometry.centreline(np.atleast_1d(np.asarray(s, dtype=float)))
 
     def s_of_rail(self, side: np.ndarray, s_rail: np.ndarray) -> np.ndarray:
-        """Centreline arc lengths (n,) m of rail arc lengths ``s_rail`` (n,) on rails ``side`` (n,)."""
-        out = np.empty(s_rail.shape)
-        lo, hi = float(self.geometry.s_begin), float(self.geometry.s_end)
-        for sd in (0, 1):
-            sel = side == sd
-            if sel.any():
-                tab = self.geometry.srail[sd]
-                out[sel] = np.clip(self.geometry.s_from_rail(sd, np.clip(s_rail[sel], tab[0], tab[-1])), lo, hi)
-        return out
+        """Centreline arc lengths (n,) m of rail arc lengths ``s_rail`` (n,) on rails ``side`` (n,), linear between
+        the geometry's table nodes (the rail/centreline length ratio varies by ~(D/2) dkappa/ds h^2 / 8 < 1e-4 m
+        within a node interval h: far below what a scene shows; clipped to the track)."""
+        geo = self.geometry
+        side = np.asarray(side)
+        return np.where(side == 0, np.interp(s_rail, geo.srail[0], geo.node_s),
+                        np.interp(s_rail, geo.srail[1], geo.node_s))
 
 
 def wheel_forces(sg: SceneGeometry, side, wheel, s_rail, f_W, active, n_wheels: int = 8):
@@ -285,6 +285,7 @@ class SceneStream:
         self._t_static = -math.inf
         self._wheel = (np.zeros(8), np.zeros(8), np.zeros(8))
         self.frames = 0
+        self.wall = 0.0
 
     @classmethod
     def from_scenario(cls, meta: Mapping[str, Any], settings: SceneSettings | None = None, **kw) -> "SceneStream":
@@ -292,6 +293,15 @@ class SceneStream:
 
     # ------------------------------------------------------------------ input
     def feed(self, topic: str, t: float, data: Mapping[str, Any]) -> list[tuple[str, float, Any]]:
+        """The scene messages due after the log message ``data`` on ``topic`` at ``t`` (s); ``self.wall`` (s)
+        accumulates the time spent here."""
+        c = time.perf_counter()
+        try:
+            return self._feed(topic, t, data)
+        finally:
+            self.wall += time.perf_counter() - c
+
+    def _feed(self, topic: str, t: float, data: Mapping[str, Any]) -> list[tuple[str, float, Any]]:
         out: list[tuple[str, float, Any]] = []
         if topic == "/cosim/loads":
             self._loads = data
@@ -555,24 +565,28 @@ class SceneStream:
             ab = np.column_stack([np.ravel(state["point_a"]), np.ravel(state["point_b"])])
             nrm = np.asarray(state.get("point_f_normal_W", np.zeros((wheel.size, 3))), float).reshape(-1, 3)
         V3 = pb["V3"]
-        for j in np.flatnonzero(act):
-            fn = float(np.linalg.norm(f[j]))
-            if fn <= 0:
-                continue
-            col = m.color(nadal_colour(YQ[wheel[j]], sg.nadal))
-            Lh = fn * cfg.force_scale
-            d = f[j] / fn
-            q = _quat(_x_to(d))
-            e.arrows.append(pb["Arrow"](pose=m.pose(p[j] - Lh * d, q), shaft_length=0.8 * Lh, head_length=0.2 * Lh,
-                                        shaft_diameter=0.02, head_diameter=0.05, color=col))
-            if ab is not None and ab[j].min() > 0 and np.linalg.norm(nrm[j]) > 0:
-                n_ = nrm[j] / np.linalg.norm(nrm[j])
-                R = _x_to(n_)[:, [1, 2, 0]]  # patch z along the normal
-                e.cylinders.append(pb["Cylinder"](pose=m.pose(p[j], _quat(R)),
-                                                  size=V3(x=2 * ab[j, 0], y=2 * ab[j, 1], z=0.002),
-                                                  bottom_scale=1.0, top_scale=1.0, color=col))
-            else:
-                e.spheres.append(pb["Sphere"](pose=m.pose(p[j]), size=V3(x=0.02, y=0.02, z=0.02), color=col))
+        fn = np.linalg.norm(f, axis=1)
+        js = np.flatnonzero(act & (fn > 0))
+        if js.size:
+            d = f[js] / fn[js, None]
+            Lh = fn[js] * cfg.force_scale
+            q_arrow = _quat(_x_to(d))
+            patch = np.zeros(js.size, bool)
+            if ab is not None:
+                nn = np.linalg.norm(nrm[js], axis=1)
+                patch = (ab[js].min(axis=1) > 0) & (nn > 0)
+                q_patch = _quat(_x_to(np.where(patch[:, None], nrm[js], d))[:, :, [1, 2, 0]])  # patch z: normal
+            for i, j in enumerate(js.tolist()):
+                col = m.color(nadal_colour(YQ[wheel[j]], sg.nadal))
+                e.arrows.append(pb["Arrow"](pose=m.pose(p[j] - Lh[i] * d[i], q_arrow[i]), shaft_length=0.8 * Lh[i],
+                                            head_length=0.2 * Lh[i], shaft_diameter=0.02, head_diameter=0.05,
+                                            color=col))
+                if patch[i]:
+                    e.cylinders.append(pb["Cylinder"](pose=m.pose(p[j], q_patch[i]),
+                                                      size=V3(x=2 * ab[j, 0], y=2 * ab[j, 1], z=0.002),
+                                                      bottom_scale=1.0, top_scale=1.0, color=col))
+                else:
+                    e.spheres.append(pb["Sphere"](pose=m.pose(p[j]), size=V3(x=0.02, y=0.02, z=0.02), color=col))
         for w in range(8):
             idx = np.flatnonzero((wheel == w) & act)
             if idx.size:
@@ -590,7 +604,8 @@ def _log_stream(log):
             items.append((t_ns, _TOPIC_ORDER[topic], topic, msg))
     items.sort(key=lambda x: (x[0], x[1]))
     for t_ns, _, topic, msg in items:
-        yield topic, t_ns * 1e-9, msg
+        t = msg.get("t") if isinstance(msg, dict) else None  # the exact time the run logged (log time: ns)
+        yield topic, float(t) if isinstance(t, (int, float)) else t_ns * 1e-9, msg
 
 
 def write_scene(log_path, out_path, settings: SceneSettings | None = None, progress: bool = False) -> dict:

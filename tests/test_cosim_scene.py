@@ -30,7 +30,7 @@ def _scenario() -> dict:
 
 
 def _synthetic_log(path: Path, *, duration: float = 0.2, states: bool = True, rail: bool = True,
-                   s0: float = 330.0) -> dict:
+                   s0: float = 330.0, scene: bool = False) -> dict:
     """A log of the car running at SPEED from car-body arc length s0 (m) in the R = 300 m curve: bodies at the
     centreline + their CG height (track frame as attitude, so every pose is known), each wheel on its rail head
     with the force (0, -+Y_WHEEL, -Q_WHEEL) in the track frame on the rail (Y outwards, Q downwards)."""
@@ -45,7 +45,7 @@ def _synthetic_log(path: Path, *, duration: float = 0.2, states: bool = True, ra
     side = np.tile([0, 0, 1, 1], 4)
     wheel = np.repeat(np.arange(4) * 2, 4) + side
     truth = {"t": [], "s": [], "p_W": []}
-    with LogWriter(path, scn, extra_metadata={"mode": {"mode": "synthetic"}}) as w:
+    with LogWriter(path, scn, extra_metadata={"mode": {"mode": "synthetic"}}, scene=scene) as w:
         dt_l, dt_v = 1e-3, 2e-3
         for k in range(int(round(duration / dt_l)) + 1):
             t = k * dt_l
@@ -241,6 +241,20 @@ def test_scene_without_vehicle_states_places_the_bodies_from_the_contact_points(
             tr = T["track"].translation
             assert np.linalg.norm(np.array([tr.x, tr.y, tr.z]) - r_c[0]) < 1e-3
     assert truth["t"].size == 0
+
+
+def test_the_scene_written_during_the_run_equals_the_offline_scene(scene, tmp_path):
+    """[cosim] scene = true: LogWriter feeds cosim.scene as the messages come; same frames as railcosim scene."""
+    _, _, offline, _ = scene
+    _synthetic_log(tmp_path / "run.mcap", scene=True)
+    live = [x for x in _read_scene(tmp_path / "run.mcap") if x[0] in SCENE_TOPICS]
+
+    def key(x):
+        topic, schema, enc, t, m = x
+        return topic, schema, t, (m.SerializeToString() if hasattr(m, "SerializeToString") else json.dumps(m))
+
+    # the messages carry the same content (the publish times and the arrival order differ)
+    assert sorted(map(key, live)) == sorted(map(key, offline))
 
 
 def test_scene_refuses_a_log_without_loads_and_leaves_no_file(tmp_path):
