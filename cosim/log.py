@@ -1,4 +1,5 @@
-"""MCAP logging of runs: JSON messages with JSON Schema channels (Foxglove opens them), one file per run.
+"""MCAP logging of runs: protobuf messages (types built from each topic's first message, :mod:`cosim.logcodec`;
+``encoding="json"``: JSON with JSON Schema channels, the earlier format), Foxglove opens both; one file per run.
 
 Topics (log time = simulated time in ns, publish time = wall clock):
 
@@ -15,8 +16,8 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 ``/track/observation``  the track's ``observe()`` arrays (rail displacements at observation points)
 =====================  ======================================================================================
 
-Floats are written by Python's ``repr`` (shortest round-tripping form), so a log reproduces every exchanged value
-bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions. Chunks
+Floats are doubles (JSON: Python's ``repr``, the shortest round-tripping form), so a log reproduces every exchanged
+value bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions. Chunks
 are closed and the file flushed every ``flush_sim`` seconds of simulated time and at least every ``flush_wall``
 seconds of wall time, so a killed run loses at most that and the file still reads (:mod:`cosim.logread`).
 """
@@ -82,7 +83,7 @@ class LogWriter:
 
     def __init__(self, path: str | Path, scenario: Mapping[str, Any] | None = None, *, flush_sim: float = 0.5,
                  flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None,
-                 scene: bool = False):
+                 scene: bool = False, encoding: str = "protobuf"):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
@@ -96,6 +97,12 @@ class LogWriter:
         self._w.start(profile="", library="railcosim")
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
+        # "protobuf": each topic's messages as a protobuf type built from its first message (cosim.logcodec),
+        # JSON only for what that cannot hold; "json": JSON with JSON Schema channels (the format before)
+        if encoding not in ("protobuf", "json"):
+            raise ValueError(f"encoding = {encoding!r}: use 'protobuf' or 'json'")
+        self.encoding = encoding
+        self._ptypes: dict[str, list] = {}
         self.flush_sim, self.flush_wall = flush_sim, flush_wall
         self._t_flushed, self._wall_flushed = None, time.monotonic()
         self.wall = 0.0  # seconds spent in this writer
@@ -125,9 +132,11 @@ class LogWriter:
     def write(self, topic: str, t: float, data: Mapping[str, Any]) -> None:
         """Log ``data`` (arrays allowed) on ``topic`` at simulated time ``t`` (s)."""
         c = time.perf_counter()
-        plain = _plain(data)
-        cid = self._channel(topic, plain)
-        payload = json.dumps(plain, separators=(",", ":"), allow_nan=True).encode()
+        cid, payload = self._binary(topic, data) if self.encoding == "protobuf" else (None, b"")
+        if cid is None:
+            plain = _plain(data)
+            cid = self._channel(topic, plain)
+            payload = json.dumps(plain, separators=(",", ":"), allow_nan=True).encode()
         self._w.add_message(cid, log_time=int(round(t * 1e9)), data=payload, publish_time=time.time_ns(),
                             sequence=self._seq[topic])
         self._seq[topic] += 1
@@ -143,6 +152,24 @@ class LogWriter:
             self.flush()
             self._t_flushed = t
         self.wall += time.perf_counter() - c
+
+    def _binary(self, topic: str, data: Mapping[str, Any]) -> tuple[int | None, bytes]:
+        """(channel id, protobuf payload) of ``data`` on ``topic`` (a new channel for a new message type);
+        (None, b"") if cosim.logcodec cannot express it."""
+        from .logcodec import SHAPES_KEY, message_type
+
+        types = self._ptypes.setdefault(topic, [])
+        for mt, cid in types:
+            if mt.matches(data):
+                return cid, mt.encode(data)
+        mt = message_type(topic, data, len(types))
+        if mt is None:
+            return None, b""
+        sid = self._w.register_schema(mt.name, "protobuf", mt.fds)
+        cid = self._w.register_channel(topic, "protobuf", sid, {SHAPES_KEY: mt.shapes})
+        types.append((mt, cid))
+        self._seq.setdefault(topic, 0)
+        return cid, mt.encode(data)
 
     def write_proto(self, topic: str, t: float, message: Any) -> None:
         """Log the protobuf ``message`` (e.g. a ``foxglove_schemas_protobuf`` one: its file descriptor set is the

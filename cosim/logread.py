@@ -114,9 +114,12 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
         raise LogFormatError(f"{path} is not an MCAP file (bad magic {raw[:8]!r})", 0)
     schemas: dict[int, dict] = {}
     channels: dict[int, tuple[str, int]] = {}
+    raw_schemas: dict[int, Schema] = {}
+    decoders: dict = {}  # channel id -> bytes -> dict, protobuf channels (cosim.logcodec)
 
     def handle(rec, offset: int) -> None:
         if isinstance(rec, Schema):
+            raw_schemas[rec.id] = rec
             try:
                 schemas[rec.id] = json.loads(rec.data) if rec.encoding == "jsonschema" else {}
             except ValueError:
@@ -124,6 +127,15 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
         elif isinstance(rec, ChannelRec):
             channels[rec.id] = (rec.topic, rec.schema_id)
             out.schemas[rec.topic] = schemas.get(rec.schema_id, {})
+            if rec.message_encoding == "protobuf" and (topics is None or rec.topic in topics):
+                from .logcodec import decoder
+
+                sch = raw_schemas.get(rec.schema_id)
+                try:
+                    decoders[rec.id] = decoder(sch.data, sch.name, rec.metadata)
+                except Exception as exc:
+                    raise LogFormatError(f"channel {rec.topic!r}: unusable protobuf schema: {exc}", offset) from None
+                out.schemas[rec.topic] = {"protobuf": sch.name}
         elif isinstance(rec, Metadata):
             out.metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Message):
@@ -131,10 +143,12 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
                 raise LogFormatError(f"message on unknown channel {rec.channel_id}", offset)
             topic = channels[rec.channel_id][0]
             if topics is None or topic in topics:
+                dec = decoders.get(rec.channel_id)
                 try:
-                    data = json.loads(rec.data)
-                except ValueError:
-                    raise LogFormatError(f"message on {topic} is not valid JSON", offset) from None
+                    data = dec(rec.data) if dec is not None else json.loads(rec.data)
+                except Exception:
+                    raise LogFormatError(f"message on {topic} does not decode "
+                                         f"({'protobuf' if dec is not None else 'JSON'})", offset) from None
                 out.messages.setdefault(topic, []).append((rec.log_time, data))
 
     try:

@@ -34,11 +34,12 @@ class _Tap(CosimRecorder):
         super().record_step(**kw)
 
 
-@pytest.fixture(scope="module")
-def coupled_log(tmp_path_factory):
+@pytest.fixture(scope="module", params=["protobuf", "json"])
+def coupled_log(tmp_path_factory, request):
+    """The toy run logged in the default protobuf encoding and in the JSON encoding of earlier logs."""
     path = tmp_path_factory.mktemp("log") / "run.mcap"
     scen = {"toy": {"m1": P.m1, "k_c": P.k_c}, "name": "two-mass"}
-    with LogWriter(path, scen) as w:
+    with LogWriter(path, scen, encoding=request.param) as w:
         tap = _Tap(w)
         res = run_inprocess(ToyVehicle(P), ToyTrack(P), CouplingSettings(scheme="implicit", macro_step=2e-4,
                                                                          duration=4e-3, tol=1e-8), recorder=tap)
@@ -66,8 +67,29 @@ def test_every_topic_round_trips_bit_for_bit(coupled_log):
     assert "numpy" in log.metadata["software"] and "mcap" in log.metadata["software"]
 
 
-def test_schemas_are_json_schema_objects_describing_the_messages(coupled_log):
+def test_schemas_describe_the_messages(coupled_log):
     log = read_log(coupled_log[0])
+    from mcap.reader import make_reader
+
+    with open(coupled_log[0], "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    encodings = {ch.message_encoding for ch in summary.channels.values()}
+    if encodings == {"protobuf"}:
+        from google.protobuf import descriptor_pb2
+
+        for ch in summary.channels.values():
+            sch = summary.schemas[ch.schema_id]
+            assert sch.encoding == "protobuf" and log.schemas[ch.topic] == {"protobuf": sch.name}
+            fds = descriptor_pb2.FileDescriptorSet.FromString(sch.data)
+            fields = {f.name: f for f in fds.file[0].message_type[0].field}
+            assert list(fields) == list(log.topic(ch.topic)[0])  # one field per key, in order
+            if ch.topic == "/cosim/loads":
+                f = fields["f_W"]
+                assert f.label == f.LABEL_REPEATED and f.type == f.TYPE_DOUBLE
+                assert json.loads(ch.metadata["railcosim.shapes"])["f_W"] == [3]
+                assert fields["side"].type == f.TYPE_SINT64 and fields["active"].type == f.TYPE_BOOL
+        return
+    assert encodings == {"json"}
     for topic in TOPICS:
         sch = log.schemas[topic]
         assert sch["type"] == "object" and sch["title"] == topic

@@ -102,6 +102,9 @@ def _read_scene(path: Path):
     with open(path, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory(), JsonDecoder()])
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            if schema.name.startswith("railcosim."):  # our numeric topics (1-d fields here): as a dict
+                vals = {f.name: getattr(decoded, f.name) for f in decoded.DESCRIPTOR.fields}
+                decoded = {k: v if isinstance(v, (int, float, bool, str)) else list(v) for k, v in vals.items()}
             out.append((channel.topic, schema.name, channel.message_encoding, message.log_time, decoded))
     return out
 
