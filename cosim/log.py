@@ -186,6 +186,11 @@ class LogWriter:
         self._seq[topic] += 1
         self.wall += time.perf_counter() - c
 
+    @property
+    def scene_wall(self) -> float:
+        """Seconds spent building the scene (``scene=True``; part of :attr:`wall`)."""
+        return self._scene.wall if self._scene is not None else 0.0
+
     def flush(self) -> None:
         """Close the current chunk and push everything to the OS (survives a SIGKILL of this process)."""
         self._w.flush()

@@ -118,6 +118,14 @@ def message_type(topic: str, data: Mapping[str, Any], suffix: int = 0) -> Messag
     return MessageType(f"railcosim.{base}", fields, cls, fds)
 
 
+def _nest(flat: list, trailing: tuple) -> list:
+    """The row-major ``flat`` list as nested lists with the ``trailing`` dimensions (numpy's reshape(-1, *trailing)
+    .tolist() without the array: converting the repeated field through numpy costs ~10x more)."""
+    for d in reversed(trailing):
+        flat = [flat[i:i + d] for i in range(0, len(flat), d)]
+    return flat
+
+
 def decoder(schema_data: bytes, schema_name: str, channel_metadata: Mapping[str, str]) -> Callable[[bytes], dict]:
     """bytes -> dict of a protobuf channel: railcosim types (``railcosim.shapes`` in the channel metadata) give
     the nested lists they were written from; any other type (e.g. Foxglove's) its ``MessageToDict`` form."""
@@ -149,8 +157,7 @@ def decoder(schema_data: bytes, schema_name: str, channel_metadata: Mapping[str,
         for k in names:
             v = getattr(msg, k)
             if k in trailing:
-                tr = trailing[k]
-                out[k] = np.array(v).reshape(-1, *tr).tolist() if tr else list(v)
+                out[k] = _nest(list(v), trailing[k])
             else:
                 out[k] = v
         return out

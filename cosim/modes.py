@@ -93,10 +93,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
     from vehicle_mbs.simulation import Derailment
 
     bar = _bar(progress, T, "extract (rigid track)")
-    # with the Foxglove scene the log is written by a separate process (as in run_coupled), which builds the
-    # scene there: the run pays one queue put per chunk (in process the scene cost ~7 % of the vehicle's time)
-    writer = ProcessLogWriter if case.cosim.scene else LogWriter
-    with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
+    with LogWriter(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
                 extra_metadata={"mode": {"mode": "extract"}}, scene=case.cosim.scene) as w:
         rec = CosimRecorder(w)
         first = veh.initial_loads()
@@ -126,6 +123,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
             res.wall["logging"] += w.wall - w0
             if bar is not None:
                 bar.update(round(t_end - t_start - bar.n, 6))
+        res.wall["scene"] = w.scene_wall  # [cosim] scene: the Foxglove scene's share of "logging"
     if bar is not None:
         bar.close()
     res.loads = ContactLoads.concat(parts)

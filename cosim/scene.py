@@ -11,16 +11,19 @@ Topics (log time = simulated time, ns; every frame ``rate`` Hz, default 50):
 ``/tf``                 ``foxglove.FrameTransforms``: ``world`` -> ``track`` (the track frame A_T at the car
                         body's centreline arc length, origin on the centreline r_c) -> ``car_body``,
                         ``bogie_front``, ``bogie_rear``, ``wheelset_1`` .. ``wheelset_4`` (body CG, body axes)
-``/scene/track``        ``foxglove.SceneUpdate``: design rail heads over the meshed window, the sleepers (every
-                        ``static_every`` s, lifetime 0) and the displaced rails (every frame, displacement x
-                        ``rail_scale``) at the logged rail-state stations; markers at the observation points
-``/scene/vehicle``      ``foxglove.SceneUpdate``: boxes and cylinders in the body frames (:func:`body_sizes`)
+``/scene/track``        ``foxglove.SceneUpdate``: design rail heads over the meshed window and the sleepers (every
+                        ``static_every`` s, lifetime 0: a topic of its own, so Foxglove's seek shows it at once)
+``/scene/rails``        ``foxglove.SceneUpdate``: the displaced rails (every frame, displacement x ``rail_scale``)
+                        at the logged rail-state stations; markers at the observation points
+``/scene/vehicle``      ``foxglove.SceneUpdate``: boxes and cylinders in the body frames (:func:`body_sizes`,
+                        frame-locked, every ``static_every`` s)
 ``/scene/contact``      ``foxglove.SceneUpdate``: per active contact point the force on the rail as an arrow
                         (``force_scale`` m/N) ending at the contact point and the contact ellipse (semi-axes a,
                         b, when the log has them), coloured by the wheel's Y/Q against Nadal's limit; a Y/Q text
                         per wheel
 ``/scene/labels``       ``foxglove.SceneUpdate``: time, position, speed and the scales as text in ``track``
-``/plot/wheels``        Q, Y, Y/Q (N, N, -) per wheel ``w = 2 * wheelset + side`` from the contact loads, at most
+``/plot/wheels``        Q, Y, Y/Q (N, N, -) per wheel ``w = 2 * wheelset + side``: the vehicle's own values of each
+                        ``/vehicle/state``; for logs without vehicle states from the contact loads, at most
                         ``plot_rate`` Hz (for the plot panels)
 ``/plot/rail``          rail displacement (m): ``u_z_wheel`` (8,) vertical under each wheel from the rail-state
                         stations (coupled runs), ``vertical``/``lateral`` (p*2,) at the observation points
@@ -34,7 +37,8 @@ metadata (``doc`` = the scenario TOML mapping, ``base_dir`` for its relative pat
 points and the bogies and car body between them. Contact points and forces: ``/cosim/loads``. Rail displacement:
 ``/cosim/rail_state`` (coupled runs), else only the observation points of ``/track/observation``.
 
-Q, Y and Y/Q follow :mod:`vehicle_mbs.outputs`: Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
+Without vehicle states Q, Y and Y/Q come from the loads as :mod:`vehicle_mbs.outputs` defines them (equal to the
+vehicle's values to round-off, tests/test_cosim_scene.py): Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
 on the rail), Y = +/- sum f_W . eta_c (left wheel +, right wheel -: positive towards the outside of the rail), with
 the track frame at each contact point's centreline arc length.
 """
@@ -55,7 +59,7 @@ __all__ = ["SceneSettings", "SceneStream", "SceneGeometry", "body_sizes", "write
 
 #: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
 BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
-SCENE_TOPICS = ("/tf", "/scene/track", "/scene/vehicle", "/scene/contact", "/scene/labels", "/plot/wheels",
+SCENE_TOPICS = ("/tf", "/scene/track", "/scene/rails", "/scene/vehicle", "/scene/contact", "/scene/labels", "/plot/wheels",
                 "/plot/rail")
 
 #: display-only dimensions that a vehicle file does not hold (m): wheel width (S1002 wheels are 135 mm wide),
@@ -123,11 +127,24 @@ def nadal_colour(yq: float, limit: float) -> tuple[float, float, float, float]:
 
 
 def _quat(R: np.ndarray) -> np.ndarray:
-    """(..., 4) quaternions x, y, z, w of rotation matrices R (..., 3, 3)."""
-    from scipy.spatial.transform import Rotation
-
+    """(..., 4) unit quaternions x, y, z, w of rotation matrices R (..., 3, 3) (Shepperd's method: the largest of
+    w, x, y, z from the trace or a diagonal element, the others from the off-diagonal sums and differences;
+    numpy in one pass, ~100x cheaper than scipy's Rotation for the few matrices of a frame)."""
     shp = R.shape[:-2]
-    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat().reshape(*shp, 4)
+    R = R.reshape(-1, 3, 3)
+    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
+    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
+    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
+    k = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], axis=1), axis=1)
+    r = 2.0 * np.sqrt(np.maximum(1.0 + np.choose(k, [m00 + m11 + m22, m00 - m11 - m22, m11 - m00 - m22,
+                                                     m22 - m00 - m11]), 1e-300))
+    q = np.empty((R.shape[0], 4))
+    q[:, 0] = np.choose(k, [d21 / r, r / 4, s01 / r, s02 / r])
+    q[:, 1] = np.choose(k, [d02 / r, s01 / r, r / 4, s12 / r])
+    q[:, 2] = np.choose(k, [d10 / r, s02 / r, s12 / r, r / 4])
+    q[:, 3] = np.choose(k, [r / 4, d21 / r, d02 / r, d10 / r])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q.reshape(*shp, 4)
 
 
 def _x_to(d: np.ndarray) -> np.ndarray:
@@ -306,13 +323,13 @@ class SceneStream:
         if topic == "/cosim/loads":
             self._loads = data
             self._loads_buf.append((t, data))
-            kp = math.floor(t * self.cfg.plot_rate + 1e-6)
-            if kp > self._k_plot["wheels"]:
-                self._k_plot["wheels"] = kp
-                Q, Y, YQ = wheel_forces(self.sg, data["side"], data["wheel"], data["s_rail"], data["f_W"],
-                                        data["active"])
-                out.append(("/plot/wheels", t, {"t": t, "Q": Q, "Y": Y, "YQ": YQ}))
-            if not self.vehicle_states:
+            if not self.vehicle_states:  # a track-only log: Q, Y from the loads
+                kp = math.floor(t * self.cfg.plot_rate + 1e-6)
+                if kp > self._k_plot["wheels"]:
+                    self._k_plot["wheels"] = kp
+                    Q, Y, YQ = wheel_forces(self.sg, data["side"], data["wheel"], data["s_rail"], data["f_W"],
+                                            data["active"])
+                    out.append(("/plot/wheels", t, {"t": t, "Q": Q, "Y": Y, "YQ": YQ}))
                 out += self._maybe_frame(t, None)
         elif topic == "/cosim/rail_state":
             self._rail = data
@@ -332,7 +349,13 @@ class SceneStream:
         elif topic == "/vehicle/state" and self.vehicle_states:
             # the state is that of the vehicle's last recorded output (t_record <= the message's time)
             tr = data.get("t_record")
-            out += self._maybe_frame(float(np.ravel(tr)[0]) if tr is not None else t, data)
+            t_s = float(np.ravel(tr)[0]) if tr is not None else t
+            kp = math.floor(t_s * self.cfg.plot_rate + 1e-6)
+            if "Q" in data and kp > self._k_plot["wheels"]:  # the vehicle's own Q, Y, Y/Q
+                self._k_plot["wheels"] = kp
+                out.append(("/plot/wheels", t_s, {"t": t_s, **{k: np.asarray(data[k], float).ravel()
+                                                               for k in ("Q", "Y", "YQ")}}))
+            out += self._maybe_frame(t_s, data)
         return out
 
     @staticmethod
@@ -352,7 +375,9 @@ class SceneStream:
         latest = (self._loads, self._rail)
         self._loads, self._rail = self._at(self._loads_buf, t), self._at(self._rail_buf, t)
         L = self._loads
-        if L is not None:
+        if state is not None and "Q" in state:
+            self._wheel = tuple(np.asarray(state[k], float).ravel() for k in ("Q", "Y", "YQ"))
+        elif L is not None:
             self._wheel = wheel_forces(self.sg, L["side"], L["wheel"], L["s_rail"], L["f_W"], L["active"])
         try:
             return self.frame(t, state)
@@ -430,8 +455,8 @@ class SceneStream:
         if t - self._t_static >= cfg.static_every - 1e-9:
             self._t_static = t
             out.append(("/scene/track", t, self._static_track(t_ns)))
-        out.append(("/scene/track", t, self._rail_entities(t_ns)))
-        out.append(("/scene/vehicle", t, self._vehicle_entities(t_ns)))
+            out.append(("/scene/vehicle", t, self._vehicle_entities(t_ns)))
+        out.append(("/scene/rails", t, self._rail_entities(t_ns)))
         out.append(("/scene/contact", t, self._contact_entities(t_ns, state)))
         speed = float(np.asarray(state["speed"]).ravel()[0]) if state is not None and "speed" in state else None
         lab = pb["Update"]()

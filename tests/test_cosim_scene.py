@@ -22,6 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 SPEED = 16.666666666666668
 Q_WHEEL, Y_WHEEL = 55.0e3, 8.0e3  # N per wheel: the loads put on the rails
 U_Z = -5.0e-4  # m, rail displacement under each wheel
+Q_STATE, Y_STATE = 54.0e3, 7.0e3  # N, what the logged vehicle states say (the plots show the vehicle's values)
 OBS_V, OBS_L = [[-4e-4, -3e-4], [-2e-4, -1e-4]], [[1e-5, 2e-5], [3e-5, 4e-5]]  # m, (point, side)
 
 
@@ -82,7 +83,8 @@ def _synthetic_log(path: Path, *, duration: float = 0.2, states: bool = True, ra
                 pw = r + A[:, :, 2] * h[:, None]
                 truth["t"].append(t), truth["s"].append(s), truth["p_W"].append(pw)
                 w.write("/vehicle/state", t, {"t": t, "step": k, "t_record": [t], "speed": [SPEED], "p_W": pw,
-                                              "A_W": A, "s": s})
+                                              "A_W": A, "s": s, "Q": np.full(8, Q_STATE), "Y": np.full(8, Y_STATE),
+                                              "YQ": np.full(8, Y_STATE / Q_STATE)})
     return {k: np.array(v) for k, v in truth.items()}
 
 
@@ -126,6 +128,7 @@ def scene(tmp_path_factory):
 def test_every_message_decodes_with_its_declared_schema(scene):
     _, info, msgs, _ = scene
     expect = {"/tf": "foxglove.FrameTransforms", "/scene/track": "foxglove.SceneUpdate",
+              "/scene/rails": "foxglove.SceneUpdate",
               "/scene/vehicle": "foxglove.SceneUpdate", "/scene/contact": "foxglove.SceneUpdate",
               "/scene/labels": "foxglove.SceneUpdate"}
     seen = {}
@@ -139,7 +142,9 @@ def test_every_message_decodes_with_its_declared_schema(scene):
     assert set(seen) == set(SCENE_TOPICS)
     # 0.2 s at 50 Hz: frames at t = 0, 0.02, ..., 0.2
     assert info["frames"] == seen["/tf"] == 11
-    assert seen["/plot/wheels"] == 201  # every load sample (1 kHz = plot_rate)
+    assert seen["/plot/wheels"] == 101  # every vehicle state (500 Hz)
+    assert seen["/scene/track"] == seen["/scene/vehicle"] == 1  # every 2 s (static_every)
+    assert seen["/scene/rails"] == seen["/scene/contact"] == seen["/scene/labels"] == 11
     assert seen["/plot/rail"] == 2 * 101  # rail states and observations every 2 ms
 
 
@@ -184,7 +189,7 @@ def test_the_car_follows_the_track_centreline_within_a_millimetre(scene):
             assert np.linalg.norm(p - truth["p_W"][i, b]) < 1e-3
 
 
-def test_contact_arrows_end_on_the_rail_and_wheel_forces_are_the_applied_ones(scene):
+def test_contact_arrows_carry_the_applied_forces_and_the_plots_the_vehicle_values(scene):
     _, _, msgs, _ = scene
     contact = [m for topic, _, _, _, m in msgs if topic == "/scene/contact"]
     cfg = SceneSettings()
@@ -194,12 +199,9 @@ def test_contact_arrows_end_on_the_rail_and_wheel_forces_are_the_applied_ones(sc
         for a in e.arrows:
             L = a.shaft_length + a.head_length
             assert math.isclose(L, math.hypot(Q_WHEEL, Y_WHEEL) * cfg.force_scale, rel_tol=1e-9)
-    # /plot/wheels: Q = Q_WHEEL, Y = Y_WHEEL on every wheel (Y outwards on both rails)
     wheels = [m for topic, _, _, _, m in msgs if topic == "/plot/wheels"]
     for m in wheels:
-        np.testing.assert_allclose(m["Q"], Q_WHEEL, rtol=1e-9)
-        np.testing.assert_allclose(m["Y"], Y_WHEEL, rtol=1e-9)
-        np.testing.assert_allclose(m["YQ"], Y_WHEEL / Q_WHEEL, rtol=1e-9)
+        assert m["Q"] == [Q_STATE] * 8 and m["Y"] == [Y_STATE] * 8 and m["YQ"] == [Y_STATE / Q_STATE] * 8
 
 
 def test_rail_displacement_under_the_wheels_and_at_the_observation_points(scene):
@@ -218,7 +220,8 @@ def test_rail_displacement_under_the_wheels_and_at_the_observation_points(scene)
     geo = SceneGeometry.from_scenario(_scenario()).geometry
     k = SceneSettings().rail_scale
     for topic, _, _, t, m in msgs:
-        if topic == "/scene/track" and m.entities[0].id == "rails/displaced":
+        if topic == "/scene/rails":
+            assert m.entities[0].id == "rails/displaced"
             e = m.entities[0]
             assert len(e.lines) == 8 and all(len(ln.points) == 11 for ln in e.lines)
             pts = np.array([[p.x, p.y, p.z] for p in e.lines[0].points])
@@ -236,7 +239,15 @@ def test_scene_without_vehicle_states_places_the_bodies_from_the_contact_points(
     info = write_scene(tmp_path / "track.mcap", tmp_path / "scene.mcap")
     assert not info["vehicle_states"] and info["frames"] == 6
     geo = SceneGeometry.from_scenario(_scenario()).geometry
-    for topic, _, _, t, m in _read_scene(tmp_path / "scene.mcap"):
+    msgs = _read_scene(tmp_path / "scene.mcap")
+    # Q and Y from the loads (Y outwards on both rails), at every load sample (1 kHz = plot_rate)
+    wheels = [m for topic, _, _, _, m in msgs if topic == "/plot/wheels"]
+    assert len(wheels) == 101
+    for m in wheels:
+        np.testing.assert_allclose(m["Q"], Q_WHEEL, rtol=1e-9)
+        np.testing.assert_allclose(m["Y"], Y_WHEEL, rtol=1e-9)
+        np.testing.assert_allclose(m["YQ"], Y_WHEEL / Q_WHEEL, rtol=1e-9)
+    for topic, _, _, t, m in msgs:
         if topic == "/tf":
             T = {ft.child_frame_id: ft for ft in m.transforms}
             # the car centre is the mean of its wheelsets' contact arc lengths = s0 + V t exactly here
@@ -306,3 +317,60 @@ def test_layout_parses_and_references_scene_topics(scene):
         return panels(node["first"]) | panels(node["second"])
 
     assert panels(layout["layout"]) == set(cfg)
+
+
+@pytest.mark.slow
+def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
+    """A real (short) vehicle run on the rigid track with [cosim] scene = true: the log holds the scene, every
+    message decodes, the car's frames follow the centreline, and the loads-derived Q, Y of the scene equal the
+    vehicle's own (an independent computation: vehicle_mbs.outputs.wheel_loads in the vehicle's track frames)."""
+    from cosim.adapters import RealCase
+    from cosim.config import cosim_section_from_mapping
+    from cosim.logread import read_log
+    from cosim.modes import extract
+    from cosim.scene import wheel_forces
+
+    doc = load_toml(REPO / "scenarios/suburban-short.toml")
+    doc["vehicle"] = {"run": {"s_start": 330.0}, "solver": {"settle_time": 1.0}}  # in the R = 300 m curve
+    doc["cosim"] = {"scene": True, "extract_interval": 5e-4}
+    case = RealCase(doc, str(REPO / "scenarios"), cosim_section_from_mapping(doc["cosim"]))
+    res = extract(case, tmp_path, duration=0.1, progress=False)
+    path = res.files["loads_mcap"]
+    msgs = _read_scene(path)
+    assert {m[0] for m in msgs} >= set(SCENE_TOPICS) - {"/plot/rail"}  # no rail states on a rigid track
+    log = read_log(path)
+    sg = SceneGeometry.from_scenario(log.scenario)
+    loads = {round(m["t"], 9): m for m in log.topic("/cosim/loads")}
+    n = 0
+    for st in log.topic("/vehicle/state"):
+        m = loads[round(st["t_record"][0], 9)]
+        Q, Y, YQ = wheel_forces(sg, m["side"], m["wheel"], m["s_rail"], m["f_W"], m["active"])
+        np.testing.assert_allclose(Q, st["Q"], rtol=1e-9)
+        np.testing.assert_allclose(Y, st["Y"], rtol=1e-9, atol=1e-6)
+        n += 1
+    assert n >= 9
+    states = {round(st["t_record"][0] * 1e9): st for st in log.topic("/vehicle/state")}
+    for topic, _, _, t, m in msgs:
+        if topic == "/tf":
+            T = {ft.child_frame_id: ft for ft in m.transforms}
+            st = states[t]
+            r_c, _ = sg.frame_at([st["s"][0]])
+            tr = T["track"].translation
+            assert np.linalg.norm(np.array([tr.x, tr.y, tr.z]) - r_c[0]) < 1e-3
+            R = _quat_to_R(T["car_body"].rotation)  # the car body's attitude in the track frame: small angles
+            assert np.abs(R - np.eye(3)).max() < 0.05
+
+
+def test_quaternions_match_scipy_for_any_rotation():
+    """cosim.scene._quat against scipy's Rotation (the oracle), incl. the half turns a spinning wheelset passes."""
+    from scipy.spatial.transform import Rotation
+
+    from cosim.scene import _quat
+
+    rng = np.random.default_rng(3)
+    R = Rotation.random(2000, random_state=rng)
+    half = Rotation.from_rotvec(np.pi * np.eye(3)) * Rotation.from_rotvec([[0, 0.01, 0], [0.01, 0, 0], [0, 0, 0]])
+    for rot in (R, half, Rotation.from_rotvec(np.pi * np.eye(3)), Rotation.identity(3)):
+        q = _quat(rot.as_matrix())
+        np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), rot.as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
