@@ -40,7 +40,7 @@ points and the bogies and car body between them. Contact points and forces: ``/c
 Without vehicle states Q, Y and Y/Q come from the loads as :mod:`vehicle_mbs.outputs` defines them (equal to the
 vehicle's values to round-off, tests/test_cosim_scene.py): Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
 on the rail), Y = +/- sum f_W . eta_c (left wheel +, right wheel -: positive towards the outside of the rail), with
-the track frame at each contact point's centreline arc length.
+the track frame at the wheelset's arc length (the mean of its active contact points').
 """
 
 from __future__ import annotations
@@ -209,18 +209,27 @@ class SceneGeometry:
 
 
 def wheel_forces(sg: SceneGeometry, side, wheel, s_rail, f_W, active, n_wheels: int = 8):
-    """Q, Y, Y/Q (n_wheels,) (N, N, -) of one load sample (the module docstring's definitions): ``side``,
-    ``wheel`` (n,) int, ``s_rail`` (n,) m, ``f_W`` (n,3) N on the rail, ``active`` (n,) bool."""
+    """Q, Y, Y/Q (n_wheels,) (N, N, -) of one load sample (the module docstring's definitions) in the track frame at
+    each wheelset's arc length, taken as the mean centreline arc length of its active contact points (the vehicle
+    uses its wheelset body's): ``side``, ``wheel`` (n,) int (wheelset = wheel // 2), ``s_rail`` (n,) m, ``f_W``
+    (n,3) N on the rail, ``active`` (n,) bool."""
     side, wheel = np.asarray(side, int), np.asarray(wheel, int)
     act = np.asarray(active, bool)
     f = np.asarray(f_W, float).reshape(-1, 3)
     Q, Y = np.zeros(n_wheels), np.zeros(n_wheels)
     if act.any():
+        ws = wheel[act] // 2
         s_c = sg.s_of_rail(side[act], np.asarray(s_rail, float)[act])
-        _, A = sg.frame_at(s_c)
-        fa = f[act]
-        fz = np.einsum("ij,ij->i", fa, A[:, :, 2])
-        fy = np.einsum("ij,ij->i", fa, A[:, :, 1]) * np.where(side[act] == 0, 1.0, -1.0)
+        n_ws = n_wheels // 2
+        cnt = np.bincount(ws, minlength=n_ws)
+        s_ws = np.bincount(ws, weights=s_c, minlength=n_ws) / np.maximum(cnt, 1)
+        used = np.flatnonzero(cnt)
+        _, A_u = sg.frame_at(s_ws[used])
+        A = np.empty((n_ws, 3, 3))
+        A[used] = A_u
+        fa, Aa = f[act], A[ws]
+        fz = np.einsum("ij,ij->i", fa, Aa[:, :, 2])
+        fy = np.einsum("ij,ij->i", fa, Aa[:, :, 1]) * np.where(side[act] == 0, 1.0, -1.0)
         np.add.at(Q, wheel[act], -fz)
         np.add.at(Y, wheel[act], fy)
     YQ = np.divide(Y, Q, out=np.zeros(n_wheels), where=Q > 0)

@@ -322,8 +322,9 @@ def test_layout_parses_and_references_scene_topics(scene):
 @pytest.mark.slow
 def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     """A real (short) vehicle run on the rigid track with [cosim] scene = true: the log holds the scene, every
-    message decodes, the car's frames follow the centreline, and the loads-derived Q, Y of the scene equal the
-    vehicle's own (an independent computation: vehicle_mbs.outputs.wheel_loads in the vehicle's track frames)."""
+    message decodes, the car's frames follow the centreline, and the loads-derived Q, Y of the scene (used for
+    track-only logs) equal the vehicle's own (an independent computation: vehicle_mbs.outputs.wheel_loads in the
+    vehicle's track frames)."""
     from cosim.adapters import RealCase
     from cosim.config import cosim_section_from_mapping
     from cosim.logread import read_log
@@ -345,8 +346,10 @@ def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     for st in log.topic("/vehicle/state"):
         m = loads[round(st["t_record"][0], 9)]
         Q, Y, YQ = wheel_forces(sg, m["side"], m["wheel"], m["s_rail"], m["f_W"], m["active"])
-        np.testing.assert_allclose(Q, st["Q"], rtol=1e-9)
-        np.testing.assert_allclose(Y, st["Y"], rtol=1e-9, atol=1e-6)
+        # the vehicle takes the track frame at its wheelset body's arc length, the scene at the mean of the
+        # wheelset's contact points' (measured: 1.5e-7 of Q in the R = 300 m curve)
+        np.testing.assert_allclose(Q, st["Q"], rtol=1e-6)
+        np.testing.assert_allclose(Y, st["Y"], atol=1e-5 * max(Q))
         n += 1
     assert n >= 9
     states = {round(st["t_record"][0] * 1e9): st for st in log.topic("/vehicle/state")}
