@@ -79,7 +79,8 @@ def _schema_of(value: Any) -> dict:
 
 
 class LogWriter:
-    """Thin MCAP writer: ``write(topic, t, data)`` with a JSON Schema registered from the first message."""
+    """Thin MCAP writer: ``write(topic, t, data)`` with a protobuf type (``encoding="json"``: a JSON Schema)
+    registered from the first message; ``scene=True`` also writes the Foxglove scene of :mod:`cosim.scene`."""
 
     def __init__(self, path: str | Path, scenario: Mapping[str, Any] | None = None, *, flush_sim: float = 0.5,
                  flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None,
