@@ -25,11 +25,12 @@ and the writer falls back to JSON for it. In Foxglove the fields plot as ``/topi
 from __future__ import annotations
 
 import json
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
-__all__ = ["message_type", "decoder", "SHAPES_KEY"]
+__all__ = ["SHAPES_KEY", "decoder", "message_type"]
 
 SHAPES_KEY = "railcosim.shapes"
 
@@ -38,7 +39,7 @@ _KIND = {"f": ("double", 1), "i": ("sint64", 18), "b": ("bool", 8)}  # numpy kin
 
 def _field_of(value: Any):
     """(scalar?, kind 'f'/'i'/'b'/'s', trailing shape) of one value, or None if protobuf cannot hold it here."""
-    if isinstance(value, bool) or isinstance(value, np.bool_):
+    if isinstance(value, (bool, np.bool_)):
         return True, "b", ()
     if isinstance(value, (int, np.integer)):
         return True, "i", ()
@@ -129,7 +130,12 @@ def _nest(flat: list, trailing: tuple) -> list:
 def decoder(schema_data: bytes, schema_name: str, channel_metadata: Mapping[str, str]) -> Callable[[bytes], dict]:
     """bytes -> dict of a protobuf channel: railcosim types (``railcosim.shapes`` in the channel metadata) give
     the nested lists they were written from; any other type (e.g. Foxglove's) its ``MessageToDict`` form."""
-    from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+    from google.protobuf import (
+        descriptor_pb2,
+        descriptor_pool,
+        json_format,
+        message_factory,
+    )
 
     fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
     pool = descriptor_pool.DescriptorPool()

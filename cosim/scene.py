@@ -48,14 +48,24 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 
-__all__ = ["SceneSettings", "SceneStream", "SceneGeometry", "body_sizes", "write_scene", "wheel_forces",
-           "BODY_FRAMES", "SCENE_TOPICS", "nadal_colour"]
+__all__ = [
+    "BODY_FRAMES",
+    "SCENE_TOPICS",
+    "SceneGeometry",
+    "SceneSettings",
+    "SceneStream",
+    "body_sizes",
+    "nadal_colour",
+    "wheel_forces",
+    "write_scene",
+]
 
 #: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
 BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
@@ -170,7 +180,7 @@ class SceneGeometry:
     nadal: float
 
     @classmethod
-    def from_scenario(cls, meta: Mapping[str, Any]) -> "SceneGeometry":
+    def from_scenario(cls, meta: Mapping[str, Any]) -> SceneGeometry:
         """From a log's ``scenario`` metadata (``doc``, ``base_dir``; see the module docstring)."""
         from track_fe.config import track_config_from_mapping
         from track_fe.mesh import sleeper_stations
@@ -238,10 +248,23 @@ def wheel_forces(sg: SceneGeometry, side, wheel, s_rail, f_W, active, n_wheels: 
 
 def _pb():
     """The foxglove protobuf classes (imported on first use: the package is needed only for scenes)."""
-    from foxglove_schemas_protobuf import (ArrowPrimitive_pb2, Color_pb2, CubePrimitive_pb2, CylinderPrimitive_pb2,
-                                           FrameTransform_pb2, FrameTransforms_pb2, LinePrimitive_pb2, Point3_pb2,
-                                           Pose_pb2, Quaternion_pb2, SceneEntity_pb2, SceneUpdate_pb2,
-                                           SpherePrimitive_pb2, TextPrimitive_pb2, Vector3_pb2)
+    from foxglove_schemas_protobuf import (
+        ArrowPrimitive_pb2,
+        Color_pb2,
+        CubePrimitive_pb2,
+        CylinderPrimitive_pb2,
+        FrameTransform_pb2,
+        FrameTransforms_pb2,
+        LinePrimitive_pb2,
+        Point3_pb2,
+        Pose_pb2,
+        Quaternion_pb2,
+        SceneEntity_pb2,
+        SceneUpdate_pb2,
+        SpherePrimitive_pb2,
+        TextPrimitive_pb2,
+        Vector3_pb2,
+    )
 
     return {"Arrow": ArrowPrimitive_pb2.ArrowPrimitive, "Color": Color_pb2.Color, "Cube": CubePrimitive_pb2.CubePrimitive,
             "Cylinder": CylinderPrimitive_pb2.CylinderPrimitive, "FT": FrameTransform_pb2.FrameTransform,
@@ -314,7 +337,7 @@ class SceneStream:
         self.wall = 0.0
 
     @classmethod
-    def from_scenario(cls, meta: Mapping[str, Any], settings: SceneSettings | None = None, **kw) -> "SceneStream":
+    def from_scenario(cls, meta: Mapping[str, Any], settings: SceneSettings | None = None, **kw) -> SceneStream:
         return cls(SceneGeometry.from_scenario(meta), settings, **kw)
 
     # ------------------------------------------------------------------ input
@@ -445,7 +468,7 @@ class SceneStream:
             return []
         pb, m, cfg, sg = self.m.pb, self.m, self.cfg, self.sg
         t_ns = int(round(t * 1e9))
-        s_car, s, p, A = self._body_poses(state)
+        s_car, _, p, A = self._body_poses(state)
         r_T, A_T = sg.frame_at(s_car)
         r_T, A_T = r_T[0], A_T[0]
         out: list[tuple[str, float, Any]] = []
@@ -589,7 +612,7 @@ class SceneStream:
         L = self._loads
         if L is None:
             return up
-        Q, Y, YQ = self._wheel
+        Q, _, YQ = self._wheel
         wheel = np.asarray(L["wheel"], int)
         act = np.asarray(L["active"], bool)
         p = np.asarray(L["p_contact_W"], float).reshape(-1, 3)
@@ -633,9 +656,9 @@ class SceneStream:
 def _log_stream(log):
     """(topic, t, data) of the messages a scene needs, in log-time order (loads before states at equal t)."""
     items = []
-    for topic in _TOPIC_ORDER:
+    for topic, rank in _TOPIC_ORDER.items():
         for t_ns, msg in log.messages.get(topic, []):
-            items.append((t_ns, _TOPIC_ORDER[topic], topic, msg))
+            items.append((t_ns, rank, topic, msg))
     items.sort(key=lambda x: (x[0], x[1]))
     for t_ns, _, topic, msg in items:
         t = msg.get("t") if isinstance(msg, dict) else None  # the exact time the run logged (log time: ns)

@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from cosim.log import LogWriter
-from cosim.scene import BODY_FRAMES, SCENE_TOPICS, SceneGeometry, SceneSettings, write_scene
+from cosim.scene import (
+    BODY_FRAMES,
+    SCENE_TOPICS,
+    SceneGeometry,
+    SceneSettings,
+    write_scene,
+)
 from track_fe.strict import ConfigError, load_toml
 
 pytest.importorskip("foxglove_schemas_protobuf")
@@ -345,7 +351,7 @@ def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     n = 0
     for st in log.topic("/vehicle/state"):
         m = loads[round(st["t_record"][0], 9)]
-        Q, Y, YQ = wheel_forces(sg, m["side"], m["wheel"], m["s_rail"], m["f_W"], m["active"])
+        Q, Y, _ = wheel_forces(sg, m["side"], m["wheel"], m["s_rail"], m["f_W"], m["active"])
         # the vehicle takes the track frame at its wheelset body's arc length, the scene at the mean of the
         # wheelset's contact points' (measured: 1.5e-7 of Q in the R = 300 m curve)
         np.testing.assert_allclose(Q, st["Q"], rtol=1e-6)
