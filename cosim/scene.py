@@ -25,8 +25,10 @@ Topics (log time = simulated time, ns; every frame ``rate`` Hz, default 50):
 ``/plot/wheels``        Q, Y, Y/Q (N, N, -) per wheel ``w = 2 * wheelset + side``: the vehicle's own values of each
                         ``/vehicle/state``; for logs without vehicle states from the contact loads, at most
                         ``plot_rate`` Hz (for the plot panels)
-``/plot/rail``          rail displacement (m): ``u_z_wheel`` (8,) vertical under each wheel from the rail-state
-                        stations (coupled runs), ``vertical``/``lateral`` (p*2,) at the observation points
+``/plot/rail``          ``u_z_wheel`` (8,) m: vertical rail displacement under each wheel from the rail-state
+                        stations (coupled runs)
+``/plot/observation``   ``s_obs`` (p,) m, ``vertical``/``lateral`` (p*2,) m (index 2 point + side): the rail
+                        displacements at the observation points
 ======================  ====================================================================================
 
 Where the pieces come from: the track geometry is rebuilt from the scenario the log records in its ``scenario``
@@ -70,7 +72,7 @@ __all__ = [
 #: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
 BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
 SCENE_TOPICS = ("/tf", "/scene/track", "/scene/rails", "/scene/vehicle", "/scene/contact", "/scene/labels", "/plot/wheels",
-                "/plot/rail")
+                "/plot/rail", "/plot/observation")
 
 #: display-only dimensions that a vehicle file does not hold (m): wheel width (S1002 wheels are 135 mm wide),
 #: axle diameter, bogie frame height, sleeper width
@@ -375,7 +377,8 @@ class SceneStream:
             kp = math.floor(t * self.cfg.plot_rate + 1e-6)
             if kp > self._k_plot["rail"] and "vertical" in data:
                 self._k_plot["rail"] = kp
-                out.append(("/plot/rail", t, {"t": t, "s_obs": np.asarray(data.get("s_obs", data.get("s", [])), float),
+                out.append(("/plot/observation", t, {"t": t, "s_obs": np.asarray(data.get("s_obs", data.get("s", [])),
+                                                                                    float),
                                               "vertical": np.asarray(data["vertical"], float).ravel(),
                                               "lateral": np.asarray(data["lateral"], float).ravel()}))
         elif topic == "/vehicle/state" and self.vehicle_states:

@@ -151,7 +151,7 @@ def test_every_message_decodes_with_its_declared_schema(scene):
     assert seen["/plot/wheels"] == 101  # every vehicle state (500 Hz)
     assert seen["/scene/track"] == seen["/scene/vehicle"] == 1  # every 2 s (static_every)
     assert seen["/scene/rails"] == seen["/scene/contact"] == seen["/scene/labels"] == 11
-    assert seen["/plot/rail"] == 2 * 101  # rail states and observations every 2 ms
+    assert seen["/plot/rail"] == seen["/plot/observation"] == 101  # rail states and observations every 2 ms
 
 
 def test_frame_ids_resolve_through_the_transforms_and_times_increase(scene):
@@ -212,9 +212,8 @@ def test_contact_arrows_carry_the_applied_forces_and_the_plots_the_vehicle_value
 
 def test_rail_displacement_under_the_wheels_and_at_the_observation_points(scene):
     _, _, msgs, _ = scene
-    rail = [m for topic, _, _, _, m in msgs if topic == "/plot/rail"]
-    under = [m for m in rail if "u_z_wheel" in m]
-    obs = [m for m in rail if "vertical" in m]
+    under = [m for topic, _, _, _, m in msgs if topic == "/plot/rail"]
+    obs = [m for topic, _, _, _, m in msgs if topic == "/plot/observation"]
     assert under and obs
     for m in under:  # each wheel sits on a station: the logged value itself
         np.testing.assert_allclose(m["u_z_wheel"], U_Z, rtol=1e-12)
@@ -304,7 +303,7 @@ def test_layout_parses_and_references_scene_topics(scene):
     assert set(three[0]["topics"]) <= set(SCENE_TOPICS) and three[0]["followTf"] in ("track", "car_body")
     paths = [p["value"] for pl in plots for p in pl["paths"]]
     assert paths and all(p.split(".")[0] in SCENE_TOPICS for p in paths)
-    assert {p.split(".")[0] for p in paths} == {"/plot/wheels", "/plot/rail"}
+    assert {p.split(".")[0] for p in paths} == {"/plot/wheels", "/plot/rail", "/plot/observation"}
     # every plotted field exists in the scene's messages, with the index in range
     _, _, msgs, _ = scene
     fields: dict[str, dict] = {}
@@ -344,7 +343,8 @@ def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     res = extract(case, tmp_path, duration=0.1, progress=False)
     path = res.files["loads_mcap"]
     msgs = _read_scene(path)
-    assert {m[0] for m in msgs} >= set(SCENE_TOPICS) - {"/plot/rail"}  # no rail states on a rigid track
+    # no rail states or observations on a rigid track
+    assert {m[0] for m in msgs} >= set(SCENE_TOPICS) - {"/plot/rail", "/plot/observation"}
     log = read_log(path)
     sg = SceneGeometry.from_scenario(log.scenario)
     loads = {round(m["t"], 9): m for m in log.topic("/cosim/loads")}
