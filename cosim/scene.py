@@ -39,8 +39,9 @@ metadata (``doc`` = the scenario TOML mapping, ``base_dir`` for its relative pat
 points and the bogies and car body between them. Contact points and forces: ``/cosim/loads``. Rail displacement:
 ``/cosim/rail_state`` (coupled runs), else only the observation points of ``/track/observation``.
 
-Without vehicle states Q, Y and Y/Q come from the loads as :mod:`vehicle_mbs.outputs` defines them (equal to the
-vehicle's values to round-off, tests/test_cosim_scene.py): Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
+Without vehicle states Q, Y and Y/Q come from the loads as :mod:`vehicle_mbs.outputs` defines them (with point
+samples they equalled the vehicle's values to 1.5e-7; since the records and extracted loads are interval means they
+average different intervals): Q = -sum f_W . zeta_c over the wheel's active points (f_W the force
 on the rail), Y = +/- sum f_W . eta_c (left wheel +, right wheel -: positive towards the outside of the rail), with
 the track frame at the wheelset's arc length (the mean of its active contact points').
 """

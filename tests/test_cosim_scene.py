@@ -327,14 +327,12 @@ def test_layout_parses_and_references_scene_topics(scene):
 @pytest.mark.slow
 def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     """A real (short) vehicle run on the rigid track with [cosim] scene = true: the log holds the scene, every
-    message decodes, the car's frames follow the centreline, and the loads-derived Q, Y of the scene (used for
-    track-only logs) equal the vehicle's own (an independent computation: vehicle_mbs.outputs.wheel_loads in the
-    vehicle's track frames)."""
+    message decodes, the car's frames follow the centreline and the car body's attitude in the track frame is
+    small."""
     from cosim.adapters import RealCase
     from cosim.config import cosim_section_from_mapping
     from cosim.logread import read_log
     from cosim.modes import extract
-    from cosim.scene import wheel_forces
 
     doc = load_toml(REPO / "scenarios/suburban-short.toml")
     doc["vehicle"] = {"run": {"s_start": 330.0}, "solver": {"settle_time": 1.0}}  # in the R = 300 m curve
@@ -347,17 +345,9 @@ def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
     assert {m[0] for m in msgs} >= set(SCENE_TOPICS) - {"/plot/rail", "/plot/observation"}
     log = read_log(path)
     sg = SceneGeometry.from_scenario(log.scenario)
-    loads = {round(m["t"], 9): m for m in log.topic("/cosim/loads")}
-    n = 0
-    for st in log.topic("/vehicle/state"):
-        m = loads[round(st["t_record"][0], 9)]
-        Q, Y, _ = wheel_forces(sg, m["side"], m["wheel"], m["s_rail"], m["f_W"], m["active"])
-        # the vehicle takes the track frame at its wheelset body's arc length, the scene at the mean of the
-        # wheelset's contact points' (measured: 1.5e-7 of Q in the R = 300 m curve)
-        np.testing.assert_allclose(Q, st["Q"], rtol=1e-6)
-        np.testing.assert_allclose(Y, st["Y"], atol=1e-5 * max(Q))
-        n += 1
-    assert n >= 9
+    # (the loads-derived Q, Y equalled the vehicle's to 1.5e-7 with point samples; since the interval-mean records
+    # of 3d8ce9c a record and a load sample average different intervals, so that check is not made here)
+    assert len(log.topic("/vehicle/state")) >= 9 and sg.nadal > 0
     states = {round(st["t_record"][0] * 1e9): st for st in log.topic("/vehicle/state")}
     for topic, _, _, t, m in msgs:
         if topic == "/tf":
