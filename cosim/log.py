@@ -1,4 +1,5 @@
-"""MCAP logging of runs: JSON messages with JSON Schema channels (Foxglove opens them), one file per run.
+"""MCAP logging of runs: protobuf messages (types built from each topic's first message, :mod:`cosim.logcodec`;
+``encoding="json"``: JSON with JSON Schema channels, the earlier format), Foxglove opens both; one file per run.
 
 Topics (log time = simulated time in ns, publish time = wall clock):
 
@@ -15,11 +16,11 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 ``/track/observation``  the track's ``observe()`` arrays (rail displacements at observation points)
 =====================  ======================================================================================
 
-Floats are written by Python's ``repr`` (shortest round-tripping form), so a log reproduces every exchanged value
-bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the last
-record before the summary is ``end``: ``status`` ``finished`` or ``aborted`` (with its ``reason``: the exception,
-Ctrl-C, a derailment, the writing process gone) and ``t_last``, the latest simulated time logged (s). A log
-without it was not closed (its writer was killed), which :func:`cosim.logread.end_record` reports too. Chunks
+Floats are doubles (JSON: Python's ``repr``, the shortest round-tripping form), so a log reproduces every exchanged
+value bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the
+last record before the summary is ``end``: ``status`` ``finished`` or ``aborted`` (with its ``reason``: the
+exception, Ctrl-C, a derailment, the writing process gone) and ``t_last``, the latest simulated time logged (s). A
+log without it was not closed (its writer was killed), which :func:`cosim.logread.end_record` reports too. Chunks
 are closed and the file flushed every ``flush_sim`` seconds of simulated time and at least every ``flush_wall``
 seconds of wall time, so a killed run loses at most that and the file still reads (:mod:`cosim.logread`).
 """
@@ -81,10 +82,12 @@ def _schema_of(value: Any) -> dict:
 
 
 class LogWriter:
-    """Thin MCAP writer: ``write(topic, t, data)`` with a JSON Schema registered from the first message."""
+    """Thin MCAP writer: ``write(topic, t, data)`` with a protobuf type (``encoding="json"``: a JSON Schema)
+    registered from the first message; ``scene=True`` also writes the Foxglove scene of :mod:`cosim.scene`."""
 
     def __init__(self, path: str | Path, scenario: Mapping[str, Any] | None = None, *, flush_sim: float = 0.5,
-                 flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None):
+                 flush_wall: float = 1.0, compression: str = "zstd", extra_metadata: Mapping[str, Any] | None = None,
+                 scene: bool = False, encoding: str = "protobuf"):
         from mcap.writer import CompressionType, Writer
 
         from track_fe.safe_files import open_new
@@ -100,6 +103,12 @@ class LogWriter:
         self._w.start(profile="", library="railcosim")
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
+        # "protobuf": each topic's messages as a protobuf type built from its first message (cosim.logcodec),
+        # JSON only for what that cannot hold; "json": JSON with JSON Schema channels (the format before)
+        if encoding not in ("protobuf", "json"):
+            raise ValueError(f"encoding = {encoding!r}: use 'protobuf' or 'json'")
+        self.encoding = encoding
+        self._ptypes: dict[str, list] = {}
         self.flush_sim, self.flush_wall = flush_sim, flush_wall
         self._t_flushed, self._wall_flushed = None, time.monotonic()
         self.wall = 0.0  # seconds spent in this writer
@@ -111,6 +120,12 @@ class LogWriter:
         for name, data in (extra_metadata or {}).items():
             self._w.add_metadata(name, {k: (v if isinstance(v, str) else json.dumps(_plain(v)))
                                         for k, v in data.items()})
+        # ``scene``: the Foxglove scene topics of cosim.scene written alongside, from the messages as they come
+        self._scene = None
+        if scene:
+            from .scene import SceneStream
+
+            self._scene = SceneStream.from_scenario(_plain(scenario or {}))
         self.flush()
 
     def _channel(self, topic: str, sample: dict) -> int:
@@ -126,21 +141,67 @@ class LogWriter:
     def write(self, topic: str, t: float, data: Mapping[str, Any]) -> None:
         """Log ``data`` (arrays allowed) on ``topic`` at simulated time ``t`` (s)."""
         c = time.perf_counter()
-        plain = _plain(data)
-        cid = self._channel(topic, plain)
-        payload = json.dumps(plain, separators=(",", ":"), allow_nan=True).encode()
+        cid, payload = self._binary(topic, data) if self.encoding == "protobuf" else (None, b"")
+        if cid is None:
+            plain = _plain(data)
+            cid = self._channel(topic, plain)
+            payload = json.dumps(plain, separators=(",", ":"), allow_nan=True).encode()
         self._w.add_message(cid, log_time=int(round(t * 1e9)), data=payload, publish_time=time.time_ns(),
                             sequence=self._seq[topic])
         self._seq[topic] += 1
         self.n_messages += 1
         if self.t_last is None or t > self.t_last:
             self.t_last = t
+        if self._scene is not None and not topic.startswith("/plot/"):
+            for tp, tt, msg in self._scene.feed(topic, t, data):
+                if isinstance(msg, dict):
+                    self.write(tp, tt, msg)
+                else:
+                    self.write_proto(tp, tt, msg)
         if self._t_flushed is None:
             self._t_flushed = t
         if t - self._t_flushed >= self.flush_sim or time.monotonic() - self._wall_flushed >= self.flush_wall:
             self.flush()
             self._t_flushed = t
         self.wall += time.perf_counter() - c
+
+    def _binary(self, topic: str, data: Mapping[str, Any]) -> tuple[int | None, bytes]:
+        """(channel id, protobuf payload) of ``data`` on ``topic`` (a new channel for a new message type);
+        (None, b"") if cosim.logcodec cannot express it."""
+        from .logcodec import SHAPES_KEY, message_type
+
+        types = self._ptypes.setdefault(topic, [])
+        for mt, cid in types:
+            if mt.matches(data):
+                return cid, mt.encode(data)
+        mt = message_type(topic, data, len(types))
+        if mt is None:
+            return None, b""
+        sid = self._w.register_schema(mt.name, "protobuf", mt.fds)
+        cid = self._w.register_channel(topic, "protobuf", sid, {SHAPES_KEY: mt.shapes})
+        types.append((mt, cid))
+        self._seq.setdefault(topic, 0)
+        return cid, mt.encode(data)
+
+    def write_proto(self, topic: str, t: float, message: Any) -> None:
+        """Log the protobuf ``message`` (e.g. a ``foxglove_schemas_protobuf`` one: its file descriptor set is the
+        channel's schema) on ``topic`` at simulated time ``t`` (s)."""
+        c = time.perf_counter()
+        cid = self._channels.get(topic)
+        if cid is None:
+            from mcap_protobuf.schema import register_schema
+
+            cid = self._w.register_channel(topic, "protobuf", register_schema(self._w, type(message)))
+            self._channels[topic], self._seq[topic] = cid, 0
+        self._w.add_message(cid, log_time=int(round(t * 1e9)), data=message.SerializeToString(),
+                            publish_time=time.time_ns(), sequence=self._seq[topic])
+        self._seq[topic] += 1
+        self.wall += time.perf_counter() - c
+
+    @property
+    def scene_wall(self) -> float:
+        """Seconds spent building the scene (``scene=True``; part of :attr:`wall`)."""
+        return self._scene.wall if self._scene is not None else 0.0
 
     def flush(self) -> None:
         """Close the current chunk and push everything to the OS (survives a SIGKILL of this process)."""
@@ -214,8 +275,12 @@ class CosimRecorder:
         return msg
 
     def record_loads(self, loads, step: int = 0, it: int = 0) -> None:
-        for i in range(loads.m):
-            self.w.write("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it))
+        items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it)) for i in range(loads.m)]
+        if hasattr(self.w, "write_many"):  # one queue put for the lot (cosim.logproc)
+            self.w.write_many(items)
+        else:
+            for item in items:
+                self.w.write(*item)
 
     def record_rail(self, rail, step: int = 0) -> None:
         self.w.write("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()})

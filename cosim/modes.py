@@ -95,7 +95,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
 
     bar = _bar(progress, T, "extract (rigid track)")
     with LogWriter(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                   extra_metadata=_log_meta({"mode": {"mode": "extract"}}, log_meta)) as w:
+                   extra_metadata=_log_meta({"mode": {"mode": "extract"}}, log_meta), scene=case.cosim.scene) as w:
         rec = CosimRecorder(w)
         first = veh.initial_loads()
         t_start = veh.t
@@ -125,6 +125,7 @@ def extract(scenario, out_dir, *, duration: float | None = None, chunk: float = 
             res.wall["logging"] += w.wall - w0
             if bar is not None:
                 bar.update(round(t_end - t_start - bar.n, 6))
+        res.wall["scene"] = w.scene_wall  # [cosim] scene: the Foxglove scene's share of "logging"
     if bar is not None:
         bar.close()
     res.loads = ContactLoads.concat(parts)
@@ -267,7 +268,8 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     path = out / "cosim.mcap"
     writer = ProcessLogWriter if log_process else LogWriter
     with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
-                extra_metadata=_log_meta({"mode": {"mode": "coupled", "transport": transport}}, log_meta)) as w:
+                extra_metadata=_log_meta({"mode": {"mode": "coupled", "transport": transport}}, log_meta),
+                scene=case.cosim.scene) as w:
         rec = CosimRecorder(w, every=case.cosim.log_every)
         if transport == "inprocess":
             r = run_inprocess(veh, build_track(case), settings, _hash(case), rec, progress)
