@@ -48,7 +48,10 @@ def extracted(tmp_path_factory):
 def test_extracted_loads_are_physical(extracted):
     res, _ = extracted
     L = res.loads
-    assert L.m == round(DURATION / 1e-4) and L.n == 4 * NSLOT  # every step of the vehicle (dt = 0.1 ms)
+    from vehicle_mbs.config import load_vehicle_config
+
+    dt = load_vehicle_config("manchester_passenger_iberian").solver.dt
+    assert L.m == round(DURATION / dt) and L.n == 4 * NSLOT  # every step of the vehicle
     np.testing.assert_array_equal(L.patch, np.tile(SLOT_PATCH, 4))
     fz = np.where(L.active[..., None], L.f_W, 0.0).sum(axis=1)[:, 2]
     # the rails carry the weight of the car (44.5 t) within the dynamic wobble of a freshly started run
@@ -64,8 +67,9 @@ def test_extract_interval_keeps_the_interval_means_of_the_same_run(extracted, tm
     idx = np.searchsorted(L.t, D.t - 1e-12)
     np.testing.assert_allclose(L.t[idx], D.t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.diff(D.t), 5e-4, rtol=1e-9)
-    # the same deterministic run: every kept sample is the mean of the 5 every-step samples from its label on
-    k = 5
+    # the same deterministic run: every kept sample is the mean of the every-step samples from its label on
+    k = int(round(5e-4 / float(np.median(np.diff(L.t)))))
+    assert k >= 2
     assert idx[-1] + k <= L.m
     f = np.where(L.active[..., None], L.f_W, 0.0)
     ref = np.stack([f[i:i + k].mean(axis=0) for i in idx])
