@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.railcosim-installed
 DEMO_SCENARIO ?= scenarios/suburban-short.toml
 DEMO_OUT ?= runs/demo
 
-.PHONY: demo test test-e2e venv bench clean
+.PHONY: demo test test-e2e venv bench clean lint
 
 venv: $(STAMP)
 
@@ -27,6 +27,10 @@ test: $(STAMP)
 # the quick-start job end to end (slow-marked, ~11 min on 2 cores); .ci/run runs it after `make test`
 test-e2e: $(STAMP)
 	$(PY) -m pytest -q -m slow tests/test_scenarios_end_to_end.py
+
+# the linter (ruff, configured in pyproject.toml); .ci/run runs it after `make test`
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done

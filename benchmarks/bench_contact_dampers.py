@@ -32,7 +32,7 @@ def run(damp: bool, duration: float) -> dict:
     from cosim.config import cosim_section_from_mapping
     from cosim.logread import loads_history, read_log
     from cosim.modes import run_coupled
-    from track_fe.strict import load_toml
+    from railcore.strict import load_toml
 
     doc = load_toml(ROOT / "scenarios" / "suburban-short.toml")
     doc["vehicle"]["run"] = {"s_start": 330.0, "s_end": 585.0}

@@ -112,9 +112,8 @@ def zenoh_settings(port: int, overrides: list[str]):
     e.g. ``lowlatency=false``), checked like a ``[cosim.zenoh]`` table."""
     import json
 
-    from track_fe.strict import from_mapping
-
     from cosim.transport_zenoh import ZenohSettings
+    from railcore.strict import from_mapping
 
     table = {"port": port}
     for item in overrides:
@@ -254,11 +253,10 @@ def codec_cost(n: int = 400, repeat: int = 5) -> float:
 
 
 def real_split(duration: float) -> dict:
-    from track_fe.strict import load_toml
-
     from cosim.adapters import RealCase
     from cosim.config import cosim_section_from_mapping
     from cosim.modes import run_coupled
+    from railcore.strict import load_toml
 
     doc = load_toml("scenarios/suburban-short.toml")
     doc["vehicle"] = {"run": {"s_start": 200.0}, "solver": {"settle_time": 0.5, "dt": 1e-4}}

@@ -48,7 +48,6 @@ import time
 
 import numpy as np
 
-
 #: margin study: (name, scenario file, window (m), car-centre start (m))
 STUDY_TRACKS = (
     ("case-study straight", "suburban.toml", (450.0, 800.0), 600.0),

@@ -32,7 +32,7 @@ def main() -> None:
     from cosim.config import cosim_section_from_mapping
     from cosim.modes import extract
     from cosim.scene import write_scene
-    from track_fe.strict import load_toml
+    from railcore.strict import load_toml
 
     doc = load_toml(REPO / "scenarios/suburban-short.toml")
     doc["vehicle"]["run"] = {"s_start": 330.0}

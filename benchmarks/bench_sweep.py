@@ -38,7 +38,7 @@ def _reduced(sweep: Path, t_end: float, folder: Path) -> Path:
     """A copy of ``sweep`` whose points run ``t_end`` s (vehicle.run.t_end set, base made absolute)."""
     import tomli_w
 
-    from track_fe.strict import load_toml
+    from railcore.strict import load_toml
 
     doc = load_toml(sweep)
     doc["base"] = str((sweep.parent / doc["base"]).resolve())

@@ -85,7 +85,6 @@ import time
 
 import numpy as np
 
-
 NORMAL_MODEL = "conformal"
 
 
@@ -130,9 +129,8 @@ def speed_run(sim_time: float, full: bool, dt: float, sampling: str = "midpoint"
 def baseline_exudyn(n_steps: int, dt: float) -> float:
     """Wall time per step (s) of the same exudyn model with constant loads and no pre-step function."""
     from vehicle_mbs.simulation import VehicleSimulation
-    from vehicle_mbs.testing import ArcGeometry
+    from vehicle_mbs.testing import ArcGeometry, PlaceholderWheelRail
     from vehicle_mbs.wheelrail import PlaceholderAdapter
-    from vehicle_mbs.testing import PlaceholderWheelRail
 
     cfg, _ = _setup(30.0, dt)
     geo = ArcGeometry(length=500.0, gauge=1.668, inclination=float(np.arctan(1 / 20)))

@@ -14,12 +14,11 @@ import math
 
 import numpy as np
 
+from railcore.numba_opt import AVAILABLE
+from railcore.numba_opt import njit as _njit
+
 from . import hertz as _hertz
 from .kalker import _TABLE as _KALKER
-
-from track_fe.numba_opt import AVAILABLE
-from track_fe.numba_opt import njit as _njit
-
 
 _HERTZ_T = _hertz._TABLE
 _HERTZ_H = float(_hertz._LR_H)

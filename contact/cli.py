@@ -50,7 +50,7 @@ def register(subparsers) -> None:
 
 
 def _check(args) -> None:
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     for name, lo, hi in (("gauge", 0.5, 3.0), ("flange_back", 0.5, 3.0), ("r0", 0.1, 1.5), ("y_max", 0.0, 0.05),
                          ("dy", 1e-6, 0.01)):
@@ -66,7 +66,7 @@ def _check(args) -> None:
 def _run(args) -> int:
     import numpy as np
 
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     from . import _kernels as K
     from .conformal import ConformalParams

@@ -71,7 +71,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from track_fe.strict import ConfigError, param
+from railcore.strict import ConfigError, param
 
 from . import _kernels as K
 from .hertz import RATIO_MAX, ellipse_shape

@@ -43,7 +43,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 from . import _kernels as K
 from .conformal import ConformalParams, wheel_strips
@@ -59,7 +59,7 @@ def straight_track(model: WheelsetContactModel, gauge: float, inclination: str |
     """A straight ``track_fe.geometry.TrackGeometry`` with gauge ``gauge`` (m) measured as EN 13848-1 and the
     Manchester benchmark do: 14 mm below the top of the laid (inclined) rails, horizontally in the track plane, the
     gauge point taken from the model's own rail profile at that inclination (:func:`gauge_point_offset`)."""
-    from track_fe.geometry import TrackGeometry
+    from track_fe.interface import TrackGeometry
     from track_fe.segments import parse_inclination
 
     alpha = math.atan(parse_inclination(inclination))

@@ -30,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 
-from track_fe.strict import param
+from railcore.strict import param
 
 __all__ = ["NormalContactParams", "hysteresis_factor", "normal_force", "impact_velocity"]
 
@@ -39,7 +39,7 @@ DampingLaw = Literal["lankarani_nikravesh", "paper", "hunt_crossley"]
 
 @dataclass(frozen=True)
 class NormalContactParams:
-    """Normal-contact parameters (load with ``track_fe.strict.from_mapping``)."""
+    """Normal-contact parameters (load with ``railcore.strict.from_mapping``)."""
 
     restitution: float = param(0.8, "-", "coefficient of restitution e of equation 16", ge=0.0, le=1.0)
     law: DampingLaw = param("lankarani_nikravesh", "-", "hysteresis law: lankarani_nikravesh 3(1-e^2)/4, paper 3(1-e)/4 (as printed), hunt_crossley 3(1-e)/2")

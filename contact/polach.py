@@ -63,7 +63,7 @@ from typing import Literal
 
 import numpy as np
 
-from track_fe.strict import ConfigError, param
+from railcore.strict import ConfigError, param
 
 from .kalker import kalker_coefficients
 
@@ -72,7 +72,7 @@ __all__ = ["PolachParams", "friction_coefficient", "polach_forces", "tangential_
 
 @dataclass(frozen=True)
 class PolachParams:
-    """Parameters of Polach's creep-force law (load with ``track_fe.strict.from_mapping``).
+    """Parameters of Polach's creep-force law (load with ``railcore.strict.from_mapping``).
 
     Defaults: the 2000 method (k_A = k_S = 1) with constant friction mu0 = 0.3, steel G and nu.
     For traction studies Polach (2005) tabulates parameter sets for dry and wet rail (of the order k_A ~ 1,

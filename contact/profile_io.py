@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = ["RawProfile", "read_simpack", "read_csv", "read_profile_file", "validate_points"]
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 from .profile_io import RawProfile, read_profile_file, validate_points
 

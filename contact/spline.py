@@ -54,7 +54,7 @@ class ProfileSpline:
         return float(self.breaks[-1])
 
     @classmethod
-    def from_points(cls, y: np.ndarray, z: np.ndarray, min_dist: float = 5e-5) -> "ProfileSpline":
+    def from_points(cls, y: np.ndarray, z: np.ndarray, min_dist: float = 5e-5) -> ProfileSpline:
         """Spline through the points (m); points closer than ``min_dist`` (m) to the last kept one are dropped
         (dense, rounded file points would otherwise make the curvature noisy)."""
         y = np.asarray(y, float)

@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from track_fe.numba_opt import AVAILABLE as _NB_AVAILABLE
-from track_fe.numba_opt import njit as _njit
-from track_fe.strict import ConfigError
+from railcore.numba_opt import AVAILABLE as _NB_AVAILABLE
+from railcore.numba_opt import njit as _njit
+from railcore.strict import ConfigError
 
 from .profiles import RailProfile, WheelProfile
 from .spline import ProfileSpline
@@ -62,7 +62,7 @@ class SplinePack:
 
     @classmethod
     def build(cls, wheels: tuple[WheelProfile, WheelProfile], rails: tuple[RailProfile, RailProfile],
-              tread_from: float, flange_to: float) -> "SplinePack":
+              tread_from: float, flange_to: float) -> SplinePack:
         """Pack the splines. ``tread_from`` (m): the tread set spans y_w >= tread_from; ``flange_to`` (m): the
         flange set spans y_w <= flange_to; ``tread_from < flange_to`` makes them overlap."""
         sps = [ProfileSpline.from_points(p.y, p.z) for p in (*wheels, *rails)]

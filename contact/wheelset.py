@@ -34,7 +34,7 @@ from typing import Literal
 
 import numpy as np
 
-from track_fe.strict import ConfigError, param
+from railcore.strict import ConfigError, param
 
 from . import _kernels as K
 from . import _pipeline_nb, _polach_numba
@@ -57,7 +57,7 @@ NSETS = 2
 
 @dataclass(frozen=True)
 class ContactConfig:
-    """Wheel-rail contact configuration (TOML table, load with ``track_fe.strict.from_mapping``)."""
+    """Wheel-rail contact configuration (TOML table, load with ``railcore.strict.from_mapping``)."""
 
     wheel_profile: str = param("S1002", "-", "wheel profile: built-in name 'S1002' or a .prw/.csv path (mm)")
     rail_profile: str = param("UIC60", "-", "rail profile: built-in 'UIC60' (benchmark file, canted 1:40) or a path")
@@ -101,7 +101,7 @@ class WheelsetContactModel:
 
     @classmethod
     def from_config(cls, cfg: ContactConfig | None = None, *, wheel: WheelProfile | None = None,
-                    rail: RailProfile | None = None) -> "WheelsetContactModel":
+                    rail: RailProfile | None = None) -> WheelsetContactModel:
         """Build from a :class:`ContactConfig` (profiles loaded from its names/paths unless given)."""
         cfg = cfg or ContactConfig()
         w = wheel or load_wheel_profile(cfg.wheel_profile, back_offset=cfg.wheel_back_offset)

@@ -79,7 +79,7 @@ def case_from_scenario(scenario) -> RealCase:
     """RealCase from a ``scenarios.config.Scenario``, a scenario TOML path or a RealCase."""
     if isinstance(scenario, RealCase):
         return scenario
-    from track_fe.strict import load_toml
+    from railcore.strict import load_toml
 
     from .config import cosim_section_from_mapping
 
@@ -131,7 +131,7 @@ class FieldProvider:
         return out[0], out[1], out[2], out[3]
 
 
-def static_rail_field(track: "TrackAdapter", stations: Stations) -> RailStateField:
+def static_rail_field(track: TrackAdapter, stations: Stations) -> RailStateField:
     """The started ``track``'s static state (the rail deflection under the loads given to ``start``, velocities
     zero) at ``stations``, as a time-constant :class:`~cosim.fields.RailStateField` (what the coupled run's first
     macro step reads)."""
@@ -148,7 +148,7 @@ def _track_config(case: RealCase):
 
 def build_vehicle_simulation(case: RealCase, provider=None):
     """``VehicleSimulation`` of the scenario's [vehicle] table on its track (FlexibleTrack with ``provider``)."""
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
     from vehicle_mbs.track import FlexibleTrack
@@ -171,7 +171,7 @@ class VehicleAdapter:
     """:class:`~cosim.participants.VehicleParticipant` over a ``VehicleSimulation`` (see the module docstring)."""
 
     def __init__(self, sim, provider: FieldProvider, half_width: float = 0.5, spacing: float = 0.1,
-                 static_track: "TrackAdapter | None" = None):
+                 static_track: TrackAdapter | None = None):
         """``static_track``: settle on the flexible track (the coupled start): fixed-point rounds of the car's
         settling and ``static_track.start`` (static equilibrium) under the settled loads
         (``VehicleSimulation.settle_coupled``), so that the track's ``start(initial_loads())`` on the other side

@@ -33,7 +33,7 @@ import stat
 import struct
 from pathlib import Path
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = ["SECRET_ENV", "TAG_SIZE", "new_secret", "secret_from_hex", "read_secret_file", "write_secret_file",
            "MessageAuth"]

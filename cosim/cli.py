@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import json
 import functools
+import json
 import sys
 from pathlib import Path
 
@@ -37,7 +37,7 @@ def _extract(args) -> int:
 
 
 def _track(args) -> int:
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     from .modes import track_from_log, track_simplified
 

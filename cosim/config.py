@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from track_fe.strict import ConfigError, from_mapping, param
+from railcore.strict import ConfigError, from_mapping, param
 
 from .schemes import CouplingSettings
 from .transport_zenoh import ZenohSettings

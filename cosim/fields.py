@@ -17,8 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from track_fe.numba_opt import AVAILABLE as _NB_AVAILABLE
-from track_fe.numba_opt import njit as _njit
+from railcore.numba_opt import AVAILABLE as _NB_AVAILABLE
+from railcore.numba_opt import njit as _njit
 
 from .errors import CosimError
 from .signals import ContactLoads, RailStates

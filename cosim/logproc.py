@@ -13,8 +13,9 @@ import multiprocessing as mp
 import os
 import queue
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from .log import LogWriter, _plain, exit_reason
 

@@ -101,8 +101,8 @@ def _decompress(chunk, offset: int) -> bytes:
 def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = None) -> LogData:
     """Read a railcosim MCAP file (see the module docstring). ``topics``: decode only these (default all)."""
     from mcap.opcode import Opcode
-    from mcap.records import Chunk, Footer, Message, Metadata, Schema
     from mcap.records import Channel as ChannelRec
+    from mcap.records import Chunk, Footer, Message, Metadata, Schema
 
     path = Path(path)
     try:

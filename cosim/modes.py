@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 from .adapters import RealCase, build_track, case_from_scenario, make_vehicle
 from .fields import LoadField
@@ -196,8 +196,8 @@ def simplified_loads(scenario, geometry, s_range: tuple[float, float], t_end: fl
 
     The car starts with its first axle 1 m inside ``s_range`` (the meshed track, m) unless
     ``simplified.s_vehicle_start`` is set; it runs to ``t_end`` (s) or to ``s_vehicle_end`` / the end of s_range."""
+    from railcore.strict import from_mapping
     from track_fe.simplified import SimplifiedConfig, wheel_loads
-    from track_fe.strict import from_mapping
 
     case = case_from_scenario(scenario)
     cfg = from_mapping(SimplifiedConfig, case.doc.get("simplified", {}), "simplified")

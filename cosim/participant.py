@@ -28,11 +28,12 @@ import os
 import re
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
-from track_fe.strict import ConfigError, from_mapping, to_mapping
+from railcore.strict import ConfigError, from_mapping, to_mapping
 
 from .auth import SECRET_ENV, read_secret_file, secret_from_hex, write_secret_file
 from .protocol import scenario_hash

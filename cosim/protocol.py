@@ -47,8 +47,9 @@ import hashlib
 import json
 import math
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,7 @@ _ALIGN = 8
 UNITS = {"length": "m", "time": "s", "force": "N", "angle": "rad", "mass": "kg"}
 _DTYPES = {"f8": np.dtype("<f8"), "i8": np.dtype("<i8"), "b1": np.dtype("|b1")}
 _DTYPE_NAMES = {v: k for k, v in _DTYPES.items()}
-_KINDS: dict[int, "Kind"] = {}
+_KINDS: dict[int, Kind] = {}
 _EMPTY_META = {b"{}" + b" " * i for i in range(_ALIGN)}
 MAX_FRAME = 256 * 2**20
 # The array descriptor repeats exactly from step to step, so both ends cache it by value: the sender maps

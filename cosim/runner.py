@@ -76,8 +76,9 @@ def run_two_process(vehicle_factory: str, track_factory: str, scenario: Any, set
     import uuid
     from pathlib import Path
 
-    from .auth import SECRET_ENV, new_secret
     from track_fe.safe_files import open_new
+
+    from .auth import SECRET_ENV, new_secret
     from .participant import load_factory, spec_data
     from .protocol import scenario_hash
     from .transport_zenoh import ZenohSettings, ZenohTransport

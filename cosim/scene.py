@@ -95,7 +95,7 @@ class SceneSettings:
     ds_rail: float = 0.5
 
     def __post_init__(self) -> None:
-        from track_fe.strict import ConfigError
+        from railcore.strict import ConfigError
 
         for name in ("rate", "plot_rate", "rail_scale", "force_scale", "static_every", "ds_rail"):
             v = getattr(self, name)
@@ -185,9 +185,9 @@ class SceneGeometry:
     @classmethod
     def from_scenario(cls, meta: Mapping[str, Any]) -> SceneGeometry:
         """From a log's ``scenario`` metadata (``doc``, ``base_dir``; see the module docstring)."""
+        from railcore.strict import ConfigError
         from track_fe.config import track_config_from_mapping
         from track_fe.mesh import sleeper_stations
-        from track_fe.strict import ConfigError
         from vehicle_mbs.config import load_vehicle_config
 
         doc = meta.get("doc") or {}
@@ -672,7 +672,7 @@ def _log_stream(log):
 def write_scene(log_path, out_path, settings: SceneSettings | None = None, progress: bool = False) -> dict:
     """``railcosim scene``: the scene of the log ``log_path`` into ``out_path`` (MCAP: the scene topics and the
     source's metadata, plus ``scene`` metadata). Returns {"frames", "messages", "bytes", "vehicle_states"}."""
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     from .log import LogWriter
     from .logread import read_log

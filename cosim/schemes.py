@@ -35,7 +35,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from track_fe.strict import ConfigError, param
+from railcore.strict import ConfigError, param
 
 from .accel import make_accelerator
 from .errors import CosimError, CosimTimeout, PeerLostError

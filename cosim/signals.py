@@ -166,7 +166,7 @@ class ContactLoads:
     def n(self) -> int:
         return int(self.side.shape[0])
 
-    def sample(self, i: int) -> "ContactLoads":
+    def sample(self, i: int) -> ContactLoads:
         """The i-th sample time alone (m = 1)."""
         sl = slice(i, i + 1) if i >= 0 else slice(self.m + i, self.m + i + 1)
         damp = {} if self.c_W is None else {"c_W": self.c_W[sl], "v_ref_W": self.v_ref_W[sl]}
@@ -174,7 +174,7 @@ class ContactLoads:
                             self.f_W[sl], self.active[sl], patch=self.patch, **damp)
 
     @staticmethod
-    def concat(parts: list["ContactLoads"]) -> "ContactLoads":
+    def concat(parts: list[ContactLoads]) -> ContactLoads:
         """Join batches of the same contact points along time."""
         first = parts[0]
         damp = {}
@@ -237,7 +237,7 @@ class RailStates:
         return np.concatenate([self.u_W.ravel(), self.theta_W.ravel(),
                                velocity_scale * self.du_W.ravel(), velocity_scale * self.dtheta_W.ravel()])
 
-    def with_vector(self, x: np.ndarray, velocity_scale: float = 1.0) -> "RailStates":
+    def with_vector(self, x: np.ndarray, velocity_scale: float = 1.0) -> RailStates:
         k3 = 3 * self.k
         parts = [x[i * k3:(i + 1) * k3].reshape(self.k, 3) for i in range(4)]
         return RailStates(self.t, self.side, self.s_rail, parts[0], parts[1],

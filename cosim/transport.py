@@ -15,7 +15,8 @@ from __future__ import annotations
 import queue
 import time
 from abc import ABC, abstractmethod
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from .errors import CosimTimeout, PeerLostError, ProtocolError
 from .protocol import Kind, Message, SequenceChecker, check_hello, decode, encode, hello

@@ -63,7 +63,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from track_fe.strict import param
+from railcore.strict import param
 
 from .auth import MessageAuth
 from .errors import CosimTimeout, PeerLostError
@@ -119,7 +119,7 @@ class ZenohSettings:
 
     def check_tls(self) -> None:
         """ConfigError naming the field if a tls/ endpoint lacks its certificates or a file is missing."""
-        from track_fe.strict import ConfigError
+        from railcore.strict import ConfigError
 
         files = {"tls_root_ca_certificate": self.tls_root_ca_certificate, "tls_certificate": self.tls_certificate,
                  "tls_private_key": self.tls_private_key}
@@ -138,7 +138,7 @@ class ZenohSettings:
     def endpoints(self, role: str) -> tuple[list[str], list[str], str]:
         """(listen, connect, mode) of ``role``."""
         if self.port == 0 and not self.router and not (self.track_listen or self.vehicle_connect):
-            from track_fe.strict import ConfigError
+            from railcore.strict import ConfigError
 
             raise ConfigError("cosim.zenoh.port = 0 (automatic) works only when one command starts both processes; "
                               "set cosim.zenoh.port (or the endpoints) for separately started participants.")

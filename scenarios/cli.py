@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 #: modules that define ``register(subparsers) -> None``; each added parser sets ``func(args) -> int``.
 COMMAND_MODULES = ("track_fe.cli", "contact.cli", "vehicle_mbs.cli", "cosim.cli", "scenarios.commands")

@@ -15,11 +15,12 @@ so a typo anywhere in the file is an error naming the field, and nothing is writ
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
-from track_fe.strict import ConfigError, from_mapping, load_toml, param
+from railcore.strict import ConfigError, from_mapping, load_toml, param
 
 __all__ = ["RunConfig", "Scenario", "load_scenario", "SECTION_PARSERS"]
 

@@ -10,8 +10,8 @@ panel's label; the summary tables keep them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

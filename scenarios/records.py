@@ -109,7 +109,7 @@ class RailDisplacementHistory:
             object.__setattr__(self, name, _check_array(name, getattr(self, name), (t.size, s.size, 2)))
 
     @classmethod
-    def from_components(cls, t, s_obs, disp, label: str) -> "RailDisplacementHistory":
+    def from_components(cls, t, s_obs, disp, label: str) -> RailDisplacementHistory:
         """From ``disp (n, k, 2, 2)`` m indexed (time, point, side, [vertical, lateral]) - the layout of
         ``track_fe.simplified.run_simplified``'s internal array."""
         disp = np.asarray(disp, dtype=float)

@@ -14,11 +14,17 @@ vehicle's contact forces), else - for ``simplified`` - from equations 12-13 at t
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-from scenarios.records import (RailDisplacementHistory, WheelForceHistory, rail_displacements_from_csv,
-                               records_from_mcap, simplified_records, wheel_forces_from_vehicle_npz)
+from scenarios.records import (
+    RailDisplacementHistory,
+    WheelForceHistory,
+    rail_displacements_from_csv,
+    records_from_mcap,
+    simplified_records,
+    wheel_forces_from_vehicle_npz,
+)
 
 __all__ = ["collect_records", "write_report", "report_for_scenario", "MODES"]
 

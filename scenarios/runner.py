@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.strict import ConfigError
 from scenarios.config import Scenario, load_scenario
 from track_fe.safe_files import check_output_tree, write_new_text
-from track_fe.strict import ConfigError
 
 __all__ = ["run_scenario", "MODE_RUNNERS"]
 

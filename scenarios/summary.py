@@ -13,9 +13,9 @@ outwards: ``+`` (left) in a right curve, ``-`` in a left curve.
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

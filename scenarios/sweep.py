@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 from .assessment import LIMITS, QUANTITIES, AssessmentSettings, assess, assess_track
 from .sweep_config import TRACK_ANALYSES, Sweep, load_sweep, point_toml

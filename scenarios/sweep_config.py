@@ -56,7 +56,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from track_fe.strict import ConfigError, from_mapping, load_toml, param
+from railcore.strict import ConfigError, from_mapping, load_toml, param
 
 from .assessment import QUANTITIES, AssessmentSettings
 

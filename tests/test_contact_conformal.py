@@ -159,7 +159,7 @@ def test_strip_spacing_convergence(straight):
 
 @pytest.fixture(scope="module")
 def curve():
-    from test_contact_flange_sweep import CANT, R, S0
+    from test_contact_flange_sweep import CANT, S0, R
 
     from track_fe.geometry import TrackGeometry
 
@@ -284,7 +284,7 @@ def test_yawed_flank_contact_is_found():
 
 
 def test_conformal_params_are_checked():
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     with pytest.raises(ConfigError, match="rescan_motion"):
         ConformalParams(window_gap=1e-4, rescan_motion=2e-4)

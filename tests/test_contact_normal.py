@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from contact.normal import NormalContactParams, hysteresis_factor, impact_velocity, normal_force
-from track_fe.strict import ConfigError, from_mapping
+from railcore.strict import ConfigError, from_mapping
 
 
 def _rebound_ratio(e, law, v0=0.4, K=1.0e10, m=600.0):

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from contact import _polach_numba
 from contact.kalker import kalker_coefficients, linear_creep_forces
 from contact.polach import PolachParams, friction_coefficient, polach_forces, spin_factor_published, tangential_forces
-from track_fe.strict import ConfigError, from_mapping
+from railcore.strict import ConfigError, from_mapping
 
 G = 8.0e10
 Q = 8.0e4

@@ -9,10 +9,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from contact.profile_io import read_csv, read_simpack
-from contact.profiles import (load_rail_profile, load_wheel_profile, rail_top_and_gauge_point, rotate_profile,
-                              s1002_analytic, s1002_height)
+from contact.profiles import (
+    load_rail_profile,
+    load_wheel_profile,
+    rail_top_and_gauge_point,
+    rotate_profile,
+    s1002_analytic,
+    s1002_height,
+)
 from contact.spline import ProfileSpline
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 
 def test_s1002_point_file_matches_netter_definition():

@@ -6,11 +6,11 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from test_contact_wheelset import setup  # noqa: F401 (the fixture: S1002 on UIC60, 1435 mm straight track)
 
 from contact.normal import hysteresis_factor
 from contact.rail_damping import rail_damping_W
 from contact.wheelset import WheelsetKinematics, evaluate_wheelset
-from test_contact_wheelset import setup  # noqa: F401 (the fixture: S1002 on UIC60, 1435 mm straight track)
 
 V = 20.0
 

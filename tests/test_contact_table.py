@@ -6,8 +6,8 @@ import pytest
 
 from contact.geometry_table import contact_table, equivalent_conicity, straight_track
 from contact.wheelset import ContactConfig, WheelsetContactModel
+from railcore.strict import ConfigError
 from scenarios.cli import main
-from track_fe.strict import ConfigError
 
 
 @pytest.mark.parametrize("gamma, c", [(0.05, 0.0), (0.2, 0.0), (0.1, 3000.0), (0.15, -500.0)])

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from contact.geometry_table import straight_track
-from contact.wheelset import (ContactConfig, WheelsetContactModel, WheelsetKinematics, evaluate_many,
-                              evaluate_wheelset)
+from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, evaluate_many, evaluate_wheelset
 
 
 @pytest.fixture(scope="module")
@@ -169,9 +168,8 @@ def test_centred_wheelset_on_a_canted_curve_matches_the_straight(setup, radius, 
     """A wheelset placed on the track frame of a canted curve (its axes = the track frame) sees the same contact
     as on a straight track: the rail frames, the second-order expansion along the curve and the cant roll are
     consistent (differences only from the curvature over the ~cm lead of the contact point)."""
-    from track_fe.geometry import TrackGeometry
-
     from contact.geometry_table import gauge_point_offset
+    from track_fe.geometry import TrackGeometry
 
     model, geo_s, zc = setup
     k = 1.0 / radius
@@ -201,9 +199,8 @@ def test_centred_wheelset_on_a_canted_curve_matches_the_straight(setup, radius, 
 def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
     """s_rail of a point ahead of the axle (yawed wheelset in flange contact on a R = 300 m curve) names the rail
     section that contains the rail contact point (independent check with track_fe's s_from_rail and rail pose)."""
-    from track_fe.geometry import TrackGeometry
-
     from contact.geometry_table import gauge_point_offset
+    from track_fe.geometry import TrackGeometry
 
     model = setup[0]
     k = 1.0 / 300.0
@@ -233,9 +230,8 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
 
 def test_far_off_s_hint_is_corrected(setup):
     """The wheelset's own position decides the rail section, not the caller's hint (here 8 m off on a curve)."""
-    from track_fe.geometry import TrackGeometry
-
     from contact.geometry_table import gauge_point_offset
+    from track_fe.geometry import TrackGeometry
 
     model = setup[0]
     geo = TrackGeometry.from_table(np.array([0.0, 60.0]), np.full(2, 1 / 150.0), np.zeros(2), np.zeros(2),

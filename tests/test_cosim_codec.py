@@ -10,8 +10,17 @@ import numpy as np
 import pytest
 
 from cosim.errors import ProtocolError
-from cosim.protocol import (PROTOCOL_VERSION, Kind, Message, decode, encode, loads_message, parse_loads,
-                            parse_rail_state, rail_state_message)
+from cosim.protocol import (
+    PROTOCOL_VERSION,
+    Kind,
+    Message,
+    decode,
+    encode,
+    loads_message,
+    parse_loads,
+    parse_rail_state,
+    rail_state_message,
+)
 from cosim.signals import ContactLoads, RailStates, Stations, all_finite
 
 FIXED = "<4sHHIIIIQdQ"  # the documented 48-byte fixed header, written out here rather than imported

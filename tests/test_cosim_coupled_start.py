@@ -9,7 +9,7 @@ from cosim.adapters import RealCase
 from cosim.config import cosim_section_from_mapping
 from cosim.logread import loads_history, read_log
 from cosim.modes import run_coupled
-from track_fe.strict import load_toml
+from railcore.strict import load_toml
 
 MASS = 44482.0  # kg, the Manchester car (32000 + 2 x 2615 + 4 x 1813), scenarios/suburban-short.toml [simplified]
 

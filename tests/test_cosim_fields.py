@@ -4,9 +4,10 @@ property of a quasi-Newton method on an n-dimensional affine map)."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from cosim.accel import Aitken, IQNILS
+from cosim.accel import IQNILS, Aitken
 from cosim.errors import CosimError
 from cosim.fields import LoadField, RailStateField
 from cosim.signals import ContactLoads, RailStates

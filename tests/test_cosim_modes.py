@@ -16,7 +16,7 @@ from cosim.modes import extract, run_coupled, run_track, simplified_loads, track
 from cosim.runner import free_port
 from cosim.tools import ReplayCollector, inspect, plot, replay
 from cosim.transport_zenoh import ZenohSettings
-from track_fe.strict import load_toml
+from railcore.strict import load_toml
 
 DURATION = 0.02
 
@@ -80,7 +80,7 @@ def test_extract_interval_keeps_the_interval_means_of_the_same_run(extracted, tm
 
 
 def test_extract_interval_must_be_a_multiple_of_the_vehicle_step(tmp_path):
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     with pytest.raises(ConfigError, match="extract_interval"):
         extract(_case(extract_interval=1.5e-4), tmp_path, duration=DURATION, progress=False)

@@ -4,12 +4,26 @@ import struct
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from cosim.errors import HandshakeError, ProtocolError
-from cosim.protocol import (PROTOCOL_VERSION, Kind, Message, SequenceChecker, check_hello, decode, encode, hello,
-                            loads_message, parse_loads, parse_rail_state, rail_state_message, scenario_hash)
+from cosim.protocol import (
+    PROTOCOL_VERSION,
+    Kind,
+    Message,
+    SequenceChecker,
+    check_hello,
+    decode,
+    encode,
+    hello,
+    loads_message,
+    parse_loads,
+    parse_rail_state,
+    rail_state_message,
+    scenario_hash,
+)
 from cosim.signals import ContactLoads, RailStates, Stations
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

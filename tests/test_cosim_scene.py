@@ -19,7 +19,7 @@ from cosim.scene import (
     SceneSettings,
     write_scene,
 )
-from track_fe.strict import ConfigError, load_toml
+from railcore.strict import ConfigError, load_toml
 
 pytest.importorskip("foxglove_schemas_protobuf")
 pytest.importorskip("mcap_protobuf")

@@ -11,7 +11,7 @@ from cosim.runner import run_inprocess
 from cosim.schemes import CouplingSettings, drive_vehicle, serve_track
 from cosim.toy import Events, ToyParams, ToyTrack, ToyVehicle, monolithic
 from cosim.transport import Channel, inprocess_pair
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 P = ToyParams(k_c=2e7, dt_vehicle=1e-5, dt_track=1e-5)
 

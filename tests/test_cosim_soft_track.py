@@ -30,7 +30,7 @@ from cosim.config import cosim_section_from_mapping
 from cosim.logread import loads_history, rail_history, read_log
 from cosim.modes import run_coupled
 from cosim.signals import ContactLoads, Stations
-from track_fe.strict import load_toml
+from railcore.strict import load_toml
 
 PAD_K_VERT = 2.5e7  # N/m per rail seat: the case study's 2.5e8 / 10
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cosim_testcerts import make_certificates
 
 from cosim.auth import SECRET_ENV, MessageAuth, new_secret, read_secret_file, write_secret_file
 from cosim.participant import read_spec, scenario_from_data, scenario_to_data, spec_data, write_spec
@@ -28,9 +29,7 @@ from cosim.schemes import CouplingSettings
 from cosim.signals import ContactLoads, Stations
 from cosim.toy import ToyParams, ToyTrack, ToyVehicle
 from cosim.transport_zenoh import ZenohSettings
-from track_fe.strict import ConfigError
-
-from cosim_testcerts import make_certificates
+from railcore.strict import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ToyParams(k_c=2e7, dt_vehicle=1e-5, dt_track=1e-5)

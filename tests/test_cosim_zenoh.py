@@ -101,7 +101,7 @@ def test_two_process_handshake_fails_on_different_scenarios(tmp_path):
 
 
 def test_default_endpoints_are_loopback_only():
-    from track_fe.strict import ConfigError
+    from railcore.strict import ConfigError
 
     with pytest.raises(ConfigError, match="port"):
         ZenohSettings().endpoints("track")  # automatic port: only for runs that start both sides

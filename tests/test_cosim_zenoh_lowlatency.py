@@ -12,7 +12,7 @@ from cosim.runner import free_port, run_inprocess, run_two_process
 from cosim.schemes import CouplingSettings
 from cosim.toy import ToyParams, ToyTrack, ToyVehicle
 from cosim.transport_zenoh import FRAME_CHUNK, ZenohSettings, ZenohTransport, zenoh_config
-from track_fe.strict import ConfigError, from_mapping
+from railcore.strict import ConfigError, from_mapping
 
 P = ToyParams(k_c=2e7, dt_vehicle=1e-5, dt_track=1e-5)
 # around the chunk boundaries, and well above the ~49 kB the low-latency transport silently drops when unsplit

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from png_content import assert_png_plot
 
-from scenarios.figures import (plot_net_forces, plot_rail_displacements, plot_wheelset_forces, rail_roles,
-                               write_figures)
+from scenarios.figures import plot_net_forces, plot_rail_displacements, plot_wheelset_forces, rail_roles, write_figures
 from scenarios.records import RailDisplacementHistory, WheelForceHistory, wheel_forces_from_simplified
 from track_fe.geometry import TrackGeometry
 from track_fe.simplified import SimplifiedConfig

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from railcore.strict import load_toml
 from track_fe.config import load_track_config, track_config_from_mapping
 from track_fe.irregularities import irregularity_config, with_irregularities
-from track_fe.strict import load_toml
 
 PATH = Path("scenarios/suburban-irregular.toml")
 

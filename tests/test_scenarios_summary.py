@@ -9,12 +9,25 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from scenarios.records import (N_WHEELS, RailDisplacementHistory, WheelForceHistory, rail_displacements_from_csv,
-                               vertical_lateral, wheel_forces_from_contact_loads, wheel_forces_from_simplified,
-                               wheel_forces_from_vehicle_npz,
-                               wheel_forces_from_vehicle)
-from scenarios.summary import (curve_ratio_rows, outer_side, section_force_rows, section_of, track_sections,
-                               write_summary)
+from scenarios.records import (
+    N_WHEELS,
+    RailDisplacementHistory,
+    WheelForceHistory,
+    rail_displacements_from_csv,
+    vertical_lateral,
+    wheel_forces_from_contact_loads,
+    wheel_forces_from_simplified,
+    wheel_forces_from_vehicle,
+    wheel_forces_from_vehicle_npz,
+)
+from scenarios.summary import (
+    curve_ratio_rows,
+    outer_side,
+    section_force_rows,
+    section_of,
+    track_sections,
+    write_summary,
+)
 from track_fe.geometry import TrackGeometry
 from track_fe.simplified import SimplifiedConfig
 
@@ -161,9 +174,8 @@ def test_vertical_lateral_directions():
 
 def test_vehicle_and_contact_loads_converters(two_curves, tmp_path):
     """Known forces ON THE WHEEL on the straight along +x -> forces on the rail by Newton III."""
-    from vehicle_mbs.outputs import POINT_DTYPE, WHEEL_DTYPE
-
     from contact.slots import NSLOT, slot_index
+    from vehicle_mbs.outputs import POINT_DTYPE, WHEEL_DTYPE
 
     n = 3
     pts = np.zeros((n, 4, NSLOT), dtype=POINT_DTYPE)

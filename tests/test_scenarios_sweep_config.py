@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from railcore.strict import ConfigError
 from scenarios.cli import main
 from scenarios.sweep_config import load_sweep
-from track_fe.strict import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "suburban-short.toml"

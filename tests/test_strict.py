@@ -5,7 +5,7 @@ from typing import Literal
 
 import pytest
 
-from track_fe.strict import ConfigError, from_mapping, load_toml, param, to_mapping
+from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ def test_malformed_toml(tmp_path):
 
 
 def test_read_numeric_csv_reports_file_line_and_column(tmp_path):
-    from track_fe.strict import read_numeric_csv
+    from railcore.strict import read_numeric_csv
 
     p = tmp_path / "t.csv"
     p.write_text("# a comment\ns, a\n0, 1.5\n\n# another\n2, -3e-3\n")

@@ -220,8 +220,8 @@ def test_bad_arguments(straight):
 
 
 def test_one_option_switches_full_and_active(straight):
+    from railcore.strict import ConfigError, from_mapping
     from track_fe.integration import IntegrationConfig, make_integrator
-    from track_fe.strict import ConfigError, from_mapping
 
     cfg_a = from_mapping(IntegrationConfig, {"dt": DT, "ahead": 10.0, "behind": 10.0}, "track.integration")
     cfg_f = from_mapping(IntegrationConfig, {"dt": DT, "method": "full"}, "track.integration")

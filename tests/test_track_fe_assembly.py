@@ -17,13 +17,13 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from track_fe_testgeom import ArcGeometry
 
 from track_fe.assembly import assemble, build_model, dof_numbering
 from track_fe.config import SLEEPER_DEFAULTS, BeamProperties, MeshParameters, TrackStructure
 from track_fe.loads import LoadAssembler, rail_section_state
 from track_fe.mesh import build_mesh
 from track_fe.newmark import static_solve
-from track_fe_testgeom import ArcGeometry
 
 
 @pytest.fixture(scope="module")

@@ -6,13 +6,13 @@ Newmark conserves it), with them less than 1 % (measured 0.05 %) remains once th
 import dataclasses
 
 import numpy as np
+from track_fe_testgeom import ArcGeometry
 
 from track_fe.assembly import build_model
 from track_fe.config import AbsorbingBoundary, TrackStructure
 from track_fe.loads import LoadAssembler
 from track_fe.mesh import build_mesh
 from track_fe.newmark import Newmark, NewmarkState, energy
-from track_fe_testgeom import ArcGeometry
 
 
 def _remaining_energy(absorbing: bool) -> float:

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from railcore.strict import ConfigError
 from scenarios.cli import main
 from track_fe.config import TrackStructure, load_track_config, track_config_from_mapping
 from track_fe.elements import rayleigh_damping_ratio
 from track_fe.simplified import load_simplified_config
-from track_fe.strict import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"

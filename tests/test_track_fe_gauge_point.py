@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from contact.profiles import load_rail_profile
+from railcore.strict import ConfigError, from_mapping
 from track_fe.rail_section import (
     GAUGE_DEPTH,
     UIC60_CENTROID_DEPTH,
@@ -15,7 +16,6 @@ from track_fe.rail_section import (
     uic60_gauge_point,
 )
 from track_fe.segments import GeometryConfig, rail_distance_D
-from track_fe.strict import ConfigError, from_mapping
 
 
 def _independent_gauge_point(inclination):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.special import fresnel
 
+from railcore.strict import from_mapping
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from track_fe.segments import GeometryConfig
-from track_fe.strict import from_mapping
 
 
 def geom(segments, **kw):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from railcore.strict import from_mapping
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
-from track_fe.strict import from_mapping
 
 # sharp, canted, graded: R = 50 m with 12 m clothoids, grade ramping 0 -> 2 % -> -1 %
 SEGMENTS = [

@@ -7,10 +7,10 @@ import pytest
 from scipy.integrate import quad
 from scipy.signal import welch
 
+from railcore.strict import ConfigError, from_mapping
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from track_fe.irregularities import Irregularities, IrregularityConfig, build_irregularities
 from track_fe.psd import CHANNEL_NAMES, psd, synthesize, synthetic_irregularities
-from track_fe.strict import ConfigError, from_mapping
 
 
 @pytest.fixture(scope="module")

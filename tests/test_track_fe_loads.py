@@ -9,13 +9,21 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from track_fe_testgeom import ArcGeometry
 
 from track_fe.assembly import build_model
 from track_fe.config import TrackStructure
-from track_fe.loads import (LoadAssembler, RailLoad, deformed_rail, equivalent_load, rail_section_state,
-                            simplified_force_W, simplified_frame, skew)
+from track_fe.loads import (
+    LoadAssembler,
+    RailLoad,
+    deformed_rail,
+    equivalent_load,
+    rail_section_state,
+    simplified_force_W,
+    simplified_frame,
+    skew,
+)
 from track_fe.mesh import build_mesh
-from track_fe_testgeom import ArcGeometry
 
 MODEL = build_model(build_mesh(TrackStructure(), ArcGeometry(length=6.0, kappa=1 / 40, h=0.12)))
 

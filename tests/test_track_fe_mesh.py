@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-
-from track_fe.config import TrackStructure, MeshParameters
-from track_fe.mesh import build_mesh, NODE_BOUNDARY_END
 from track_fe_testgeom import ArcGeometry
+
+from track_fe.config import MeshParameters, TrackStructure
+from track_fe.mesh import NODE_BOUNDARY_END, build_mesh
 
 D, DROP, INC = 1.74, 0.09, np.arctan(1 / 20)
 
@@ -120,7 +120,7 @@ def test_counts_and_lumped_masses():
 
 
 def test_property_sections_vary_with_arc_length():
-    from track_fe.strict import from_mapping
+    from railcore.strict import from_mapping
 
     st = from_mapping(TrackStructure, {"sections": [
         {"s_from": 3.0, "s_to": 6.0, "component": "pad", "values": {"k_vert": 1.0e8}},

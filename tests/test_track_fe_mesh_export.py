@@ -9,13 +9,13 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from track_fe_testgeom import ArcGeometry
 
 from scenarios.cli import main
 from track_fe.assembly import build_model
 from track_fe.config import TrackStructure
 from track_fe.export import export_npz, load_npz, write_mesh_vtu, write_rail_series
 from track_fe.mesh import build_mesh
-from track_fe_testgeom import ArcGeometry
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,12 +17,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from railcore.strict import ConfigError
 from track_fe.config import track_config_from_mapping
 from track_fe.integration import IntegrationConfig
 from track_fe.recorded import LoadHistory, history_from_simplified, run_recorded
 from track_fe.simplified import SimplifiedConfig, run_simplified
 from track_fe.simulation import TrackSimulation
-from track_fe.strict import ConfigError
 
 DT = 4e-3
 

@@ -6,13 +6,13 @@ import dataclasses
 import numpy as np
 import pytest
 
+from railcore.strict import ConfigError
 from track_fe.assembly import build_model
 from track_fe.config import track_config_from_mapping
 from track_fe.loads import LoadAssembler, rail_section_state
 from track_fe.mesh import build_mesh
 from track_fe.newmark import static_solve
 from track_fe.simplified import SimplifiedConfig, run_simplified, wheel_loads
-from track_fe.strict import ConfigError
 
 
 @pytest.fixture(scope="module")

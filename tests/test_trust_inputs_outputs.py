@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from railcore.strict import ConfigError
 from scenarios.cli import main
 from track_fe.safe_files import UnsafeOutputError, check_output_tree, open_new
-from track_fe.strict import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / "scenarios" / "suburban-short.toml"
@@ -357,11 +357,10 @@ def test_every_log_says_how_it_ended_and_plot_warns_up_to_when(tmp_path, capsys)
 
 
 def test_replay_of_an_aborted_log_warns(tmp_path, capsys):
+    from cosim.errors import CosimTimeout
     from cosim.runner import free_port
     from cosim.tools import replay
     from cosim.transport_zenoh import ZenohSettings
-
-    from cosim.errors import CosimTimeout
 
     bad = _toy_log(tmp_path / "failed.mcap", "d" * 64, fail=True, t_end=0.2)
     with pytest.raises(CosimTimeout, match="no subscriber"):  # nobody listens; the warning comes first

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 from vehicle_mbs.config import DATA_DIR, load_vehicle_config, validate_against_track
 from vehicle_mbs.testing import ArcGeometry
 

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from contact.slots import slot_index
+from railcore.strict import from_mapping
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
-from track_fe.strict import from_mapping
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.simulation import VehicleSimulation
 

@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
+from railcore.strict import ConfigError, from_mapping
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
-from track_fe.strict import ConfigError, from_mapping
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.run import run_rigid
 from vehicle_mbs.simulation import Derailment, VehicleSimulation

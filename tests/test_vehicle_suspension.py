@@ -31,9 +31,9 @@ from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 from suspension_oracle import linear_model, matrix_pencil, modes
 
+from railcore.strict import from_mapping
 from track_fe.geometry import TrackGeometry
 from track_fe.segments import GeometryConfig
-from track_fe.strict import from_mapping
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.simulation import VehicleSimulation
 

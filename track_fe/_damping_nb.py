@@ -7,10 +7,9 @@ uses the numpy path. Both are tested to agree (tests/test_track_fe_contact_dampi
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from track_fe.numba_opt import AVAILABLE, njit
+from railcore.numba_opt import AVAILABLE, njit
 
 __all__ = ["AVAILABLE", "woodbury_correct"]
 

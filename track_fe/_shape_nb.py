@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from track_fe.numba_opt import AVAILABLE, njit
+from railcore.numba_opt import AVAILABLE, njit
 
 __all__ = ["AVAILABLE", "rail_states_gather", "rail_states_q", "damper_W"]
 

@@ -40,6 +40,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
+from track_fe.condensation import CondensationCache
 from track_fe.region_io import (  # noqa: F401 (re-exported: the public names of the active region)
     ActiveState,
     SparseLoad,
@@ -49,7 +50,6 @@ from track_fe.region_io import (  # noqa: F401 (re-exported: the public names of
     rail_displacement,
     sparse_rail_loads,
 )
-from track_fe.condensation import CondensationCache
 from track_fe.solvers import factorize
 
 __all__ = ["ActiveState", "SparseLoad", "ActiveRegionIntegrator", "sparse_rail_loads", "multirate_report",

@@ -36,12 +36,12 @@ def _mesh(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
+    from railcore.strict import ConfigError
     from track_fe.assembly import build_model
     from track_fe.config import load_track_config
     from track_fe.export import export_npz, plot_mesh_png, write_mesh_vtu
     from track_fe.geometry_plots import plot_geometry
     from track_fe.mesh import build_mesh
-    from track_fe.strict import ConfigError
 
     if not args.table_ds > 0:
         raise ConfigError(f"--table-ds = {args.table_ds} must be > 0 m.")

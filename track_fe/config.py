@@ -40,7 +40,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from track_fe.strict import ConfigError, from_mapping, load_toml, param
+from railcore.strict import ConfigError, from_mapping, load_toml, param
 
 __all__ = [
     "BeamProperties",

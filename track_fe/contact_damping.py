@@ -30,8 +30,8 @@ factorization and cached; a wheel enters a new 0.3 m element (one new node) ever
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -38,12 +38,21 @@ from typing import Any
 
 import numpy as np
 
+from railcore.strict import ConfigError, from_mapping
+
 from .geometry_fast import rail_point, rail_rows, s_from_rail_scalar
 from .geometry_kernels import _GL_W, _GL_X, _frame, _hermite5, _omega
 from .rail_section import GaugePoint
-from .segments import (GeometryConfig, Pieces, load_geometry_toml, pieces_from_segments, pieces_from_table,
-                       read_geometry_csv, rail_distance_D, validate_table)
-from .strict import ConfigError, from_mapping
+from .segments import (
+    GeometryConfig,
+    Pieces,
+    load_geometry_toml,
+    pieces_from_segments,
+    pieces_from_table,
+    rail_distance_D,
+    read_geometry_csv,
+    validate_table,
+)
 
 __all__ = ["TrackGeometry", "RailPose", "load_geometry_toml", "DATA_DIR"]  # load_geometry_toml: from .segments
 
@@ -101,7 +110,7 @@ class TrackGeometry:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_config(cls, cfg: GeometryConfig, irregularities: Any = None) -> "TrackGeometry":
+    def from_config(cls, cfg: GeometryConfig, irregularities: Any = None) -> TrackGeometry:
         """Build from a validated :class:`GeometryConfig` (raises ConfigError on inconsistent input)."""
         if cfg.table is not None:
             t = read_geometry_csv(cfg.table)
@@ -111,7 +120,7 @@ class TrackGeometry:
 
     @classmethod
     def from_table(cls, s, curvature, cross_level, grade, cfg: GeometryConfig | None = None,
-                   irregularities: Any = None, **overrides) -> "TrackGeometry":
+                   irregularities: Any = None, **overrides) -> TrackGeometry:
         """Build from arrays (n,) of s (m), curvature (1/m), cross_level (m), grade (-), linear between rows.
 
         ``cfg`` supplies gauge, inclination, rail section and window (its segments/table are ignored);
@@ -134,7 +143,7 @@ class TrackGeometry:
         return cls._build(pieces_from_table(t), cfg2, irregularities)
 
     @classmethod
-    def _build(cls, P: Pieces, cfg: GeometryConfig, irregularities: Any) -> "TrackGeometry":
+    def _build(cls, P: Pieces, cfg: GeometryConfig, irregularities: Any) -> TrackGeometry:
         alpha = math.atan(cfg.inclination_ratio)
         gp = cfg.gauge_point
         D = rail_distance_D(cfg.gauge, alpha, gp.offset, cfg.centroid_depth)
@@ -228,7 +237,7 @@ class TrackGeometry:
                 f"inclination {self.inclination:.5f} rad, {len(self.pieces.s0)} pieces, "
                 f"{len(self.iv_piece)} intervals, irregularities {'yes' if self.irregularities else 'no'})")
 
-    def with_irregularities(self, irregularities: Any) -> "TrackGeometry":
+    def with_irregularities(self, irregularities: Any) -> TrackGeometry:
         """A copy carrying ``irregularities`` (:class:`track_fe.irregularities.Irregularities` or None)."""
         return replace(self, irregularities=irregularities, _cache={})
 

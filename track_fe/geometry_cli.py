@@ -19,8 +19,9 @@ __all__ = ["register", "run", "load_any_geometry", "main"]
 
 def load_any_geometry(path: str | Path):
     """GeometryConfig from a geometry TOML or from the ``[track.geometry]`` table of a scenario TOML."""
+    from railcore.strict import ConfigError, load_toml
+
     from .geometry import load_geometry_toml
-    from .strict import ConfigError, load_toml
 
     path = Path(path)
     doc = load_toml(path)
@@ -60,10 +61,11 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from railcore.strict import ConfigError, from_mapping
+
     from .geometry import TrackGeometry
     from .geometry_plots import plot_cross_section, plot_geometry, plot_irregularities, plot_irregularity_psd
     from .irregularities import IrregularityConfig, with_irregularities
-    from .strict import ConfigError, from_mapping
 
     # everything is validated before the first file is written
     if not (math.isfinite(args.table_ds) and args.table_ds > 0):
@@ -95,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Stand-alone entry: same options as ``railcosim geometry``; exit code 2 on bad input."""
-    from .strict import ConfigError
+    from railcore.strict import ConfigError
 
     parser = argparse.ArgumentParser(prog="python -m track_fe.geometry_cli")
     sub = parser.add_subparsers(dest="command")

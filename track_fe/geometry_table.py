@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = ["table1", "write_table1_csv"]
 

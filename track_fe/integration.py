@@ -54,9 +54,9 @@ from typing import Literal
 
 import numpy as np
 
+from railcore.strict import param
 from track_fe.active_region import ActiveRegionIntegrator, SparseLoad, multirate_report
 from track_fe.newmark import Newmark, NewmarkState, static_solve
-from track_fe.strict import param
 
 __all__ = ["IntegrationConfig", "TrackIntegrator", "make_integrator"]
 

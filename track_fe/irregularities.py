@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from .strict import ConfigError, param, read_numeric_csv
+from railcore.strict import ConfigError, param, read_numeric_csv
 
 __all__ = ["CHANNELS", "Irregularities", "IrregularityConfig", "build_irregularities", "irregularity_config",
            "with_irregularities"]
@@ -46,7 +46,7 @@ class Irregularities:
     _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
-    def from_arrays(cls, s, where: str = "irregularities", **channels) -> "Irregularities":
+    def from_arrays(cls, s, where: str = "irregularities", **channels) -> Irregularities:
         """Validated table from arrays; omitted channels are zero. Raises ConfigError naming the column."""
         unknown = sorted(set(channels) - set(CHANNELS))
         if unknown:
@@ -75,7 +75,7 @@ class Irregularities:
         return cls(**cols)
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> "Irregularities":
+    def from_csv(cls, path: str | Path) -> Irregularities:
         """Read a CSV with header ``s`` + any of dh, dG, LL_l, LL_r, A_l, A_r (m); ``#`` lines are comments."""
         path = Path(path)
         header, data = read_numeric_csv(path, f"irregularity file {str(path)!r} not found.",
@@ -86,7 +86,7 @@ class Irregularities:
         return cls.from_arrays(s, where=str(path), **data)
 
     @classmethod
-    def zero(cls, s_start: float, s_end: float) -> "Irregularities":
+    def zero(cls, s_start: float, s_end: float) -> Irregularities:
         """All channels zero on [s_start, s_end] (m)."""
         return cls.from_arrays([s_start, s_end])
 
@@ -189,7 +189,7 @@ def build_irregularities(cfg: IrregularityConfig, s_start: float, s_end: float,
 def irregularity_config(data, where: str = "track.irregularities", base_dir: Path | None = None) -> IrregularityConfig:
     """Strict :class:`IrregularityConfig` from a TOML table; a relative ``file`` is resolved against ``base_dir``
     (the scenario file's folder)."""
-    from .strict import from_mapping
+    from railcore.strict import from_mapping
 
     if not isinstance(data, dict):
         raise ConfigError(f"[{where}] must be a table.")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.strict import ConfigError
 from track_fe.rail_loads import RailLoads
-from track_fe.strict import ConfigError
 
 __all__ = ["LoadHistory"]
 
@@ -75,7 +75,7 @@ class LoadHistory:
     def k(self) -> int:
         return int(self.s_rail.shape[1])
 
-    def between(self, t_start: float, t_end: float) -> "LoadHistory":
+    def between(self, t_start: float, t_end: float) -> LoadHistory:
         """The samples with ``t_start <= t <= t_end`` (s), e.g. the part of a whole-line history that loads a
         track window; ConfigError if none."""
         sel = (self.t >= t_start) & (self.t <= t_end)
@@ -175,7 +175,7 @@ class LoadHistory:
         return path
 
     @staticmethod
-    def load(path: str | Path) -> "LoadHistory":
+    def load(path: str | Path) -> LoadHistory:
         """Read a history written by :meth:`save`; missing or malformed fields raise ConfigError."""
         path = Path(path)
         if not path.is_file():

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from railcore.strict import ConfigError
 from track_fe.config import TrackStructure
-from track_fe.strict import ConfigError
 
 __all__ = ["TrackMesh", "build_mesh", "ELEMENT_TYPES", "BEAM_PROP_COLUMNS", "NODE_BOUNDARY_END"]
 

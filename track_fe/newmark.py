@@ -37,7 +37,7 @@ class NewmarkState:
     a: np.ndarray
 
     @staticmethod
-    def zeros(n: int, t: float = 0.0) -> "NewmarkState":
+    def zeros(n: int, t: float = 0.0) -> NewmarkState:
         """The state at rest, (n,) zeros, at time t (s)."""
         z = np.zeros(n)
         return NewmarkState(t, z, z.copy(), z.copy())

@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from .strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = ["FRA_TABLE", "ERRI", "SPECTRA", "CHANNEL_NAMES", "psd", "synthesize", "synthetic_irregularities"]
 

@@ -3,8 +3,8 @@ steps under (equations 20-22), with the optional implicit contact dampers of :mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -68,7 +68,7 @@ class RailLoads:
         return int(self.side.shape[0])
 
     @staticmethod
-    def trusted(side, s_rail, p_contact_W, f_W, active, c_W=None, v_ref_W=None) -> "RailLoads":
+    def trusted(side, s_rail, p_contact_W, f_W, active, c_W=None, v_ref_W=None) -> RailLoads:
         """Construct without checks or copies from arrays already of the right dtype and shape (e.g. slices of a
         validated :class:`track_fe.recorded.LoadHistory`): the per-step fast path."""
         obj = object.__new__(RailLoads)
@@ -78,7 +78,7 @@ class RailLoads:
         return obj
 
     @staticmethod
-    def from_list(loads: Sequence) -> "RailLoads":
+    def from_list(loads: Sequence) -> RailLoads:
         """From :class:`track_fe.loads.RailLoad` objects (one per contact point)."""
         if not loads:
             return RailLoads(np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = [
     "UIC60_GAUGE_FACE_OFFSET",

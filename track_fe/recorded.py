@@ -25,16 +25,17 @@ reproduces ``run_simplified`` to round-off, an independent cross-check of both l
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar, Sequence
+from typing import ClassVar
 
 import numpy as np
 
+from railcore.strict import ConfigError
 from track_fe.active_region import SparseLoad
 from track_fe.load_history import LoadHistory
 from track_fe.simulation import RailLoads, TrackSimulation, vertical_lateral
-from track_fe.strict import ConfigError
 
 __all__ = ["PAPER_OBSERVATION_POINTS", "LoadHistory", "RecordedResult", "SpringForcePeaks", "history_from_simplified",
            "run_recorded"]

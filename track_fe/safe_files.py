@@ -15,7 +15,7 @@ import os
 import stat
 from pathlib import Path
 
-from .strict import ConfigError
+from railcore.strict import ConfigError
 
 __all__ = ["UnsafeOutputError", "open_new", "write_new_text", "check_output_tree", "save_figure", "fresh_path"]
 

@@ -1,6 +1,6 @@
 """Design geometry input (paper section 2.1, Figure 1): segment lists, CSV tables, and their piecewise-linear form.
 
-TOML (loaded with :func:`track_fe.strict.from_mapping` into :class:`GeometryConfig`)::
+TOML (loaded with :func:`railcore.strict.from_mapping` into :class:`GeometryConfig`)::
 
     gauge = 1.668                 # m, EN 13848-1: 14 mm below the top of the laid rails, in the track plane
     inclination = "1/20"          # rail inclination 1:n ("1/20", "1:20" or the number 0.05)
@@ -40,8 +40,9 @@ from typing import Literal
 
 import numpy as np
 
+from railcore.strict import ConfigError, from_mapping, load_toml, param, read_numeric_csv
+
 from .rail_section import GAUGE_DEPTH, UIC60_CENTROID_DEPTH, GaugePoint, uic60_gauge_point
-from .strict import ConfigError, from_mapping, load_toml, param, read_numeric_csv
 
 __all__ = ["SegmentConfig", "GeometryConfig", "load_geometry_toml", "Pieces", "pieces_from_segments", "read_geometry_csv",
            "pieces_from_table", "parse_inclination", "rail_distance_D"]

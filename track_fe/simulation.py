@@ -26,15 +26,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from track_fe.active_region import ActiveRegionIntegrator, SparseLoad
-from track_fe.region_io import rail_states
 from track_fe.loads import RailSectionState, deformed_rail
 from track_fe.rail_loads import RailLoads
+from track_fe.region_io import rail_states
 
 __all__ = ["RailLoads", "TrackSimulation", "TrackCheckpoint", "vertical_lateral", "replace_window"]
 

@@ -22,9 +22,8 @@ import math
 import numpy as np
 
 from contact.slots import NPATCH, NSLOT
-from track_fe.numba_opt import AVAILABLE
-from track_fe.numba_opt import njit as _njit
-
+from railcore.numba_opt import AVAILABLE
+from railcore.numba_opt import njit as _njit
 
 # layout of the float parameter vector ``prm``
 P_H, P_KCAP, P_DCAP, P_G, P_VMIN, P_R0, P_SETTLE, P_BSK, P_BSC, P_RAILV = range(10)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from track_fe.strict import ConfigError, from_mapping, load_toml, param
+from railcore.strict import ConfigError, from_mapping, load_toml, param
 
 __all__ = [
     "RigidBodyParams",

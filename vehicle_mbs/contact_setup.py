@@ -7,9 +7,10 @@ table of the vehicle file (fields of ``contact.wheelset.ContactConfig``, checked
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
-from track_fe.strict import ConfigError, from_mapping, to_mapping
+from railcore.strict import ConfigError, from_mapping, to_mapping
 
 __all__ = ["contact_config", "build_contact_model"]
 

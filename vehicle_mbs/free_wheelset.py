@@ -46,9 +46,18 @@ def run_free_wheelset(wheel_rail: Any, geometry: Any, *, mass: float, inertia: t
     ``lateral_load`` (N): constant force on the axle along the track's lateral axis (left positive), e.g. to
     push the wheelset into flange contact."""
     import exudyn as exu
-    from exudyn.itemInterface import (LoadForceVector, LoadTorqueVector, MarkerBodyRigid, ObjectGround,
-                                      RigidBodySpringDamper, TorsionalSpringDamper, VLoadForceVector,
-                                      VLoadTorqueVector, VRigidBodySpringDamper, VTorsionalSpringDamper)
+    from exudyn.itemInterface import (
+        LoadForceVector,
+        LoadTorqueVector,
+        MarkerBodyRigid,
+        ObjectGround,
+        RigidBodySpringDamper,
+        TorsionalSpringDamper,
+        VLoadForceVector,
+        VLoadTorqueVector,
+        VRigidBodySpringDamper,
+        VTorsionalSpringDamper,
+    )
     from exudyn.rigidBodyUtilities import RigidBodyInertia
 
     r_c, A_T = geometry.centreline(np.array([s0]))

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from contact.slots import NPATCH
-from track_fe.strict import ConfigError
+from railcore.strict import ConfigError
 
 from .config import VehicleConfig
 

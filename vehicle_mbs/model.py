@@ -93,8 +93,15 @@ def build_model(v: VehicleParams, positions: np.ndarray, rotations: np.ndarray, 
     model is exactly in equilibrium when the bodies are in the nominal layout on a level straight track.
     """
     import exudyn as exu
-    from exudyn.itemInterface import (LoadForceVector, LoadTorqueVector, MarkerBodyRigid, RigidBodySpringDamper,
-                                      VLoadForceVector, VLoadTorqueVector, VRigidBodySpringDamper)
+    from exudyn.itemInterface import (
+        LoadForceVector,
+        LoadTorqueVector,
+        MarkerBodyRigid,
+        RigidBodySpringDamper,
+        VLoadForceVector,
+        VLoadTorqueVector,
+        VRigidBodySpringDamper,
+    )
     from exudyn.rigidBodyUtilities import RigidBodyInertia
 
     SC = exu.SystemContainer()

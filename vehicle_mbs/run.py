@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from track_fe.strict import ConfigError, load_toml, to_mapping
+from railcore.strict import ConfigError, load_toml, to_mapping
 
 from .config import VehicleConfig, load_vehicle_config, track_end_for_car, validate_against_track
 
@@ -50,7 +50,7 @@ class RunResult:
 
 
 def _geometry_from_name(name: str):
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.interface import DATA_DIR, TrackGeometry, load_geometry_toml
 
     p = Path(name)
     if not p.is_file():
@@ -77,7 +77,7 @@ def load_case(path: str | Path, overrides: dict | None = None, geometry: str | N
     doc = load_toml(path)
     over = dict(overrides or {})
     if "track" in doc:
-        from track_fe.config import load_track_config
+        from track_fe.interface import scenario_geometry
 
         veh = doc.get("vehicle", {})
         if not isinstance(veh, dict):
@@ -92,7 +92,7 @@ def load_case(path: str | Path, overrides: dict | None = None, geometry: str | N
         if not vpath.is_absolute() and (path.parent / vpath).is_file():
             vpath = path.parent / vpath
         cfg = load_vehicle_config(vpath, _merge(veh, over))
-        geo = load_track_config(path).build_geometry()
+        geo = scenario_geometry(path)
     else:
         cfg = load_vehicle_config(path, over)
         geo = _geometry_from_name(geometry or DEFAULT_GEOMETRY)

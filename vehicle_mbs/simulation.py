@@ -47,20 +47,21 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
-from .config import VehicleConfig, validate_against_track
-from .model import GRAVITY, build_model, nominal_layout
 from contact.slots import NPATCH, NSLOT
 
-from .outputs import BODY_DTYPE, Recorder, StepOutput, interval_means, points_to_records, rail_loads
-from .track import RigidTrack
 from . import _prestep_nb
+from .config import VehicleConfig, validate_against_track
 from .linearization import Centreline, ContactLinearization, check_step_size
+from .model import GRAVITY, build_model, nominal_layout
+from .outputs import BODY_DTYPE, Recorder, StepOutput, interval_means, points_to_records, rail_loads
 from .step_forces import StepForces, advance_pose
+from .track import RigidTrack
 from .wheelrail import Kinematics
 
 __all__ = ["VehicleSimulation", "Derailment", "Checkpoint", "check_step_size", "advance_pose"]
@@ -474,7 +475,7 @@ class VehicleSimulation:
             self._start_running()
         return {"time": done * h, "residual_speed": vmax}
 
-    def settle_coupled(self, update_rail: Callable[["VehicleSimulation"], None], max_rounds: int = 6,
+    def settle_coupled(self, update_rail: Callable[[VehicleSimulation], None], max_rounds: int = 6,
                        load_tol: float = 2e-3, max_time: float | None = None, tol: float = 1e-4) -> dict:
         """Static equilibrium of the car on a flexible track by fixed-point iteration, then start the run.
 

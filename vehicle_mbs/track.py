@@ -23,8 +23,9 @@ otherwise ``many`` asks ``rail_state`` point by point. Both give the same number
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -109,7 +110,7 @@ class FlexibleTrack:
     geometry: Any
     provider: RailStateProvider
 
-    def rail_state_at(self, t: float) -> "RailStateQuery":
+    def rail_state_at(self, t: float) -> RailStateQuery:
         return RailStateQuery(self.provider, t)
 
 
