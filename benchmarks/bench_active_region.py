@@ -1,6 +1,7 @@
 """Benchmark: moving active region (track_fe.active_region) vs the full-length Newmark solution.
 
-1. Track step time (load assembly, step, rail state under the wheels, region moves amortized) against length (0.2, 0.5, 1.5, 5 km windows of the case-study line repeated 4 times;
+1. Track step time (load assembly, step, rail state under the wheels, region moves amortized) against length (0.2, 0.5,
+   1.5, 5 km windows of the case-study line repeated 4 times;
    same vehicle, EN 1991-2 loads, same stretch of straight): goal flat within 10 %.
 2. Case-study line (scenarios/suburban.toml, 1.46 km): full-length step vs active-region step measured in the
    same run per step at dt = 1e-4 s, and the extrapolated wall time of the paper's 84 s run at that step. (The
@@ -175,7 +176,7 @@ def accuracy_study(T: float = 0.3) -> None:
             2 * np.pi * 70 * t[:, None, None] + ph[1])
         fW = W["f_W"] * mod[..., None]
 
-        def load(k):
+        def load(k, W=W, fW=fW):  # bound now: the closure is used within this iteration only
             return sparse_rail_loads(model, sides, W["s_rail"][k].ravel(), fW[k].reshape(8, 3), np.zeros((8, 3)))
 
         ar = ActiveRegionIntegrator(model, dt)
@@ -226,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     rounds = 6
     chunk = max(1, args.steps // rounds)
     for _ in range(rounds):
-        for L, (r, _tb) in runners.items():
+        for r, _tb in runners.values():
             r.run(chunk)
     base = None
     for L, (r, tb) in runners.items():
@@ -257,8 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     act, full = tl + ts + tr + tma, fl + fs + fr
     n_run = int(round(84.0 / args.dt))
     print(f"case-study line, {model.n_dofs} DOFs, backend {backend} (full factorization {t_fact:.2f} s)")
-    print(f"  full-length step  {full * 1e3:8.3f} ms  (load {fl * 1e3:.3f}, Newmark {fs * 1e3:.3f}, rail {fr * 1e3:.3f})")
-    print(f"  active step       {act * 1e3:8.3f} ms  (load {tl * 1e3:.3f}, Newmark {ts * 1e3:.3f}, rail {tr * 1e3:.3f}, "
+    print(f"  full-length step  {full * 1e3:8.3f} ms  (load {fl * 1e3:.3f}, Newmark {fs * 1e3:.3f}, "
+          f"rail {fr * 1e3:.3f})")
+    print(f"  active step       {act * 1e3:8.3f} ms  (load {tl * 1e3:.3f}, Newmark {ts * 1e3:.3f}, "
+          f"rail {tr * 1e3:.3f}, "
           f"moves {tma * 1e3:.3f}),"
           f" region {ar.region.hi - ar.region.lo} DOFs, {ar.info}")
     print(f"  speed-up          x{full / act:.1f} per step at dt = {args.dt:g} s, Newmark part alone x{fs / ts:.1f} "

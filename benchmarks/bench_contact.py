@@ -5,7 +5,8 @@ the shared machine inflate them less than wall-clock time would.
 A car = 4 wheelsets (8 wheel-rail pairs) running at 20 m/s on a straight UIC60 1:40 track with S1002 wheels,
 small lateral offsets, yaw and a hunting-like lateral motion (3 mm, 15 m wavelength), time steps 0.1 ms and 1 ms
 (the cached rail expansions are renewed every 5 cm, tread points re-verified by a scan every 0.2 mm of relative
-motion, so the 1 ms case scans every step). One call of ``evaluate_many`` = search (eq 14-15, both sets of all 8 wheels) + creepages +
+motion, so the 1 ms case scans every step). One call of ``evaluate_many`` = search (eq 14-15, both sets of all 8 wheels)
++ creepages +
 Hertz/eq 16 + Polach. Printed: us per pair for the full pipeline and for the search alone, the pure-Python kernel
 path (RAILCOSIM_NUMBA=0, in a subprocess, fewer steps), and the ratio to a same-run baseline: one numpy 3x3
 matrix-vector product (np.dot) in a Python loop, i.e. the cost of the simplest possible per-pair Python step.

@@ -37,7 +37,7 @@ def main() -> int:
     for be in backends:
         contact_forces(**kw, backend=be)  # warm-up (numba compile / cache load)
         number = 200 if be == "numpy" else 5000
-        t = min(timeit.repeat(lambda: contact_forces(**kw, backend=be), number=number, repeat=5)) / number
+        t = min(timeit.repeat(lambda be=be: contact_forces(**kw, backend=be), number=number, repeat=5)) / number
         times[be] = t
         print(f"{be:6s}: {t * 1e6:8.2f} us per call of {n} points = {t * 1e6 / 8:7.2f} us per wheel-rail pair")
     if "numba" in times:

@@ -134,7 +134,8 @@ def serve(port: int, overrides: list[str]) -> None:
 
     _, _, rail = _messages()
     tr = ZenohTransport("track", zenoh_settings(port, overrides), "bench", secret=_secret())
-    q = tr._session.declare_queryable("railcosim/bench/query", lambda query: query.reply(query.key_expr, b"", express=True))
+    q = tr._session.declare_queryable("railcosim/bench/query",
+                                      lambda query: query.reply(query.key_expr, b"", express=True))
     ch = Channel(tr, 30.0)
     ch.handshake("bench", {})
     while True:
@@ -190,18 +191,20 @@ def exchange_benchmark(n: int, warmup: int = 100, overrides: list[str] = ()) -> 
             tr.recv(30.0)
             t2 = perf()
             for reply in querier.get():
-                reply.ok
+                _ = reply.ok  # decode the reply
             t3 = perf()
             if i >= warmup:
                 ex[i - warmup], raw[i - warmup], bare[i - warmup] = t1 - t0, t2 - t1, t3 - t2
         querier.undeclare()
         ch.stop()
         ch.expect(Kind.STOP)
-        size = len(encode_probe(loads, st)), len(encode(rail_state_message(_messages()[2], 1, 0, meta={"wall_track": 1e-5}), 0))
+        size = (len(encode_probe(loads, st)),
+                len(encode(rail_state_message(_messages()[2], 1, 0, meta={"wall_track": 1e-5}), 0)))
         tr.close()
     finally:
         child.wait(timeout=20)
-    return {"exchange_us": np.percentile(ex, [50, 90, 99]) * 1e6, "bare_query_us": np.percentile(bare, [50, 90, 99]) * 1e6,
+    return {"exchange_us": np.percentile(ex, [50, 90, 99]) * 1e6,
+            "bare_query_us": np.percentile(bare, [50, 90, 99]) * 1e6,
             "raw_us": np.percentile(raw, [50, 90, 99]) * 1e6, "bytes": size}
 
 

@@ -88,7 +88,8 @@ def main() -> None:
         base = res[1][1]["sum_point_wall_time_s"]
         print(f"parallel wall / sum of single-run times = {res[args.workers][0]:.1f} / {base:.1f} = "
               f"{res[args.workers][0] / base:.2f} (goal <= 0.6 on {args.workers} idle cores)")
-        print(f"per-point results bit for bit the same: {_same(tmp / 'w1' / 'points', tmp / f'w{args.workers}' / 'points')}")
+        same = _same(tmp / 'w1' / 'points', tmp / f'w{args.workers}' / 'points')
+        print(f"per-point results bit for bit the same: {same}")
 
 
 if __name__ == "__main__":

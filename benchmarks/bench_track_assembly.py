@@ -36,7 +36,7 @@ def main() -> int:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "suburban.toml"))
     args = ap.parse_args()
 
-    from track_fe.assembly import assemble, build_model, dof_numbering, element_matrices, half_bandwidth
+    from track_fe.assembly import assemble, build_model, dof_numbering, element_matrices
     from track_fe.config import load_track_config
     from track_fe.loads import LoadAssembler, rail_section_state
     from track_fe.mesh import build_mesh

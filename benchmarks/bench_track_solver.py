@@ -84,9 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         t_fact = time.perf_counter() - t
         fac = integ.factor
         b = integ.rhs(NewmarkState.zeros(n), f)
-        t_solve, t_solve_med = timeit(lambda: fac(b), args.steps)
+        t_solve, t_solve_med = timeit(lambda fac=fac, b=b: fac(b), args.steps)
         state = NewmarkState(0.0, rng.standard_normal(n) * 1e-6, np.zeros(n), np.zeros(n))
-        t_step, t_step_med = timeit(lambda: integ.step(state, f), args.steps)
+        t_step, t_step_med = timeit(lambda integ=integ, state=state: integ.step(state, f), args.steps)
         x = fac(b)
         res = np.linalg.norm(integ.K_eff @ x - b) / np.linalg.norm(b)
         if ref is None:

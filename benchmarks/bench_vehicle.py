@@ -3,7 +3,8 @@
 Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geometry_suburban.toml``:
 
 1. wall time vs simulated time (real-time factor) for a representative stretch (default: 10 s from s = 30 m,
-   the first straight; ``--full`` runs the whole line, about 84 s), with the split between the contact evaluation (``contact``),
+   the first straight; ``--full`` runs the whole line, about 84 s), with the split between the contact evaluation
+   (``contact``),
    the rest of the Python pre-step (reading states, linearization, loads, outputs) and exudyn (the remainder);
 2. a same-run baseline: the same exudyn model stepped with frozen constant loads (no contact, no Python
    pre-step work), and the ratio of the full step to it;
@@ -17,7 +18,8 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geome
 
 Accuracy, measured 2026-12-17 (afternoon), outer wheel of the leading wheelset in the R = 300 m curve, percentiles
 1 / 50 / 99 % after 0.6 s, kN (of records sampled every 1 ms; since the records are interval means the study
-records 1 ms means at every step size, which smooths the sub-millisecond chatter: re-measure before comparing) (the converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
+records 1 ms means at every step size, which smooths the sub-millisecond chatter: re-measure before comparing) (the
+converged values: start sampling at 2.5e-5 s Q 24 / 72 / 76, Y 27 / 29 / 41;
 mid-step sampling at 5e-5 s Q 24 / 70 / 75, Y 27 / 29 / 41):
 
 ===========  ==============================  ==============================
@@ -215,7 +217,8 @@ def main() -> None:
               f"{r['wall'] / max(r['sim_time'], 1e-9):.2f}{r['note']}")
         print(f"   per step {1e6 * r['wall'] / n:.0f} us: contact {1e6 * r['contact'] / n:.0f} us "
               f"({100 * r['contact'] / r['wall']:.0f} %), other Python pre-step "
-              f"{1e6 * (r['prestep'] - r['contact']) / n:.0f} us ({100 * (r['prestep'] - r['contact']) / r['wall']:.0f} %),"
+              f"{1e6 * (r['prestep'] - r['contact']) / n:.0f} us "
+              f"({100 * (r['prestep'] - r['contact']) / r['wall']:.0f} %),"
               f" exudyn {1e6 * exu_t / n:.0f} us ({100 * exu_t / r['wall']:.0f} %)")
     base = baseline_exudyn(2000, dt)
     print(f" baseline (same run): exudyn alone with frozen loads {1e6 * base:.0f} us/step; full step / baseline = "

@@ -3,8 +3,10 @@ creepages and Polach tangential forces (eqs 17-18), and the per-wheelset pipelin
 
 Entry points (import from the submodules; this package import stays light):
 
-* :mod:`contact.profiles`  -- ``load_wheel_profile``, ``load_rail_profile``, ``s1002_analytic``, ``rail_top_and_gauge_point``
-* :mod:`contact.wheelset`  -- ``ContactConfig``, ``WheelsetContactModel``, ``WheelsetKinematics``, ``evaluate_wheelset``,
+* :mod:`contact.profiles`  -- ``load_wheel_profile``, ``load_rail_profile``, ``s1002_analytic``,
+  ``rail_top_and_gauge_point``
+* :mod:`contact.wheelset`  -- ``ContactConfig``, ``WheelsetContactModel``, ``WheelsetKinematics``,
+  ``evaluate_wheelset``,
   ``evaluate_many`` / ``evaluate_arrays`` (the vehicle's API), ``ContactPoint``, ``WheelsetContact``, ``ContactBatch``,
   ``ContactWarm``
 * :mod:`contact.geometry_table` -- contact geometry functions and equivalent conicity (``railcosim contact-table``)

@@ -340,7 +340,8 @@ def _scan(c, B, CY, CZ, iw, ir, q, nsamp, RV, qalt):
     """Fallback seed: for nsamp wheel profile parameters in the set, the wheel circle's lowest point with respect
     to the rail's up axis at s0 and its height over the rail profile in the s0 section (the yaw-corrected section);
     q <- the lowest interior discrete local minimum, preferring those outside the overlap with the other set;
-    qalt <- the lowest one overall (qalt[0] = nan when it is the same). Returns (found, g_low): g_low (m) is a lower bound of the
+    qalt <- the lowest one overall (qalt[0] = nan when it is the same). Returns (found, g_low): g_low (m) is a lower
+    bound of the
     Euclidean clearance between the wheel set's section curve (samples with u_w <= c[F_UEXCL]) and the rail
     profile: the smallest distance from a
     sample to the rail polyline vertices RV (nv, 2) minus half the largest sample chord and half the largest vertex
@@ -785,7 +786,8 @@ def pack(p_S, A_S, v_S, w_S, L, r0, tread, flange, ranges, R_l, A_l, C_l, VU_l, 
 
 @_jit
 def assemble_slots(oz, N, Fx, Fy, p_S, q, s_rail_l, s_rail_r, R_l, R_r, f_n, f_t, force, moment, s_rail, nslot):
-    """Forces on the wheels from the per-slot results (nslot slots per wheelset, the first half on the left wheel) (slots zeroed where inactive): f_n = N n,
+    """Forces on the wheels from the per-slot results (nslot slots per wheelset, the first half on the left wheel)
+    (slots zeroed where inactive): f_n = N n,
     f_t = Fx t1 + Fy t2 (4m, 3); per wheelset the resultant force and moment about its centre p_S (m, 3), applied at
     the wheel points; s_rail (4m,) = rail arc length of the section + ds |d r_head/ds| (the point's centreline
     offset ds times the rail's arc-length rate; R_l, R_r (3, m, 3) the rail expansions)."""
@@ -1045,7 +1047,8 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     pose of the coarse pass are kept in ``mem`` (NMEM,); while the wheel has moved less than prm[PP_RESCAN] relative
     to the rail since that pass (:func:`_moved`, which bounds the displacement of any wheel point) the coarse pass is
     skipped: a region that could interpenetrate now had a coarse gap below that motion plus the largest dip of the
-    gap between two coarse samples (up to ~0.5 mm on a yawed flank), i.e. below PP_GWIN, so it is one of the seeds. Fills S (MAX_STRIPS, NSC) with the fine strips
+    gap between two coarse samples (up to ~0.5 mm on a yawed flank), i.e. below PP_GWIN, so it is one of the seeds.
+    Fills S (MAX_STRIPS, NSC) with the fine strips
     in increasing u_w and returns their number; runs of consecutive grid indices are separated by a row with
     S_OK = -1."""
     hc = prm[PP_HC]

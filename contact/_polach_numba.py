@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from railcore.numba_opt import AVAILABLE
+from railcore.numba_opt import AVAILABLE as AVAILABLE  # re-exported: callers read _polach_numba.AVAILABLE
 from railcore.numba_opt import njit as _njit
 
 from . import hertz as _hertz

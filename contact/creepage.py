@@ -32,7 +32,8 @@ DEFAULT_V_MIN = 0.1
 def creepages(v_rel_C, omega_rel_n, V, *, v_min: float = DEFAULT_V_MIN) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Creepages ``(nu_x, nu_y, phi)`` from the relative motion at the contact points.
 
-    v_rel_C     : (n, 3) wheel-minus-rail velocity of the material points at the contact point, in the contact frame (m/s)
+    v_rel_C     : (n, 3) wheel-minus-rail velocity of the material points at the contact point, in the contact frame
+    (m/s)
     omega_rel_n : (n,) wheel-minus-rail angular velocity about the contact normal n (rad/s)
     V           : (n,) or scalar reference rolling speed (m/s), signed
     v_min       : regularization speed (m/s, > 0)

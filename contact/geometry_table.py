@@ -134,7 +134,8 @@ def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.n
     over the whole wheel profile (gap below 2 mm); each local
     minimum of the samples within 5 um of the deepest is refined between its grid neighbours by a bounded scalar
     minimization (scipy, xatol 1e-10 m) of the same exact strip gap, and the deepest refined one is the closest
-    approach (near the flange jump root and flank are within nanometres of each other). Returns (pen (m) = -min g, or -inf when no strip comes within 2 mm of the rail;
+    approach (near the flange jump root and flank are within nanometres of each other). Returns (pen (m) = -min g, or
+    -inf when no strip comes within 2 mm of the rail;
     the strip record (NSC,) at the minimum or None; second (bool): another local minimum of the strip gap, at least
     two strips away from the deepest, is below ``two_point_gap`` (m)). A closest approach at an end
     of the wheel profile counts as no contact (-inf): the rail lies beyond the wheel."""
@@ -357,7 +358,8 @@ def elastic_patches(model: WheelsetContactModel, geometry, rows, wheel_load: flo
     Both wheels are lowered from the rigid pose by w_0, w_1 (m): z = z_rigid - (w_0 + w_1)/2, phi = phi_rigid -
     (w_0 - w_1)/(2 e) (e half the lateral distance of the rail heads); Q_k, the track-normal component of side k's
     patch normal forces, grows with w_k: Gauss-Seidel over the two wheels, each a bracketed root find of
-    Q_k(w_k) = W (scipy brentq on [0, w_hi], w_hi doubled until Q_k >= W), until |Q_k - W| < rtol W on both sides. ``model``: any model of the profiles (a
+    Q_k(w_k) = W (scipy brentq on [0, w_hi], w_hi doubled until Q_k >= W), until |Q_k - W| < rtol W on both sides.
+    ``model``: any model of the profiles (a
     conformal copy is made when its normal_model is not "conformal")."""
     from scipy.optimize import brentq
 

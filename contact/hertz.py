@@ -169,7 +169,8 @@ def relative_curvatures(k_w1, k_w2, k_r1, k_r2, angle) -> tuple[np.ndarray, np.n
         A = 0.5 * (np.asarray(k_w1, dtype=float) + k_r1)
         B = 0.5 * (np.asarray(k_w2, dtype=float) + k_r2)
         return np.broadcast_arrays(A, B)
-    k_w1, k_w2, k_r1, k_r2, angle = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (k_w1, k_w2, k_r1, k_r2, angle)))
+    k_w1, k_w2, k_r1, k_r2, angle = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                          for v in (k_w1, k_w2, k_r1, k_r2, angle)))
     c, s = np.cos(angle), np.sin(angle)
     h11 = 0.5 * (k_w1 + k_r1 * c * c + k_r2 * s * s)
     h22 = 0.5 * (k_w2 + k_r1 * s * s + k_r2 * c * c)
@@ -185,10 +186,12 @@ def contact_modulus(E1, nu1, E2, nu2) -> np.ndarray:
     """Contact modulus ``E*`` (Pa): ``1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2`` (Johnson 1985, section 4.2)."""
     if all(type(v) is float for v in (E1, nu1, E2, nu2)):  # fast scalar path (no numpy overhead)
         return 1.0 / ((1.0 - nu1 * nu1) / E1 + (1.0 - nu2 * nu2) / E2)
-    return 1.0 / ((1.0 - np.square(nu1)) / np.asarray(E1, dtype=float) + (1.0 - np.square(nu2)) / np.asarray(E2, dtype=float))
+    return 1.0 / ((1.0 - np.square(nu1)) / np.asarray(E1, dtype=float)
+                  + (1.0 - np.square(nu2)) / np.asarray(E2, dtype=float))
 
 
-def ellipse_shape(A, B, ratio_max: float = RATIO_MAX) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def ellipse_shape(A, B, ratio_max: float = RATIO_MAX
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve the Hertz shape relation ``B_M/A_m = R_D(0,1,g^2)/R_D(0,g^2,1)`` for the axis ratio.
 
     A, B : relative curvatures (1/m), shape (n,); non-positive or extreme values are floored at

@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["KALKER_TABLE_PATH", "load_kalker_table", "kalker_coefficients", "linear_creep_forces", "POISSON_NODES", "T_NODES"]
+__all__ = ["KALKER_TABLE_PATH", "load_kalker_table", "kalker_coefficients", "linear_creep_forces", "POISSON_NODES",
+           "T_NODES"]
 
 KALKER_TABLE_PATH = Path(__file__).with_name("data") / "kalker_cij_table.csv"
 POISSON_NODES = np.array([0.0, 0.25, 0.5])

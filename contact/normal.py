@@ -7,10 +7,12 @@ Equation 16 of the paper reads ``f_n = K (1 + 3(1 - e)/4 * delta_dot / delta_dot
 
 whose hysteresis loop dissipates ``(1 - e^2) m v0^2 / 2`` for an impact at ``v0 = delta_dot0``, i.e. it reproduces
 the restitution coefficient ``e``; the derivation assumes e close to 1: integrating a 1-DOF impact gives a rebound
-ratio 0.953 for e = 0.95, 0.913 for 0.9, 0.847 for 0.8 and 0.756 for 0.6 (tests/test_contact_normal.py). The printed ``3(1 - e)/4`` dissipates only about
+ratio 0.953 for e = 0.95, 0.913 for 0.9, 0.847 for 0.8 and 0.756 for 0.6 (tests/test_contact_normal.py). The printed
+``3(1 - e)/4`` dissipates only about
 ``(1 - e)`` of the energy, which is a restitution of ``~sqrt(e)``, so it is taken as a typo. The default is
 ``law = "lankarani_nikravesh"``; ``"paper"`` reproduces the printed factor, ``"hunt_crossley"`` uses
-``chi = 3 (1 - e) / (2 v0)`` (Hunt & Crossley, J. Appl. Mech. 42 (1975) 440-445, ``f_n = K delta^1.5 (1 + chi delta_dot)``).
+``chi = 3 (1 - e) / (2 v0)`` (Hunt & Crossley, J. Appl. Mech. 42 (1975) 440-445, ``f_n = K delta^1.5 (1 + chi
+delta_dot)``).
 
 Reference velocity ``v0``: the paper's ``delta_dot_max`` is the approach velocity at the start of the interference
 (the maximum of delta_dot during it). In persistent rolling contact it tends to zero and the damping term would blow
@@ -42,8 +44,10 @@ class NormalContactParams:
     """Normal-contact parameters (load with ``railcore.strict.from_mapping``)."""
 
     restitution: float = param(0.8, "-", "coefficient of restitution e of equation 16", ge=0.0, le=1.0)
-    law: DampingLaw = param("lankarani_nikravesh", "-", "hysteresis law: lankarani_nikravesh 3(1-e^2)/4, paper 3(1-e)/4 (as printed), hunt_crossley 3(1-e)/2")
-    v_ref: float = param(0.1, "m/s", "lower bound of the reference (impact) velocity delta_dot_0 (persistent contact)", gt=0.0)
+    law: DampingLaw = param("lankarani_nikravesh", "-", "hysteresis law: lankarani_nikravesh 3(1-e^2)/4, "
+                            "paper 3(1-e)/4 (as printed), hunt_crossley 3(1-e)/2")
+    v_ref: float = param(0.1, "m/s", "lower bound of the reference (impact) velocity delta_dot_0 (persistent contact)",
+                         gt=0.0)
     E_wheel: float = param(2.1e11, "Pa", "Young's modulus of the wheel", gt=0.0)
     nu_wheel: float = param(0.28, "-", "Poisson ratio of the wheel", ge=0.0, lt=0.5)
     E_rail: float = param(2.1e11, "Pa", "Young's modulus of the rail", gt=0.0)
@@ -75,7 +79,8 @@ def normal_force(delta, delta_dot, K, params: NormalContactParams, v_impact=None
     delta_dot = np.asarray(delta_dot, dtype=float)
     v0 = np.full_like(delta, params.v_ref) if v_impact is None else np.maximum(np.abs(v_impact), params.v_ref)
     d = np.maximum(delta, 0.0)
-    f = np.asarray(K, dtype=float) * d * np.sqrt(d) * (1.0 + hysteresis_factor(params.restitution, params.law) * delta_dot / v0)
+    f = np.asarray(K, dtype=float) * d * np.sqrt(d) * (1.0 + hysteresis_factor(params.restitution, params.law)
+                                                        * delta_dot / v0)
     return np.where(delta > 0.0, np.maximum(f, 0.0), 0.0)
 
 

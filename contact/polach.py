@@ -87,7 +87,8 @@ class PolachParams:
     G: float = param(8.0e10, "Pa", "combined shear modulus of wheel and rail", gt=0.0)
     nu: float = param(0.28, "-", "Poisson ratio used for Kalker's coefficients", ge=0.0, le=0.5)
     spin: bool = param(True, "-", "include the spin term F_yS of equation 18")
-    cap_at_friction_limit: bool = param(True, "-", "scale the resultant back to mu Q where the spin superposition exceeds it")
+    cap_at_friction_limit: bool = param(True, "-",
+                                        "scale the resultant back to mu Q where the spin superposition exceeds it")
     backend: Literal["auto", "numpy", "numba"] = param("auto", "-", "kernel: numba if installed ('auto'), or forced")
 
     def __post_init__(self) -> None:
@@ -104,7 +105,8 @@ def friction_coefficient(w, mu0: float, A: float, B: float) -> np.ndarray:
 
 
 def spin_factor_published(eps_M) -> np.ndarray:
-    """``K_M`` exactly as printed by Polach (2000); used by the tests to check the closed form in :func:`polach_forces`."""
+    """``K_M`` exactly as printed by Polach (2000); used by the tests to check the closed form in
+    :func:`polach_forces`."""
     eps_M = np.asarray(eps_M, dtype=float)
     d = (eps_M**2 - 1.0) / (eps_M**2 + 1.0)
     return np.abs(eps_M) * (d**3 / 3.0 - d**2 / 2.0 + 1.0 / 6.0) - np.sqrt((1.0 - d**2) ** 3) / 3.0

@@ -146,7 +146,8 @@ def s1002_height(S_mm: np.ndarray) -> np.ndarray:
 def s1002_analytic(n: int = 651, y_max: float = 0.060) -> WheelProfile:
     """The S1002 wheel profile from the analytic definition, n points from S = -70 mm (flange back) to y_max (m)."""
     S = np.linspace(-70.0, y_max * 1e3, n)
-    return WheelProfile(S * 1e-3, s1002_height(S) * 1e-3, 0.070, "S1002 (Netter analytic)", "s1002_netter_coefficients.txt")
+    return WheelProfile(S * 1e-3, s1002_height(S) * 1e-3, 0.070, "S1002 (Netter analytic)",
+                        "s1002_netter_coefficients.txt")
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -160,7 +161,8 @@ def _resolve(name_or_path: str | Path) -> Path:
     return Path(name_or_path)
 
 
-def load_wheel_profile(name_or_path: str | Path, *, back_offset: float | None = None, unit: float = 1e-3) -> WheelProfile:
+def load_wheel_profile(name_or_path: str | Path, *, back_offset: float | None = None,
+                       unit: float = 1e-3) -> WheelProfile:
     """Load a wheel profile: the built-in name ``'S1002'`` or a ``.prw``/CSV path (``unit`` m per file unit for CSV).
 
     The flange side is detected as the side where the radius offset is largest (the flange tip), and the profile is

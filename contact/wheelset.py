@@ -148,7 +148,8 @@ class ContactPoint:
     rad, N; vectors (3,) in W.
 
     patch: index 0 .. NPATCH-1 of the patch on its wheel (Hertz: 0 tread set, 1 flange set); side 0 left / 1
-    right; ``is_flange``: classified as flange contact (contact_angle > :data:`contact.slots.FLANGE_ANGLE`); A_contact_W (3,3) columns t1, t2, n (n from rail into
+    right; ``is_flange``: classified as flange contact (contact_angle > :data:`contact.slots.FLANGE_ANGLE`); A_contact_W
+    (3,3) columns t1, t2, n (n from rail into
     wheel); u_wheel (m) wheel profile lateral coordinate (from the tape circle, field side positive); u_rail (m)
     rail profile lateral coordinate (from the crown, field side positive); nu_x, nu_y (-), phi (1/m);
     contact_angle (rad) of n in the axle's lateral plane, positive towards the track centre (flange side);

@@ -355,7 +355,8 @@ class VehicleAdapter:
                 "point_penetration": p["penetration"].ravel(),
                 "point_a": p["a"].ravel(), "point_b": p["b"].ravel(), "point_nu_x": p["nu_x"].ravel(),
                 "point_nu_y": p["nu_y"].ravel(), "point_phi": p["phi"].ravel(),
-                "point_f_normal_W": p["f_normal_W"].reshape(-1, 3), "point_f_tangent_W": p["f_tangent_W"].reshape(-1, 3)}
+                "point_f_normal_W": p["f_normal_W"].reshape(-1, 3),
+                "point_f_tangent_W": p["f_tangent_W"].reshape(-1, 3)}
 
 
 class TrackAdapter:

@@ -18,7 +18,8 @@ The channel's schema is the type's ``FileDescriptorSet`` (MCAP schema encoding `
 ``railcosim.shapes`` (JSON) holds every array's trailing dimensions (``f_W`` of the loads: ``[3]``, ``c_W``:
 ``[3, 3]``), so :func:`decoder` returns exactly the nested lists the JSON encoding gave (floats are doubles, bit for
 bit). A message whose keys, types or trailing shapes differ from its topic's type gets a second channel on the same
-topic; a value this table cannot express (a nested mapping, a ragged list, an empty inner dimension) makes :func:`message_type` return None
+topic; a value this table cannot express (a nested mapping, a ragged list, an empty inner dimension) makes
+:func:`message_type` return None
 and the writer falls back to JSON for it. In Foxglove the fields plot as ``/topic.f_W[5]`` (flat index).
 """
 

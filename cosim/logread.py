@@ -102,7 +102,7 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
     """Read a railcosim MCAP file (see the module docstring). ``topics``: decode only these (default all)."""
     from mcap.opcode import Opcode
     from mcap.records import Channel as ChannelRec
-    from mcap.records import Chunk, Footer, Message, Metadata, Schema
+    from mcap.records import Chunk, Message, Metadata, Schema
 
     path = Path(path)
     try:
@@ -159,7 +159,7 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
             rec = _parse(opcode, body, offset)
             if isinstance(rec, Chunk):
                 data = _decompress(rec, offset)
-                for off2, op2, body2 in _records(data, offset, f"{path} chunk at {offset}"):
+                for _off2, op2, body2 in _records(data, offset, f"{path} chunk at {offset}"):
                     handle(_parse(op2, body2, offset), offset)
             elif rec is not None:
                 handle(rec, offset)

@@ -61,7 +61,7 @@ def replay(log_path, *, rate: float = 1.0, topics: list[str] | None = None, sett
                 time.sleep(0.005)
         wall0 = time.monotonic()
         t0 = msgs[0][0] if msgs else 0
-        for i, (t, topic, m) in enumerate(msgs):
+        for t, topic, m in msgs:
             if rate > 0:
                 delay = (t - t0) * 1e-9 / rate - (time.monotonic() - wall0)
                 if delay > 0:

@@ -38,7 +38,7 @@ class Transport(ABC):
     @abstractmethod
     def recv(self, timeout: float) -> bytes: ...
 
-    def wait_peer(self, timeout: float) -> None:
+    def wait_peer(self, timeout: float) -> None:  # noqa: B027 (an optional hook: a no-op unless overridden)
         """Block until the peer is reachable (no-op for in-process)."""
 
     @abstractmethod

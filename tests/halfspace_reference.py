@@ -28,7 +28,8 @@ the closed form of a uniform pressure on a rectangle (Love 1929; Johnson, *Conta
 
 ``F`` being the antiderivative of ``1/r`` over ``[0, s] x [0, t]``: Johnson's logarithms of eq. 3.25 in a form that
 stays finite at the cell edges. The discrete convolution ``u = C * p`` is evaluated exactly (no periodicity error)
-by FFT on the grid zero-padded to at least ``(2 nx - 1) x (2 ny - 1)`` (the "DC-FFT" of Liu, Wang & Liu, Wear 243 (2000) 101-111) with
+by FFT on the grid zero-padded to at least ``(2 nx - 1) x (2 ny - 1)`` (the "DC-FFT" of Liu, Wang & Liu, Wear 243 (2000)
+101-111) with
 ``scipy.fft``.
 
 Solver
@@ -258,7 +259,8 @@ def _uniform_axis(v, name):
     if v.ndim != 1 or v.size < 2:
         raise ValueError(f"{name} must be a 1-D array of at least 2 cell centres (m), got shape {v.shape}")
     d = np.diff(v)
-    if not np.all(np.isfinite(v)) or d[0] <= 0.0 or np.max(np.abs(d - d[0])) > 1e-9 * abs(d[0]) + 1e-12 * np.max(np.abs(v)):
+    if not np.all(np.isfinite(v)) or d[0] <= 0.0 or (np.max(np.abs(d - d[0]))
+                                                      > 1e-9 * abs(d[0]) + 1e-12 * np.max(np.abs(v))):
         raise ValueError(f"{name} must be uniformly spaced and increasing (a uniform grid of cell centres)")
     return v, float(np.mean(d))
 

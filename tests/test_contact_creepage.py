@@ -107,7 +107,10 @@ def test_interpolation_stays_between_neighbouring_nodes(log_ratio, nu):
     x = (t + 0.9) * 10
     i = min(int(np.floor(x)), 17)
     t_lo, t_hi = -0.9 + 0.1 * i, -0.9 + 0.1 * (i + 1)
-    ratio_of = lambda tt: tt + 1.0 if tt <= 0 else 1.0 / (1.0 - tt)
+
+    def ratio_of(tt):
+        return tt + 1.0 if tt <= 0 else 1.0 / (1.0 - tt)
+
     nus = np.array([0.0, 0.25, 0.5])
     j = min(int(nu // 0.25), 1)
     corners = [kalker_coefficients(ratio_of(tt), 1.0, nn) for tt in (t_lo, t_hi) for nn in (nus[j], nus[j + 1])]

@@ -101,7 +101,7 @@ def test_lateral_sweep_through_flange_contact_is_continuous(curve):
     zs = np.interp(ys, yc, zc)
     phis = np.zeros_like(ys)
     r, warm = _sweep(curve, ys, zs, phis)
-    pen, N, Fy, Fz, ang = r[:, 1:3], r[:, 3:5], r[:, 5], r[:, 6], r[:, 7]
+    pen, N, ang = r[:, 1:3], r[:, 3:5], r[:, 7]
     # the sweep covers tread-only, flange-root and flank contact of the outer wheel
     assert np.any(ang == 0.0) and np.any((ang > 0.2) & (ang < 0.7)) and ang.max() > 1.0
     # rigid-body Lipschitz bound of the deepest penetration: |dy| + |dz| (a translation moves every wheel point

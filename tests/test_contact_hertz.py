@@ -114,7 +114,8 @@ def test_sphere_on_plane(R):
     assert hc.b == pytest.approx(a_ref, rel=1e-10)
     assert hc.e == pytest.approx(0.0, abs=1e-6)
     assert hc.K == pytest.approx(4.0 / 3.0 * E_star * np.sqrt(R), rel=1e-10)
-    assert hertz_constant(1 / (2 * R), 1 / (2 * R), E_STEEL, NU_STEEL, E_STEEL, NU_STEEL) == pytest.approx(hc.K, rel=1e-14)
+    assert hertz_constant(1 / (2 * R), 1 / (2 * R), E_STEEL, NU_STEEL, E_STEEL, NU_STEEL) == pytest.approx(hc.K,
+                                                                                                             rel=1e-14)
 
 
 def test_crossed_cylinders_are_a_sphere_on_a_plane():
@@ -173,7 +174,8 @@ def _boussinesq_displacement(x0, y0, a, b, p0, E_star):
     return p0 * val / (np.pi * E_star)
 
 
-@pytest.mark.parametrize("A,B", [(1.087, 6.0), (4.0, 1.5), (2.0, 2.0), (0.8, 28.0)])  # ratios inside CURVATURE_RATIO_LIMIT
+# ratios inside CURVATURE_RATIO_LIMIT
+@pytest.mark.parametrize("A,B", [(1.087, 6.0), (4.0, 1.5), (2.0, 2.0), (0.8, 28.0)])
 def test_boussinesq_displacement_closes_the_gap(A, B):
     N = 8.0e4
     E_star = contact_modulus(E_STEEL, NU_STEEL, E_STEEL, NU_STEEL)

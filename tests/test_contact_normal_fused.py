@@ -33,7 +33,8 @@ def _inputs(n, seed):
 
 @pytest.mark.skipif(not _polach_numba.AVAILABLE, reason="numba not installed")
 @settings(max_examples=60, deadline=None)
-@given(st.integers(1, 24), st.integers(0, 2**31 - 1), st.sampled_from(["lankarani_nikravesh", "paper", "hunt_crossley"]))
+@given(st.integers(1, 24), st.integers(0, 2**31 - 1),
+       st.sampled_from(["lankarani_nikravesh", "paper", "hunt_crossley"]))
 def test_fused_numba_equals_numpy(n, seed, law):
     kw = _inputs(n, seed)
     pn = NormalContactParams(restitution=0.7, law=law, v_ref=0.05)

@@ -128,7 +128,8 @@ def test_magnitude_law_2000_for_longitudinal_creepage():
     c11 = kalker_coefficients(a, b, 0.28)[0]
     p = PolachParams(G=G, mu0=0.3)
     for nx in [1e-4, 1e-3, 3e-3, 1e-2]:
-        eps = 2.0 / 3.0 * (3.0 / 8.0 * G / a * c11) * np.pi * a * a * b * nx / (Q * 0.3)  # eps = 2/3 C pi a^2 b s/(Q mu)
+        # eps = 2/3 C pi a^2 b s/(Q mu)
+        eps = 2.0 / 3.0 * (3.0 / 8.0 * G / a * c11) * np.pi * a * a * b * nx / (Q * 0.3)
         ref = 2 * Q * 0.3 / np.pi * (eps / (1 + eps**2) + np.arctan(eps))
         assert -_f(nx, 0.0, 0.0, a, b, p=p)[0][0] == pytest.approx(ref, rel=1e-12)
 
@@ -152,7 +153,8 @@ def test_falling_friction():
     # at large creepage the force follows mu(w): it falls with creepage after the adhesion optimum
     p = PolachParams(G=G, mu0=0.55, A=0.4, B=0.6, k_A=1.0, k_S=0.4)
     s = np.array([0.02, 0.05, 0.1, 0.2])
-    fx = -polach_forces(np.full(4, Q), np.full(4, 6e-3), np.full(4, 4e-3), s, np.zeros(4), np.zeros(4), np.full(4, 30.0), p)[0]
+    fx = -polach_forces(np.full(4, Q), np.full(4, 6e-3), np.full(4, 4e-3), s, np.zeros(4), np.zeros(4),
+                        np.full(4, 30.0), p)[0]
     assert np.all(np.diff(fx) < 0)
 
 

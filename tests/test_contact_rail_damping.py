@@ -6,13 +6,14 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_contact_wheelset import setup  # noqa: F401 (the fixture: S1002 on UIC60, 1435 mm straight track)
+import test_contact_wheelset
 
 from contact.normal import hysteresis_factor
 from contact.rail_damping import rail_damping_W
 from contact.wheelset import WheelsetKinematics, evaluate_wheelset
 
 V = 20.0
+setup = test_contact_wheelset.setup  # the shared fixture: S1002 on UIC60, 1435 mm straight track
 
 
 

@@ -53,4 +53,5 @@ def test_coupled_creep_forces_are_smooth_with_the_contact_dampers(tmp_path):
     on = L.active[:, tread].all(axis=0)
     dfy = np.abs(np.diff(fy[50:, on], axis=0))
     assert on.sum() >= 6
-    assert np.percentile(dfy, 99) < 2e3, f"99th percentile of the step-to-step tread lateral force change {np.percentile(dfy, 99):.0f} N"
+    assert np.percentile(dfy, 99) < 2e3, \
+        f"99th percentile of the step-to-step tread lateral force change {np.percentile(dfy, 99):.0f} N"

@@ -101,7 +101,8 @@ def test_aitken_converges_on_a_scalar_problem_where_plain_iteration_diverges():
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 2**16), w=st.floats(-0.2, 1.5), clamp=st.booleans(), extrap=st.sampled_from(["linear", "constant"]))
+@given(seed=st.integers(0, 2**16), w=st.floats(-0.2, 1.5), clamp=st.booleans(),
+       extrap=st.sampled_from(["linear", "constant"]))
 def test_one_point_query_is_bitwise_the_vectorized_one(seed, w, clamp, extrap):
     rng = np.random.default_rng(seed)
     k = int(rng.integers(2, 12))

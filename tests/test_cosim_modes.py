@@ -2,7 +2,6 @@
 bit (from the MCAP file and through a zenoh replay), a coupled run on a very stiff track equals the rigid-track run,
 simplified loading statics, inspect/plot/CLI."""
 
-import copy
 import dataclasses
 
 import numpy as np

@@ -207,7 +207,7 @@ def test_run_through_an_optional_zenoh_router(tmp_path):
     finally:
         router.close()
     v2, t2 = ToyVehicle(P), ToyTrack(P)
-    r2 = run_inprocess(v2, t2, s, keep_states=True)
+    run_inprocess(v2, t2, s, keep_states=True)
     assert r.steps == 10 and (v.z, v.v) == (v2.z, v2.v)
 
 

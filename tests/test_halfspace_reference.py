@@ -103,7 +103,8 @@ def direct_displacement(p, dx, dy, E_star):
 def test_rectangle_displacement_matches_quadrature_and_closed_forms():
     hx, hy = 0.7e-3, 0.3e-3
     for (x, y) in [(2.0e-3, 0.5e-3), (0.3e-3, 1.1e-3), (-1.5e-3, -0.9e-3)]:  # points off the rectangle
-        quad_val, _ = dblquad(lambda eta, xi, x=x, y=y: 1.0 / np.hypot(x - xi, y - eta), -hx, hx, -hy, hy, epsabs=1e-16, epsrel=1e-11)
+        quad_val, _ = dblquad(lambda eta, xi, x=x, y=y: 1.0 / np.hypot(x - xi, y - eta), -hx, hx, -hy, hy,
+                              epsabs=1e-16, epsrel=1e-11)
         assert rectangle_displacement(x, y, hx, hy, E_STAR) == pytest.approx(quad_val / (np.pi * E_STAR), rel=1e-9)
     # a point inside: split into four rectangles with the point at a corner (integrable singularity, polar form
     # int_0^atan(t/s) s / cos(phi) dphi + ... is what dblquad handles well away from the corner)
@@ -116,13 +117,15 @@ def test_rectangle_displacement_matches_quadrature_and_closed_forms():
     assert rectangle_displacement(x, y, hx, hy, E_STAR) == pytest.approx(tot / (np.pi * E_STAR), rel=1e-7)
     # centre of a square of side 2c: 8 c asinh(1) / (pi E*)
     c = 0.4e-3
-    assert rectangle_displacement(0.0, 0.0, c, c, E_STAR) == pytest.approx(8 * c * np.arcsinh(1.0) / (np.pi * E_STAR), rel=1e-14)
+    assert rectangle_displacement(0.0, 0.0, c, c, E_STAR) == pytest.approx(8 * c * np.arcsinh(1.0) / (np.pi * E_STAR),
+                                                                           rel=1e-14)
     # far away: the point load limit (area 4 hx hy) / (pi E* r)
     r = 0.5
     assert rectangle_displacement(r, 0.0, hx, hy, E_STAR) == pytest.approx(4 * hx * hy / (np.pi * E_STAR * r), rel=1e-5)
     # on the edge and at a corner: finite and continuous
     edge = rectangle_displacement(hx, 0.0, hx, hy, E_STAR)
-    assert np.isfinite(edge) and edge == pytest.approx(rectangle_displacement(hx * (1 + 1e-9), 0.0, hx, hy, E_STAR), rel=1e-7)
+    assert np.isfinite(edge) and edge == pytest.approx(rectangle_displacement(hx * (1 + 1e-9), 0.0, hx, hy, E_STAR),
+                                                       rel=1e-7)
     assert np.isfinite(rectangle_displacement(hx, hy, hx, hy, E_STAR))
 
 
@@ -160,7 +163,8 @@ def test_hertz_oracle_agrees_with_contact_hertz():
     for ratio in (1.0, 1 / 3, 1 / 10, 3.0, 10.0, 30.0):
         A, B, delta = 25.0, 25.0 / ratio, 20e-6
         a, b, N, p0 = hertz_oracle(A, B, delta, E_STAR)
-        hc = hertz_from_penetration(np.array([delta]), np.array([A]), np.array([B]), E_STEEL, NU_STEEL, E_STEEL, NU_STEEL, backend="numpy")
+        hc = hertz_from_penetration(np.array([delta]), np.array([A]), np.array([B]), E_STEEL, NU_STEEL, E_STEEL,
+                                    NU_STEEL, backend="numpy")
         assert hc.a[0] == pytest.approx(a, rel=1e-8)
         assert hc.b[0] == pytest.approx(b, rel=1e-8)
         assert hc.K[0] * delta**1.5 == pytest.approx(N, rel=1e-8)
@@ -240,7 +244,8 @@ def test_load_and_approach_control_agree():
     _, _, N, _ = hertz_oracle(A, B, delta, E_STAR)
     assert solve_normal_contact(h, x, y, E_STAR, load=N).delta == pytest.approx(delta, rel=5e-4)
     # and contact.hertz's load -> ellipse, from the other side
-    hc = hertz_contact(np.array([N]), np.array([A]), np.array([B]), E_STEEL, NU_STEEL, E_STEEL, NU_STEEL, backend="numpy")
+    hc = hertz_contact(np.array([N]), np.array([A]), np.array([B]), E_STEEL, NU_STEEL, E_STEEL, NU_STEEL,
+                       backend="numpy")
     assert r_n.p_max == pytest.approx(hc.p0[0], rel=2e-3)
 
 

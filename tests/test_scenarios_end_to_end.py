@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# the whole quick-start job (about 8 minutes on 2 cores): run by .ci/run after the default suite (make test-e2e)
-pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
-
 from scenarios.config import load_scenario
 from scenarios.report import collect_records, report_for_scenario
 from scenarios.runner import run_scenario
+
+# the whole quick-start job (about 8 minutes on 2 cores): run by .ci/run after the default suite (make test-e2e)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(3000)]
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "suburban-short.toml"
 G = 9.81

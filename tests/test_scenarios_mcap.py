@@ -136,7 +136,8 @@ def test_report_from_run_folder(tmp_path, geo):
     lat = simp.f_lateral.copy()
     lat[:, 0] *= 1.25
     f_W = eta_h * lat[..., None] + np.array([0.0, 0.0, 1.0]) * simp.f_vertical[..., None]
-    loads = ContactLoads(t + 1e-3, side, np.arange(8), s_rail, np.zeros((t.size, 8, 3)), f_W, np.ones((t.size, 8), bool))
+    loads = ContactLoads(t + 1e-3, side, np.arange(8), s_rail, np.zeros((t.size, 8, 3)), f_W,
+                         np.ones((t.size, 8), bool))
     with LogWriter(tmp_path / "run" / "coupled" / "coupled.mcap", {}) as w:
         CosimRecorder(w).record_loads(loads)
     forces, disps = collect_records(tmp_path / "run", geo, cfg)

@@ -2,7 +2,6 @@
 names the field and nothing is written."""
 
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np

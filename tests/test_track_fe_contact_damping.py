@@ -10,7 +10,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from track_fe.active_region import ActiveRegionIntegrator, SparseLoad
+from track_fe.active_region import ActiveRegionIntegrator
 from track_fe.contact_damping import InfluenceCache, damper_matvec, point_dampers, woodbury_solve
 from track_fe.newmark import Newmark, NewmarkState
 from track_fe.region_io import rail_displacement
@@ -100,7 +100,6 @@ def test_woodbury_solve_with_no_points_is_the_plain_solve(model):
 def test_active_region_with_dampers_matches_full_length(model):
     """Same loads and dampers, 200 steps: the active region agrees with the full-length solution (to the
     region's truncation error: 5e-3 of the peak without dampers, 1.9e-3 with them, for this impulsive start)."""
-    rng = np.random.default_rng(4)
     nm = Newmark(model, DT)
     ar = ActiveRegionIntegrator(model, DT, ahead=10.0, behind=10.0)
     s_pts = np.array([335.0, 335.0])
@@ -152,14 +151,14 @@ def test_implicit_damper_is_stable_where_the_explicit_force_is_not(model):
     vp_imp = []
     for _ in range(300):
         st = nm.step(st, nodal(C[0] @ v_w), damper=d)
-        vp_imp.append(d.point_velocity(lambda dd: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0, 1])
+        vp_imp.append(d.point_velocity(lambda dd, st=st: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0, 1])
     # explicit: the same force law evaluated with the rail velocity of the step start
     st = nm.initial_state(np.zeros(n))
     vp_exp = []
     for _ in range(60):
-        vp = d.point_velocity(lambda dd: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0]
+        vp = d.point_velocity(lambda dd, st=st: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0]
         st = nm.step(st, nodal(C[0] @ (v_w - vp)))
-        vp_exp.append(d.point_velocity(lambda dd: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0, 1])
+        vp_exp.append(d.point_velocity(lambda dd, st=st: np.where(dd >= 0, st.v[np.maximum(dd, 0)], 0.0))[0, 1])
     vp_imp, vp_exp = np.array(vp_imp), np.array(vp_exp)
     assert np.all(np.isfinite(vp_imp)) and np.abs(vp_imp).max() < 2 * v_w[1]
     # smooth: no step-to-step sign alternation after the first steps

@@ -6,7 +6,6 @@ Hermite beams), hand-evaluated equations 20-21, and the undeformed rail of the g
 """
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from track_fe_testgeom import ArcGeometry
@@ -64,8 +63,10 @@ def test_equation_20_by_hand():
     fe, ne = equivalent_load(r_c, p, f)
     np.testing.assert_allclose(fe, [10.0, -1.9e4, -6.0e4])
     s1, s2 = p[0] - r_c, p[1] - r_c
-    hand = np.array([s1[1] * f[0, 2] - s1[2] * f[0, 1], s1[2] * f[0, 0] - s1[0] * f[0, 2], s1[0] * f[0, 1] - s1[1] * f[0, 0]])
-    hand += np.array([s2[1] * f[1, 2] - s2[2] * f[1, 1], s2[2] * f[1, 0] - s2[0] * f[1, 2], s2[0] * f[1, 1] - s2[1] * f[1, 0]])
+    hand = np.array([s1[1] * f[0, 2] - s1[2] * f[0, 1], s1[2] * f[0, 0] - s1[0] * f[0, 2],
+                     s1[0] * f[0, 1] - s1[1] * f[0, 0]])
+    hand += np.array([s2[1] * f[1, 2] - s2[2] * f[1, 1], s2[2] * f[1, 0] - s2[0] * f[1, 2],
+                      s2[0] * f[1, 1] - s2[1] * f[1, 0]])
     np.testing.assert_allclose(ne, hand)
     np.testing.assert_allclose(skew([1.0, 2.0, 3.0]) @ [4.0, 5.0, 6.0], np.cross([1, 2, 3], [4, 5, 6]))
 

@@ -76,7 +76,8 @@ def test_nodes_and_orientation_nodes_follow_equations_1_to_9(kappa, h):
             assert sorted(m.node_kind[m.spring_nodes[e, 1]]) == [4, 5, 6, 7]
             for q in e:
                 ri, rj = m.nodes_W[m.spring_nodes[q]]
-                np.testing.assert_allclose(m.spring_orient_W[q], 0.5 * (ri + rj) + b * np.array([0, 0, 1.0]), atol=1e-12)
+                np.testing.assert_allclose(m.spring_orient_W[q], 0.5 * (ri + rj) + b * np.array([0, 0, 1.0]),
+                                           atol=1e-12)
     # rail beams: eq 2 orientation nodes; rail-only nodes between sleepers
     for side in (0, 1):
         e = m.rail_elem[side]
@@ -103,7 +104,8 @@ def test_nodes_and_orientation_nodes_follow_equations_1_to_9(kappa, h):
         _, xi, *_ = hand_frames(s, kappa, h)
         sign = -1 if s == 0 else 1
         np.testing.assert_allclose(m.nodes_W[outer], m.nodes_W[inner] + sign * st.absorbing.length * xi, atol=1e-12)
-        np.testing.assert_allclose(m.spring_orient_W[q], 0.5 * (m.nodes_W[i] + m.nodes_W[j]) + b * np.array([0, 0, 1.0]), atol=1e-12)
+        np.testing.assert_allclose(m.spring_orient_W[q], 0.5 * (m.nodes_W[i] + m.nodes_W[j])
+                                   + b * np.array([0, 0, 1.0]), atol=1e-12)
 
 
 def test_counts_and_lumped_masses():

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import meshio
 import numpy as np
-import pytest
 from track_fe_testgeom import ArcGeometry
 
 from scenarios.cli import main

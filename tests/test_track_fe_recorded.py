@@ -60,7 +60,8 @@ def test_recorded_reproduces_simplified(window, tmp_path, method):
     assert res.wheel.size == 8
     assert np.all((res.wheel_vertical < -2e-4) & (res.wheel_vertical > -1.5e-3))
     np.testing.assert_allclose(np.diff(res.wheel_s_rail[:, 0]), scfg.speed * DT, rtol=1e-6)
-    assert len(list((tmp_path / "recorded" / "vtk").glob("*.vtu"))) == (res.t.size - 1) // 25 + 1  # every 0.1 s = 25 steps
+    # every 0.1 s = 25 steps
+    assert len(list((tmp_path / "recorded" / "vtk").glob("*.vtu"))) == (res.t.size - 1) // 25 + 1
     for key in ("wheel_displacements_csv", "displacements_png", "forces_png", "summary_json", "pvd"):
         assert res.paths[key].stat().st_size > 0
 

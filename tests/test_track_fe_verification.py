@@ -5,7 +5,8 @@ each against an independent closed-form or exact reference with a stated toleran
 * cantilever: static tip deflection F L^3 / (3 E I) (Hermite elements are exact: 1e-9 relative);
 * simply supported beam: first frequency pi/(2 L^2) sqrt(EI/m), convergence rate 4 (consistent mass);
 * rail on discrete elastic supports (pad + sleeper + ballast in series, 0.6 m): against the exact
-  Euler-Bernoulli span-polynomial solution (1e-8 relative to the peak) and the Winkler beam (2 % of the peak; observed 0.4-0.7 %);
+  Euler-Bernoulli span-polynomial solution (1e-8 relative to the peak) and the Winkler beam (2 % of the peak; observed
+  0.4-0.7 %);
 * rail on rigid supports: pinned-pinned frequency pi/(2 a^2) sqrt(EI/m), vertical with I_yy and lateral with I_zz;
 * constant load moving along a beam on a Winkler foundation: the exact (damped, wavenumber-domain) steady state
   within 0.1 % of the peak; that reference itself against Fryba's undamped closed form (1e-6).
@@ -74,7 +75,10 @@ class LineModel:
         return K[free][:, free], M[free][:, free], free
 
 
-def _straight_rail(length, n_el, R=np.eye(3), origin=np.zeros(3)):
+_I3, _ZERO3 = np.eye(3), np.zeros(3)
+
+
+def _straight_rail(length, n_el, R=_I3, origin=_ZERO3):
     x = np.linspace(0.0, length, n_el + 1)
     nodes = origin + (x[:, None] * R[:, 0])
     model = LineModel(nodes)

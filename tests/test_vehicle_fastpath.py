@@ -23,7 +23,6 @@ import pytest
 
 from contact.slots import NPATCH, NSLOT, SLOT_SIDE
 from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from vehicle_mbs import _prestep_nb
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.simulation import VehicleSimulation
 

@@ -23,7 +23,8 @@ def _shape_values(xi, L):  # pragma: no cover - compiled
     x2 = xi * xi
     x3 = x2 * xi
     H1, H2, H3, H4 = 1.0 - 3.0 * x2 + 2.0 * x3, L * (xi - 2.0 * x2 + x3), 3.0 * x2 - 2.0 * x3, L * (x3 - x2)
-    d1, d2, d3, d4 = (-6.0 * xi + 6.0 * x2) / L, 1.0 - 4.0 * xi + 3.0 * x2, (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi
+    d1, d2 = (-6.0 * xi + 6.0 * x2) / L, 1.0 - 4.0 * xi + 3.0 * x2
+    d3, d4 = (6.0 * xi - 6.0 * x2) / L, 3.0 * x2 - 2.0 * xi
     return 1.0 - xi, xi, H1, H2, H3, H4, d1, d2, d3, d4
 
 

@@ -73,7 +73,8 @@ def _coo(idx: np.ndarray, blocks: np.ndarray, n: int) -> tuple[np.ndarray, np.nd
 
 
 def assemble(mesh: TrackMesh, dof_map: np.ndarray, mats: dict[str, np.ndarray] | None = None,
-             parts: tuple[str, ...] = ("beam", "spring", "lumped")) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+             parts: tuple[str, ...] = ("beam", "spring", "lumped")
+             ) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
     """Global (M, C, K) CSR over the free DOFs from the chosen ``parts`` (beams, springs, lumped masses)."""
     mats = element_matrices(mesh) if mats is None else mats
     n = int(dof_map.max()) + 1

@@ -170,7 +170,8 @@ class MeshParameters:
     rail_elements_per_span: int = param(2, "-", "rail beam elements between two sleepers", ge=1, le=50)
     orientation_offset: float = param(1.0, "m", "offset b of the orientation nodes (any non-zero value)", gt=0.0)
     ballast_depth: float = param(0.35, "m", "boundary nodes 9-12 this far below the lowest sleeper node", gt=0.0)
-    s_start: float | None = param(None, "m", "first sleeper at or after this arc length; default: geometry start", ge=0.0)
+    s_start: float | None = param(None, "m", "first sleeper at or after this arc length; default: geometry start",
+                                  ge=0.0)
     s_end: float | None = param(None, "m", "last sleeper at or before this arc length; default: geometry end", gt=0.0)
     sleeper_phase: float = param(0.0, "m", "sleepers at s = sleeper_phase + k * sleeper_spacing", ge=0.0)
 
@@ -191,7 +192,8 @@ class AbsorbingBoundary:
         for name in ("rail_k6", "rail_c6", "sleeper_k6", "sleeper_c6"):
             v = getattr(self, name)
             if v is not None and (len(v) != 6 or any(x < 0 for x in v)):
-                raise ConfigError(f"{name} = {list(v)} must be 6 non-negative numbers (xi, eta, zeta, rot xi, eta, zeta).")
+                raise ConfigError(f"{name} = {list(v)} must be 6 non-negative numbers "
+                                  f"(xi, eta, zeta, rot xi, eta, zeta).")
 
 
 @dataclass(frozen=True)

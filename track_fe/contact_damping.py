@@ -21,7 +21,8 @@ force; only the step's increment of the rail velocity is damped implicitly. Summ
 the low-rank matrix ``D_c = sum_i E_i W_i C_i W_i^T E_i^T`` (E_i: the element's 12 DOFs), so the trapezoidal step
 solves ``(K_eff + (2/h) D_c) x = b`` with the factorization of K_eff kept, by the Sherman-Morrison-Woodbury identity
 
-    x = y - Z s,  y = K_eff^{-1} b,  Z = K_eff^{-1} U,  s = (I + D U^T Z)^{-1} D U^T y,  U = [E_i W_i], D = (2/h) diag(C_i)
+    x = y - Z s,  y = K_eff^{-1} b,  Z = K_eff^{-1} U,  s = (I + D U^T Z)^{-1} D U^T y,  U = [E_i W_i], D = (2/h)
+    diag(C_i)
 
 where ``K_eff^{-1} E_k`` (the influence columns of a rail node's 6 DOFs, 6 solves) is computed once per node and
 factorization and cached; a wheel enters a new 0.3 m element (one new node) every ~20 ms at 60 km/h.

@@ -148,7 +148,8 @@ def beam_local_matrices(L, E, G, A, J, I_yy, I_zz, rho, I_polar=None) -> tuple[n
     """
     L = np.atleast_1d(np.asarray(L, dtype=float))
     n = L.shape[0]
-    E, G, A, J, I_yy, I_zz, rho = (np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (E, G, A, J, I_yy, I_zz, rho))
+    E, G, A, J, I_yy, I_zz, rho = (np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                                   for v in (E, G, A, J, I_yy, I_zz, rho))
     Ip = I_yy + I_zz if I_polar is None else np.broadcast_to(np.asarray(I_polar, dtype=float), (n,))
     K = np.zeros((n, 12, 12))
     M = np.zeros((n, 12, 12))

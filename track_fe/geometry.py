@@ -85,7 +85,8 @@ class TrackGeometry:
 
     Scalars: gauge G (m), D (m) between rail centroid axes, inclination alpha (rad), centroid_depth (m),
     gauge_point (:class:`track_fe.rail_section.GaugePoint`: the EN gauge point of the laid rails, offset/height in m
-    from the crown in track-aligned axes, with its source), s_begin/s_end (m, global arc lengths of the covered range). Arrays: the pieces (design functions), the
+    from the crown in track-aligned axes, with its source), s_begin/s_end (m, global arc lengths of the covered range).
+    Arrays: the pieces (design functions), the
     table nodes ``node_s`` (N+1,), per-interval piece index and quintic coefficients ``coef`` (N,6,3) of r_c,
     and per side the rail arc length at the nodes with one-sided derivatives.
     """
@@ -301,7 +302,6 @@ class TrackGeometry:
         """
         if side not in (0, 1):
             raise ValueError(f"side must be 0 (left) or 1 (right), got {side!r}")
-        sigma = 1.0 if side == 0 else -1.0
         if np.ndim(s) == 0 or len(s) <= _SMALL_BATCH:
             # a few points: the plain-float path (same formulas) beats ~60 small numpy operations
             s = np.atleast_1d(np.asarray(s, dtype=float))

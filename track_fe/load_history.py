@@ -1,5 +1,6 @@
-"""A recorded contact-load history (:class:`LoadHistory`): the realistic loading of :func:`track_fe.recorded.run_recorded`
-(paper sections 3.2-3.3); its interpolation rule between samples is described in :mod:`track_fe.recorded`."""
+"""A recorded contact-load history (:class:`LoadHistory`): the realistic loading of
+:func:`track_fe.recorded.run_recorded` (paper sections 3.2-3.3); its interpolation rule between samples is
+described in :mod:`track_fe.recorded`."""
 
 from __future__ import annotations
 

@@ -44,8 +44,8 @@ from railcore.strict import ConfigError, from_mapping, load_toml, param, read_nu
 
 from .rail_section import GAUGE_DEPTH, UIC60_CENTROID_DEPTH, GaugePoint, uic60_gauge_point
 
-__all__ = ["SegmentConfig", "GeometryConfig", "load_geometry_toml", "Pieces", "pieces_from_segments", "read_geometry_csv",
-           "pieces_from_table", "parse_inclination", "rail_distance_D"]
+__all__ = ["SegmentConfig", "GeometryConfig", "load_geometry_toml", "Pieces", "pieces_from_segments",
+           "read_geometry_csv", "pieces_from_table", "parse_inclination", "rail_distance_D"]
 
 #: largest |grade| accepted (-); railways stay far below, this catches per-mille/percent mix-ups
 MAX_GRADE = 0.2

@@ -26,7 +26,8 @@ import numpy as np
 from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 from track_fe.safe_files import fresh_path, save_figure, write_new_text
 
-__all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range", "VEHICLE_MASS"]
+__all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range",
+           "VEHICLE_MASS"]
 
 #: default vehicle mass (kg): car body 32000 + 2 bogie frames x 2615 + 4 wheelsets x 1813 (the project's car)
 VEHICLE_MASS = 32000.0 + 2 * 2615.0 + 4 * 1813.0

@@ -9,7 +9,8 @@ Entry points (import from the submodules; this package import stays light):
 * :mod:`vehicle_mbs.simulation` -- ``VehicleSimulation(config, geometry, track_mode=None, wheel_rail=None)`` with
   ``settle()``, ``advance(t_end, on_step=None)`` (macro-step friendly, raises ``Derailment``), ``checkpoint()`` /
   ``restore(cp)``, ``current_rail_loads()`` (``RailLoad`` per active contact point, force ON THE RAIL),
-  ``results()`` (record arrays), ``last`` (``StepOutput`` of the latest record: the means over its recording interval), ``t`` (run time, s).
+  ``results()`` (record arrays), ``last`` (``StepOutput`` of the latest record: the means over its recording interval),
+  ``t`` (run time, s).
 * :mod:`vehicle_mbs.track` -- ``RigidTrack(geometry)``, ``FlexibleTrack(geometry, provider)`` with
   ``provider.rail_state(side, s_rail, t)``, ``PrescribedRailMotion(func)``, ``RailState``.
 * :mod:`vehicle_mbs.outputs` -- ``StepOutput``, ``RailLoad``, record dtypes (bodies, wheels Q/Y/YQ/s_rail, points).

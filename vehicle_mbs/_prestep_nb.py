@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from contact.slots import NPATCH, NSLOT
-from railcore.numba_opt import AVAILABLE
+from railcore.numba_opt import AVAILABLE as AVAILABLE  # re-exported: callers read _prestep_nb.AVAILABLE
 from railcore.numba_opt import njit as _njit
 
 # layout of the float parameter vector ``prm``

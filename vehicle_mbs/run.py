@@ -3,7 +3,8 @@
 ``run_rigid(config, geometry, t_end=None, s_end=None, out=DIR, progress=True)`` settles the car, runs it at its
 constant speed and writes into ``DIR``:
 
-* ``wheel_loads.csv``: per record (the means over its ``record_every`` steps) ``t`` (s), ``s_car`` (m, car body centre), ``speed`` (m/s) and per wheel
+* ``wheel_loads.csv``: per record (the means over its ``record_every`` steps) ``t`` (s), ``s_car`` (m, car body centre),
+  ``speed`` (m/s) and per wheel
   ``w{1..4}{l,r}_`` + ``Q`` (N), ``Y`` (N), ``YQ`` (-), ``s_rail`` (m), ``flange`` (0/1) (conventions of
   :mod:`vehicle_mbs.outputs`);
 * ``bodies.csv``: per record the CG position (m) and velocity (m/s) of the 7 bodies in W;

@@ -39,7 +39,8 @@ Start from static equilibrium (:meth:`VehicleSimulation.settle`): the car is pla
 the track at ``run.s_start`` (suspension preloaded for that layout), then integrated at zero speed with normal
 contact forces only (creep forces are undefined at rest), the wheelsets held in track-frame x, y and yaw at
 their placed positions by stiff ground springs (what static friction does for a car standing in a curve), and
-world-fixed dashpots on every body (damping ratio ``settle_damping_ratio`` at 1 Hz) until the bodies are at rest; then every body gets the running speed along
+world-fixed dashpots on every body (damping ratio ``settle_damping_ratio`` at 1 Hz) until the bodies are at rest; then
+every body gets the running speed along
 the track, the wheelsets spin at V / r0, the dashpots are removed and the run clock starts at t = 0.
 """
 
@@ -489,7 +490,7 @@ class VehicleSimulation:
         if self.settled:
             return {"rounds": 0, "changes": [], "time": 0.0, "residual_speed": 0.0}
         Q_prev, changes, total, info = None, [], 0.0, {}
-        for k in range(max_rounds):
+        for k in range(max_rounds):  # noqa: B007 (k, the last round, is reported after the loop)
             info = self.settle(max_time, tol, start_running=False)
             total += info["time"]
             Q = self._normal_wheel_loads()
@@ -573,7 +574,8 @@ class VehicleSimulation:
         """Deep copy of the system state coordinates, controller, contact warm starts and recorder length."""
         st = [np.array(x, copy=True) for x in self.m.mbs.systemData.GetSystemState()]
         return Checkpoint(st, self.t_exu, self.mode, self.s.copy(), self.ctrl_integral,
-                          self.wheel_rail.get_state(), self._timers.copy(), len(self.recorder), self.step, self.t_offset,
+                          self.wheel_rail.get_state(), self._timers.copy(), len(self.recorder), self.step,
+                          self.t_offset,
                           self.lin.state(), (self._rec_head, tuple(self._rec_steps)))
 
     def restore(self, cp: Checkpoint) -> None:
