@@ -10,6 +10,7 @@ import argparse
 import importlib
 import sys
 
+from railcore import console
 from railcore.strict import ConfigError
 
 #: modules that define ``register(subparsers) -> None``; each added parser sets ``func(args) -> int``.
@@ -37,6 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    console.configure()  # library INFO records (e.g. the run summary table) as plain lines on stdout
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import time
 import traceback
 from pathlib import Path
@@ -29,6 +30,8 @@ from scenarios.config import Scenario, load_scenario
 from track_fe.safe_files import check_output_tree, write_new_text
 
 __all__ = ["run_scenario", "MODE_RUNNERS"]
+
+log = logging.getLogger(__name__)
 
 #: recorded sample interval of the rail displacements (s): resolves the 28 Hz sleeper passing at 60 km/h
 OUTPUT_INTERVAL = 2.0e-3
@@ -263,7 +266,7 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
                                                                         scenario_sha256=scn.sha256).items()}
         summary["report_wall_time_s"] = time.perf_counter() - t0
     write_new_text(out / "run_summary.json", json.dumps(summary, indent=2, default=str))
-    _print_table(summary)
+    _log_table(summary)
     if failures:
         m, exc = failures[0]
         raise RuntimeError(f"analysis {m!r} failed: {exc} (details in {out / 'run_summary.json'})") from exc
@@ -317,8 +320,9 @@ class Derailed(RuntimeError):
     """A vehicle run of the scenario stopped at a derailment (its outputs up to then are kept)."""
 
 
-def _print_table(summary: dict) -> None:
-    print(f"{'analysis':<12} {'status':<8} {'simulated (s)':>14} {'wall (s)':>10}")
+def _log_table(summary: dict) -> None:
+    """The run's summary table, one INFO record per line (the command line prints them on stdout)."""
+    log.info(f"{'analysis':<12} {'status':<8} {'simulated (s)':>14} {'wall (s)':>10}")
     for m, e in summary["modes"].items():
         sim = e.get("simulated_time")
-        print(f"{m:<12} {e['status']:<8} {sim if sim is None else round(sim, 2)!s:>14} {e['wall_time_s']:>10.1f}")
+        log.info(f"{m:<12} {e['status']:<8} {sim if sim is None else round(sim, 2)!s:>14} {e['wall_time_s']:>10.1f}")
