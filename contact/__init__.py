@@ -15,8 +15,8 @@ Entry points (import from the submodules; this package import stays light):
   ``k % NPATCH``), ``SLOT_SIDE``, ``SLOT_PATCH``, ``slot_index``, ``slot_name``, ``FLANGE_ANGLE``
 
 Never imports exudyn or zenoh. numba (``railcosim[fast]``) compiles the search and force kernels when installed
-(first use compiles for ~20 s, then cached); ``RAILCOSIM_NUMBA=0`` forces the pure-Python/numpy path (same results,
-~40x slower; ``benchmarks/bench_contact.py`` prints both).
+(the first use compiles them, then numba's disk cache serves them); ``RAILCOSIM_NUMBA=0`` forces the
+pure-Python/numpy path (same results, much slower; ``benchmarks/bench_contact.py`` prints both).
 """
 
 from .slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE, slot_index, slot_name, slot_names

@@ -25,19 +25,19 @@ recv timeout). The parent of a child participant also tells the transport direct
 Receiving: the subscriber delivers into zenoh's own FIFO channel and :meth:`ZenohTransport.recv` blocks in it
 (``Handler.recv``, which releases the GIL) in the caller's thread. A Python callback would need a zenoh thread to
 take the GIL for every frame and then wake the caller through a ``queue.Queue`` condition variable: two thread
-hand-offs instead of one (measured on loopback, 3.8 kB -> 10 kB round trip, same run: callback + queue 425-460 us,
-FIFO channel 300-340 us). zenoh's ``recv`` has no timeout, so the two events that must end a wait are delivered
-into the same channel as session-local samples (``Locality.SESSION_LOCAL``, never sent on the network) that carry
+hand-offs instead of one, a slower round trip (figures: benchmarks/README.md). zenoh's ``recv`` has no timeout,
+so the two events that must end a wait are delivered into the same channel as session-local samples
+(``Locality.SESSION_LOCAL``, never sent on the network) that carry
 an attachment of their own (the peer's messages carry their tag, see above): "lost" from the
 liveliness callback when the peer's token goes, queued behind every frame the peer sent before it died; "tick" from
 a watchdog thread when the current :meth:`recv` has waited past its timeout (resolution :data:`TIMEOUT_RESOLUTION`).
 
-Transport tuning (``lowlatency``, ``shared_memory``; measured on loopback with 3.8 kB -> 10 kB frames, several
-session pairs in the same two processes, rounds interleaved, load average 0.5, eclipse-zenoh 1.10.2): the default
-transport 262-281 us median per round trip; ``transport/unicast/lowlatency`` (which needs QoS off) 219-234 us;
-with zenoh's shared-memory transport also off 201-214 us (-24 %). The low-latency transport does not fragment: a
-reliable message above ~49 kB was lost and the link dropped (zenoh reconnects the peers, the message is gone; with
-shared memory on, which carries payloads above 3 kB itself, a first 60 kB message was lost too). So with
+Transport tuning (``lowlatency``, ``shared_memory``): ``transport/unicast/lowlatency`` (which needs QoS off)
+and zenoh's shared-memory transport off shorten the round trip against the default transport
+(``benchmarks/bench_cosim_exchange.py`` prints it; figures: benchmarks/README.md). The low-latency transport
+does not fragment: a reliable message above ~49 kB was lost and the link dropped (zenoh reconnects the peers, the
+message is gone; with shared memory on, which carries payloads above 3 kB itself, a first 60 kB message was lost
+too). So with
 ``lowlatency`` :meth:`ZenohTransport.send` splits a frame longer than :data:`FRAME_CHUNK` into chunks, all but the
 last flagged "more" in their tag (unauthenticated: the attachment :data:`_MORE_MARK`), and
 :meth:`ZenohTransport.recv` joins them. The low-latency
@@ -45,13 +45,11 @@ transport is used only when both ends ask for it; a peer or router without it ne
 (slower, still correct: the chunks are then only smaller messages). Only the exchange uses it: :func:`zenoh_config`
 applies it for ``exchange=True``, so tools that publish whole log messages (replay) keep the fragmenting default.
 
-Not used, measured: polling the channel (``try_recv`` spinning 20-200 us, with or without ``os.sched_yield``,
-before blocking) was slower on the 2-core machine (+15-40 us at 20 us, +180 us at 200 us without yielding: the
-spinning thread takes the core that zenoh's own receive threads need); a querier/queryable round trip instead of two
-publications was not faster (450-510 us vs 300-340 us); publisher priority REAL_TIME, congestion control DROP,
-``transport/link/tx/queue/batching`` off (frames are express anyway), a ``unixsock-stream`` endpoint instead of
-TCP loopback and one zenoh receive thread instead of two (the process-wide ``ZENOH_RUNTIME='(rx: (worker_threads:
-1))'``) made no difference beyond noise (0-40 us; see benchmarks/bench_cosim_exchange.py).
+Not used, because not faster (benchmarks/README.md): polling the channel (``try_recv`` spinning before blocking:
+the spinning thread takes the core that zenoh's own receive threads need), a querier/queryable round trip instead
+of two publications, publisher priority REAL_TIME, congestion control DROP, ``transport/link/tx/queue/batching``
+off (frames are express anyway), a ``unixsock-stream`` endpoint instead of TCP loopback and one zenoh receive
+thread instead of two (the process-wide ``ZENOH_RUNTIME='(rx: (worker_threads: 1))'``).
 """
 
 from __future__ import annotations

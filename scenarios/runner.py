@@ -1,4 +1,4 @@
-"""Orchestration of a scenario run (issue 7): one output folder, one sub-folder per analysis, then the report.
+"""Orchestration of a scenario run: one output folder, one sub-folder per analysis, then the report.
 
 Layout of ``out_dir``::
 

@@ -1,4 +1,4 @@
-"""Moving active region (issue 6): integrate only the part of the full-length track model around the loads.
+"""Moving active region: integrate only the part of the full-length track model around the loads.
 
 The region is a window of whole sleeper bays ``[sleeper_s[k], sleeper_s[k + N])`` (centreline arc length, m)
 of the full :class:`track_fe.assembly.TrackModel`: its DOFs are a contiguous range of the arc-length DOF
@@ -21,9 +21,9 @@ acceleration.
 
 Factorizations are reused: the effective matrix is rotated into a frame attached to the region's first rail
 element (``K_c = Q^T K_eff Q``); on straights and constant curves (constant cant) regions shifted by whole
-sleepers have equal K_c to round-off (measured 1e-12 on the case-study line), so one factorization serves a
-whole straight or curve; an LRU cache (``cache_size``) keeps the last few. Transitions need new ones
-(a few ms each for a 50 m region, amortized over hundreds of steps).
+sleepers have equal K_c to round-off, so one factorization serves a whole straight or curve; an LRU cache
+(``cache_size``) keeps the last few. Transitions need new ones (amortized over hundreds of steps;
+``benchmarks/bench_active_region.py`` prints the costs).
 
 State: :class:`ActiveState` holds the region arrays; its ``u, v, a`` properties return full-length vectors
 (O(n), for compatibility with the full integrator's consumers), ``gather(dofs)`` is the O(m) fast path.

@@ -2,15 +2,15 @@
 
 The reference point of equation 20 is the rail centroid of the loaded section, design + irregularities
 (equation 11; the mesh itself carries no irregularities, section 2.3.5). Evaluating ``TrackGeometry`` for every
-contact point at every track step costs ~0.5 ms; instead :class:`CentroidTable` samples the centroid once on a
-uniform grid of rail arc length (``ds``, default 0.01 m) and interpolates with the 4-point cubic Lagrange rule,
-~30 us for a vehicle's contact points. Error (measured against the geometry, tests): < 1e-12 m on smooth stretches
+contact point at every track step is slow; instead :class:`CentroidTable` samples the centroid once on a
+uniform grid of rail arc length (``ds``, default 0.01 m) and interpolates with the 4-point cubic Lagrange rule.
+Error (against the geometry, tests): < 1e-12 m on smooth stretches
 (~ (3/128) ds^4 |d4r/ds4|); at the segment junctions the cant ramp has a kink (the centroid's slope jumps by about
 dh/ds / 2), where the error is ~ ds x jump / 8: 4.3e-6 m at ds = 0.01 m on the R = 50 m sharp curves (cant 1:200),
 4.6e-6 m with ERRI-low irregularities x 3. Both far below the FE rail's own chord error L^2 kappa / 8
 (4e-5 m at L = 0.3 m, R = 300 m). The table is filled lazily in chunks of :attr:`CentroidTable.CHUNK` grid points
-(~20 m, ~2 ms each) where it is read: the whole 1460 m line took 0.36 s, most of a 20 m track-only run's
-set-up; chunked values are bitwise those of the whole-table evaluation (the geometry is vectorized pointwise).
+(~20 m each) where it is read; chunked values are bitwise those of the whole-table evaluation (the geometry is
+vectorized pointwise). Timings: benchmarks/README.md.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Static condensation of the quiescent track next to an active region (issue 6: "an exact condensation of the
-quiescent track", here its quasi-static part).
+"""Static condensation of the quiescent track next to an active region (the exact condensation of the quiescent
+track's quasi-static part).
 
 For a region R of the free DOFs and an outside buffer O (contiguous ranges of the arc-length numbering, the far
 end of O held at rest) the outside, loaded only through R, is assumed quasi-static: ``K_oo u_o + K_or u_r = 0``,

@@ -1,5 +1,5 @@
 """One scenario option selects the track time integration: the full-length Newmark solution (the reference) or
-the moving active region (the default, issue 6), with the same calls for both.
+the moving active region (the default), with the same calls for both.
 
 ``[track.integration]`` (strict TOML, :class:`IntegrationConfig`)::
 
@@ -11,36 +11,14 @@ the moving active region (the default, issue 6), with the same calls for both.
     jump = 6.0             # m, minimum forward move of the region
     tol = 1.0e-3           # -, leaving state is dropped only below tol * max |u| of the region
 
-Defaults (ahead, behind, condense, jump) = (10, 10, 60, 6) m (until 2026-12-17: 20, 30, 60, 3), chosen from the
-margin study of ``benchmarks/bench_recorded_run.py --margins`` (2026-12-17; car at 60 km/h, dt = 1 ms, 10 m of
-travel, EN 1991-2 moving loads and a recorded-like history with +-20 % at 40 Hz and +-10 % at 70 Hz per wheel
-sampled at 0.5 ms): max over time and over the rail points (two observation points, both rails, and under every
-wheel) of |active - full| relative to the peak of the full solution of the same component, vertical / lateral,
-for ahead/behind/condense/jump (m):
-
-====================== ================= ================= ================= ================= =================
-track, load            10/10/0/3         10/10/30/3        10/10/60/3        10/10/60/6 (def.) 20/30/60/3 (old)
-====================== ================= ================= ================= ================= =================
-straight, moving       2.2e-10 / 4.0e-08 1.2e-10 / 7.1e-09 1.2e-10 / 7.2e-09 1.2e-10 / 6.9e-09 3.0e-12 / 7.7e-10
-straight, recorded     6.2e-07 / 9.9e-08 4.5e-07 / 4.8e-08 4.5e-07 / 4.9e-08 4.5e-07 / 3.9e-08 1.5e-11 / 4.6e-09
-R = 300 m, moving      4.7e-07 / 6.0e-05 4.2e-08 / 5.4e-06 7.0e-09 / 8.6e-07 6.9e-09 / 8.5e-07 3.0e-09 / 4.1e-07
-R = 300 m, recorded    8.3e-07 / 5.2e-05 4.6e-07 / 5.7e-06 4.5e-07 / 2.3e-06 4.4e-07 / 2.3e-06 2.8e-09 / 5.3e-07
-R = 50 m, moving       5.3e-05 / 1.6e-03 6.0e-06 / 1.9e-04 9.8e-07 / 2.9e-05 9.1e-07 / 2.7e-05 4.4e-07 / 1.3e-05
-R = 50 m, recorded     3.7e-05 / 1.5e-03 4.8e-06 / 2.0e-04 1.6e-06 / 7.5e-05 1.6e-06 / 7.3e-05 4.0e-07 / 1.7e-05
-====================== ================= ================= ================= ================= =================
-
-(case-study straight 450-800 m and R = 300 m curve 820-1200 m, sharp-curves track 0-387 m; 5/5/60/3: up to
-2.1e-4 vertical, and under dynamic loads the leaving state exceeds ``tol`` so the rear edge is held and the region
-grows to the 10 m size anyway.) With the norm of tests/test_track_fe_active.py (Euclidean rail translation,
-longitudinal included, relative to its peak) the 10 m margins give 5.3e-5 on the R = 300 m curve and 5.0e-4 on
-the R = 50 m sharp curves with 60 m buffers (30 m: 1.2e-4 and 1.8e-3; clamped: 8.6e-4 and 1.3e-2), all below the
-1 % goal of issue 6. The condensed length stays 60 m: in the 85 m sharp-curve window of
-tests/test_track_fe_simulation.py (free rail ends 10-40 m from the region) 30 m buffers give 1.0 % (lateral 1.6 %
-of its peak), 40 m 0.6 %, 60 m 0.09 %. With ``jump = 6`` m the region moves half as often as with 3 m (each move
-rebuilds it, ~50 ms with 60 m buffers, most of it the condensation) and is 3 m longer, its margins never below
-``ahead``/``behind``: 5-10 % faster track-only runs at 0.5-1 ms steps. The default region is 48 m long instead of
-78 m (4.9k instead of 7.7k DOFs on the case-study line): each step solves and multiplies ~35 % less.
-(:class:`track_fe.active_region.ActiveRegionIntegrator` keeps ``jump = 3`` m as its own default.)
+Defaults (ahead, behind, condense, jump) = (10, 10, 60, 6) m, chosen from the margin study that
+``benchmarks/bench_recorded_run.py --margins`` prints: the largest |active - full| over time and rail points,
+relative to the full solution's peak, on a straight, an R = 300 m and an R = 50 m curve under moving and
+recorded-like loads, is below the 1 % goal in every case (the table: benchmarks/README.md). The condensed length
+stays 60 m (shorter buffers lose accuracy in the sharp curves); ``jump = 6`` m moves the region half as often as
+3 m (each move rebuilds it, most of it the condensation) for a 3 m longer region whose margins never fall below
+``ahead``/``behind``. (:class:`track_fe.active_region.ActiveRegionIntegrator` keeps ``jump = 3`` m as its own
+default.)
 
 :func:`make_integrator` returns a :class:`TrackIntegrator` with ``initial_state(f0)`` and ``step(state, f)``;
 loads are full (n_free,) vectors or :class:`track_fe.active_region.SparseLoad`; states work with

@@ -1,4 +1,4 @@
-"""Plain data and readers shared by the full-length and the active-region track integration (issue 6).
+"""Plain data and readers shared by the full-length and the active-region track integration.
 
 * :class:`SparseLoad`: a load vector by its nonzeros (O(nnz) instead of O(n_free));
 * :class:`ActiveState`: the Newmark state of a moving active region (region arrays, full views on demand);

@@ -23,10 +23,10 @@ constant matrices (cubic coefficients, signed scatter) and rotates the nodal val
 (``A_e^T``) and back, ~10 numpy calls. :func:`point_loads` forms ``N^T g`` element-wise and rotates with per-point
 (3,3) products only (no matrix product across points), so a point's loads do not depend on the other points:
 run_recorded forms the loads of many steps in one call and gets the bits TrackSimulation.nodal_load forms step by
-step. Both equal the shape-matrix forms to round-off (tests); for 8 points 40-60 us against 330 us for
-:func:`nodal_loads` + :func:`section_state`. A numba loop of the same was measured at 3-8 us, but its first call
-costs 0.6 s per process even from numba's disk cache (plus 0.5 s to import numba), more than it saves in a 20 m
-track-only run (1200 steps), so these functions stay numpy. The coupled track participant, which loads numba for
+step. Both equal the shape-matrix forms to round-off (tests) and are several times faster than
+:func:`nodal_loads` + :func:`section_state` for a few points. They stay numpy: a numba loop of the same is faster
+per call, but its first call per process (even from numba's disk cache, plus importing numba) costs more than it
+saves in a short track-only run (figures: benchmarks/README.md). The coupled track participant, which loads numba for
 the contact dampers anyway and reads ~90 stations per macro step, uses the compiled kernels of
 :mod:`track_fe._shape_nb` through :func:`track_fe.region_io.rail_states` and
 :func:`track_fe.contact_damping.point_dampers` (numpy fallbacks: :func:`point_state` and the shape matrices).

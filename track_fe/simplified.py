@@ -7,7 +7,7 @@ speed v along both rails at the vehicle's wheel positions. On the rail (equation
 centrifugal push outwards; the moment is zero (the load acts at the rail centroid).
 
 Time integration: the Newmark trapezoidal rule through ``track_fe.integration.make_integrator`` with the
-scenario's ``[track.integration]`` method (default the moving active region of issue 6, ``method = "full"`` for
+scenario's ``[track.integration]`` method (default the moving active region, ``method = "full"`` for
 the full-length reference) and the ``[simplified]`` step ``dt`` (default 1 ms: 36 steps per sleeper bay at
 60 km/h, i.e. the quasi-static moving-load response and the sleeper-passing frequency of 27.8 Hz are resolved;
 trapezoidal frequency error 1 % at 56 Hz). The run starts from the static equilibrium under the initial wheel

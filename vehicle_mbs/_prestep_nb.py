@@ -6,8 +6,9 @@ numpy composition in :mod:`vehicle_mbs.linearization` (:func:`~vehicle_mbs.linea
 (wheelset resultants, bump stops, settling dashpots) evaluate: the frozen loads F, T (7, 3) (N, N m, world
 frame, at the CGs), the linearization springs' new stiffnesses and offsets, and the spin dampers' damping and
 velocity offsets. The same operations in the same order, but scalar loops instead of ~150 small numpy calls
-(~1 ms per step at the 0.1 ms step); what can differ from the numpy path is only the summation order inside a
-few 3x3 matrix-vector products (numpy may hand them to BLAS) and libm's log against numpy's, i.e. round-off
+(``benchmarks/bench_vehicle.py`` prints the per-step split); what can differ from the numpy path is only the
+summation order inside a few 3x3 matrix-vector products (numpy may hand them to BLAS) and libm's log against numpy's,
+i.e. round-off
 (tests/test_vehicle_fastpath.py compares both to 1e-12).
 
 ``RAILCOSIM_NUMBA=0`` (read at import, as in :mod:`contact._kernels`) or a missing numba: ``AVAILABLE`` is

@@ -13,18 +13,15 @@ h/2. Stability of that explicit coupling: the stiffest contact modes are the Her
 lambda = (2 f11 / V) (r0^2 / Iyy + 1 / m_ws) ~ 2500 1/s at 60 km/h (h lambda < 2 needs h < 0.8 ms). Accuracy is
 stricter where the flange is in contact: at the conformal S1002/UIC60 flange root the contact angle changes fast
 with the wheelset's motion, and an h/2 lag of the contact normal acts as a negative damping of order
-k_geo h / 2 there. With start sampling, 0.5 ms (or 0.25 ms) drives a ~180 Hz roll oscillation of the leading
-wheelset in the R = 300 m curves (outer-wheel Q 1/50/99 % percentiles 24/60/133 kN at 0.5 ms against 24/72/76
-converged), and even 0.1 ms overshoots the peaks (23/75/85). Midpoint sampling removes the lag: 0.1 ms gives
-24/71/76, 0.25 ms 24/72/80, 0.5 ms 21/75/99 (mean lateral force within 0.5 % at every step; the remaining
-difference at 0.5 ms is the single-point flange contact's root/flank switching, which the step changes from a
-fast small chatter to a slower 30-40 Hz one). The default dt = 0.1 ms is what the accuracy study in
-benchmarks/bench_vehicle.py (transition and curve) justifies for flange contact.
+k_geo h / 2 there: with start sampling, steps of 0.25-0.5 ms drive a ~180 Hz roll oscillation of the leading
+wheelset in the R = 300 m curves and even 0.1 ms overshoots the wheel-load peaks; midpoint sampling removes the
+lag. The default dt = 0.1 ms is what the accuracy study of benchmarks/bench_vehicle.py (transition and curve)
+justifies for flange contact (its figures: benchmarks/README.md).
 
 Speed: a PI controller pushes the car body along the track tangent at its arc length,
 F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (feed-forward for the grade).
 
-Per-step work in Python (issue 4 "Performance"): the body states come from two coordinate-vector reads and seven
+Per-step work in Python: the body states come from two coordinate-vector reads and seven
 rotation matrices (:meth:`VehicleSimulation.read_states`, bit for bit the per-node outputs), the contact package
 is called on stacked arrays, and every frozen load and linearization parameter comes from one compiled call
 (:mod:`vehicle_mbs._prestep_nb`; with ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition,
