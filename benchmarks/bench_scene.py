@@ -47,7 +47,8 @@ def main() -> None:
             total = time.perf_counter() - t0 - r.wall["build"]
             rows.append((scene, r.wall["vehicle"], r.wall["logging"], r.wall.get("scene", 0.0), total))
             print(f"scene={scene!s:5}  vehicle {r.wall['vehicle']:7.2f} s  logging {r.wall['logging']:6.3f} s  "
-                  f"scene {r.wall.get('scene', 0.0):6.3f} s  = {100 * r.wall.get('scene', 0.0) / r.wall['vehicle']:5.2f} "
+                  f"scene {r.wall.get('scene', 0.0):6.3f} s  = "
+                  f"{100 * r.wall.get('scene', 0.0) / r.wall['vehicle']:5.2f} "
                   f"% of the vehicle   run (without build) {total:7.2f} s", flush=True)
         for k in range(a.pairs):
             off, on = rows[2 * k], rows[2 * k + 1]

@@ -886,7 +886,8 @@ def pipeline_geometry(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, 
 #: strip record columns: gap (m, > 0 separated), wheel point (3), rail point (3), unit rail normal n (3) (W),
 #: longitudinal relative curvature A (1/m), centreline offset ds (m), rail u_r (m), rail y_r (m), wheel y_w (m),
 #: rolling radius (m), sin/cos of the wheel angle s_w, valid flag, strip lateral position u_w (m)
-S_G, S_PW, S_PR, S_N, S_A, S_DS, S_UR, S_YR, S_YW, S_RHO, S_SN, S_CS, S_OK, S_U = 0, 1, 4, 7, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19
+S_G, S_PW, S_PR, S_N, S_A, S_DS, S_UR = 0, 1, 4, 7, 10, 11, 12
+S_YR, S_YW, S_RHO, S_SN, S_CS, S_OK, S_U = 13, 14, 15, 16, 17, 18, 19
 NSC = 20
 #: slots (patches) per wheel of the conformal model; the wheelset's slot k is side k // NPATCH, patch k % NPATCH
 NPATCH = _SLOTS_NPATCH  # contact.slots: the record layout all models share
@@ -958,7 +959,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
     ds = 0.0
     y = 0.0
     er = (0.0, 0.0, -1.0)
-    for it in range(npass):
+    for _ in range(npass):
         en = _dot(nW, ey)
         m = _axpy(nW, -en, ey)
         mm = math.sqrt(_dot(m, m))
@@ -981,7 +982,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
         y1 = 1.0
         z1 = 0.0
         z = 0.0
-        for k in range(nnewton):
+        for _ in range(nnewton):
             jr = _walk(B, ir0, ir1, jr, ur)
             y, y1, y2 = _pp(B, CY, jr, ur)
             z, z1, z2 = _pp(B, CZ, jr, ur)
@@ -1390,7 +1391,6 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
     More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept.
     smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none; updated in place)."""
     m = p_S.shape[0]
-    n = 2 * NPATCH * m
     cf = np.empty((4 * m, NF))
     ci = np.empty((4 * m, 4), dtype=np.int64)
     pack(p_S, A_S, v_S, w_S, geo_f[0], geo_f[1], tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,

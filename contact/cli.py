@@ -34,7 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--rail", default="UIC60", help="rail profile: 'UIC60' (benchmark file, canted 1:40) or a file")
     p.add_argument("--rail-file-cant", type=float, default=None,
                    help="cant contained in the rail file (rad); default atan(1/40) for UIC60, 0 for files")
-    p.add_argument("--gauge", type=float, default=1.435, help="track gauge (m), EN 13848-1: 14 mm below the top of the laid rails, in the track plane (1.435)")
+    p.add_argument("--gauge", type=float, default=1.435,
+                   help="track gauge (m), EN 13848-1: 14 mm below the top of the laid rails, in the track plane "
+                   "(1.435)")
     p.add_argument("--flange-back", type=float, default=1.360, help="flange-back spacing (m) (1.360)")
     p.add_argument("--inclination", default="1/40", help="rail inclination of the track, e.g. 1/40, 1/20, 0 (1/40)")
     p.add_argument("--r0", type=float, default=0.46, help="nominal rolling radius (m) (0.46)")

@@ -331,7 +331,7 @@ def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_s
     u = S[:, K.S_U]
     pen = -S[:, K.S_G]
     for k in range(len(pat)):
-        ja, jb, dl, I, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
+        ja, jb, dl, _, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
         a1, b1, K_h = hertz_unfloored(np.array([Ae]), np.array([Be]), E_star)
         N = float(K_h[0] * dl ** 1.5)
         a, b = float(a1[0] * np.cbrt(N)), float(b1[0] * np.cbrt(N))

@@ -254,7 +254,8 @@ def validate_points(y: np.ndarray, z: np.ndarray, where: str, lines: np.ndarray 
     if np.any(seg <= tol):
         i = int(np.flatnonzero(seg <= tol)[0])
         raise ConfigError(
-            f"{at(i + 1)}: points {i} and {i + 1} are duplicated ({y[i]!r}, {z[i]!r}) (field 'point'). Remove one of them."
+            f"{at(i + 1)}: points {i} and {i + 1} are duplicated ({y[i]!r}, {z[i]!r}) (field 'point'). "
+            "Remove one of them."
         )
     dy = np.diff(y)
     direction = np.sign(y[-1] - y[0])
@@ -263,7 +264,8 @@ def validate_points(y: np.ndarray, z: np.ndarray, where: str, lines: np.ndarray 
     if np.any(back):
         i = int(np.flatnonzero(back)[0])
         raise ConfigError(
-            f"{at(i + 1)}: profile points are not monotonic in y: point {i + 1} (y = {y[i + 1] * 1e3:.4f} mm) steps back "
+            f"{at(i + 1)}: profile points are not monotonic in y: point {i + 1} "
+            f"(y = {y[i + 1] * 1e3:.4f} mm) steps back "
             f"from point {i} (y = {y[i] * 1e3:.4f} mm) (field 'point'). Sort the points along the profile."
         )
     # a sharp turn back along the curve (spike) is also a sign of mis-ordered points

@@ -269,7 +269,8 @@ class CosimRecorder:
     @staticmethod
     def _loads_msg(loads, i: int, step: int, it: int) -> dict:
         msg = {"t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
-               "patch": loads.patch, "s_rail": loads.s_rail[i], "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
+               "patch": loads.patch, "s_rail": loads.s_rail[i],
+               "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
                "active": loads.active[i]}
         if getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
             msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]

@@ -19,7 +19,8 @@ import numpy as np
 from .errors import LogFormatError
 from .signals import ContactLoads, RailStates
 
-__all__ = ["end_record", "completeness_warning", "LogData", "read_log", "loads_history", "loads_from_messages", "rail_history", "topic_arrays"]
+__all__ = ["end_record", "completeness_warning", "LogData", "read_log", "loads_history", "loads_from_messages",
+           "rail_history", "topic_arrays"]
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 

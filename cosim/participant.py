@@ -23,6 +23,7 @@ the two sides fails at the handshake. Exit codes: 0 done, 1 the run failed, 2 th
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import re
@@ -40,6 +41,10 @@ from .protocol import scenario_hash
 from .schemes import CouplingSettings, drive_vehicle, serve_track
 from .transport import ROLES, Channel
 from .transport_zenoh import ZenohSettings, ZenohTransport
+
+#: the package's name, not __name__ (``python -m cosim.participant`` runs this module as __main__, whose records the
+#: console routing would not see)
+log = logging.getLogger("cosim.participant")
 
 __all__ = ["FACTORIES", "SPEC_VERSION", "write_spec", "read_spec", "load_factory", "scenario_to_data",
            "scenario_from_data", "main"]

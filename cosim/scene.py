@@ -72,7 +72,8 @@ __all__ = [
 
 #: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
 BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
-SCENE_TOPICS = ("/tf", "/scene/track", "/scene/rails", "/scene/vehicle", "/scene/contact", "/scene/labels", "/plot/wheels",
+SCENE_TOPICS = ("/tf", "/scene/track", "/scene/rails", "/scene/vehicle", "/scene/contact", "/scene/labels",
+                "/plot/wheels",
                 "/plot/rail", "/plot/observation")
 
 #: display-only dimensions that a vehicle file does not hold (m): wheel width (S1002 wheels are 135 mm wide),
@@ -269,7 +270,8 @@ def _pb():
         Vector3_pb2,
     )
 
-    return {"Arrow": ArrowPrimitive_pb2.ArrowPrimitive, "Color": Color_pb2.Color, "Cube": CubePrimitive_pb2.CubePrimitive,
+    return {"Arrow": ArrowPrimitive_pb2.ArrowPrimitive, "Color": Color_pb2.Color,
+            "Cube": CubePrimitive_pb2.CubePrimitive,
             "Cylinder": CylinderPrimitive_pb2.CylinderPrimitive, "FT": FrameTransform_pb2.FrameTransform,
             "FTs": FrameTransforms_pb2.FrameTransforms, "Line": LinePrimitive_pb2.LinePrimitive,
             "P3": Point3_pb2.Point3, "Pose": Pose_pb2.Pose, "Q": Quaternion_pb2.Quaternion,

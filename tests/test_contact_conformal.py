@@ -181,7 +181,7 @@ def test_flange_root_sweep_is_continuous(curve):
     100 um of lateral motion (measured ~200 um)."""
     from test_contact_flange_sweep import _height, _kin
 
-    model, geo = curve[0], curve[1]
+    geo = curve[1]
     A_T = curve[3]
     conf = WheelsetContactModel.from_config(ContactConfig(normal_model="conformal"))
 

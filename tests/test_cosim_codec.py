@@ -1,6 +1,6 @@
-"""Wire format version 3 (PROTOCOL_VERSION) against hand-built frames (an oracle independent of ``encode``), every truncation and
-malformation rejected by name, the caches keep no state between messages, and the finiteness check used by the
-signals agrees with ``np.isfinite`` everywhere."""
+"""Wire format version 3 (PROTOCOL_VERSION) against hand-built frames (an oracle independent of ``encode``),
+every truncation and malformation rejected by name, the caches keep no state between messages, and the finiteness
+check used by the signals agrees with ``np.isfinite`` everywhere."""
 
 import json
 import math

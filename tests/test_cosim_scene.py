@@ -224,7 +224,7 @@ def test_rail_displacement_under_the_wheels_and_at_the_observation_points(scene)
     # the displaced rail lines: 4 runs of 11 stations per rail, each point the design rail head + scale * u
     geo = SceneGeometry.from_scenario(_scenario()).geometry
     k = SceneSettings().rail_scale
-    for topic, _, _, t, m in msgs:
+    for topic, _, _, _t, m in msgs:
         if topic == "/scene/rails":
             assert m.entities[0].id == "rails/displaced"
             e = m.entities[0]

@@ -119,7 +119,8 @@ class _StandInSim:
             z = np.zeros((4, NSLOT))
             self.last_batch = SimpleNamespace(
                 active=act, s_rail=np.where(act, 100.0 + 0.01 * self.n + r.random((4, NSLOT)) * 1e-3, 0.0),
-                p_wheel_W=r.normal(size=(4, NSLOT, 3)), p_rail_W=np.where(act[..., None], r.normal(size=(4, NSLOT, 3)), 0),
+                p_wheel_W=r.normal(size=(4, NSLOT, 3)),
+                p_rail_W=np.where(act[..., None], r.normal(size=(4, NSLOT, 3)), 0),
                 f_normal_W=np.where(act[..., None], r.normal(0, 5e4, (4, NSLOT, 3)), 0.0),
                 f_tangent_W=np.where(act[..., None], r.normal(0, 5e3, (4, NSLOT, 3)), 0.0),
                 penetration=z, a=z, b=z, nu_x=z, nu_y=z, phi=z, u_wheel=z, u_rail=z, contact_angle=z,

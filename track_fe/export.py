@@ -105,7 +105,8 @@ def write_rail_series(mesh: TrackMesh, times: np.ndarray, frames, vtk_dir: str |
         rel = ((vtk_dir / name).relative_to(pvd_path.parent) if vtk_dir.is_relative_to(pvd_path.parent)
                else vtk_dir / name)
         entries.append(f'    <DataSet timestep="{float(t):.6g}" group="" part="0" file="{rel.as_posix()}"/>')
-    write_new_text(pvd_path, '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+    write_new_text(pvd_path, '<?xml version="1.0"?>\n'
+                   '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
                    "  <Collection>\n" + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
     return pvd_path
 

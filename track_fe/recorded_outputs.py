@@ -62,7 +62,8 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
         cols += [f"wheel{w}_{side}_s_rail", f"wheel{w}_{side}_vertical", f"wheel{w}_{side}_lateral"]
         data += [result.wheel_s_rail[:, j], result.wheel_vertical[:, j], result.wheel_lateral[:, j]]
     paths["wheel_displacements_csv"] = out / "wheel_displacements.csv"
-    np.savetxt(fresh_path(paths["wheel_displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
+    np.savetxt(fresh_path(paths["wheel_displacements_csv"]), np.column_stack(data), delimiter=",",
+               header=",".join(cols),
                comments="", fmt="%.9g")
 
     forces = net_rail_forces(sim, history)

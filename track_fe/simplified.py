@@ -259,7 +259,8 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
     fdata = [t, s_car, vert[:, :, 0].sum(1), lat[:, :, 0].sum(1), vert[:, :, 1].sum(1), lat[:, :, 1].sum(1),
              vert.sum((1, 2)), lat.sum((1, 2)), vert[:, 0, 0], lat[:, 0, 0]]
     paths["forces_csv"] = out / "forces.csv"
-    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack(fdata), delimiter=",", header=",".join(fcols), comments="",
+    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack(fdata), delimiter=",", header=",".join(fcols),
+               comments="",
                fmt="%.9g")
 
     fig, axes = plt.subplots(len(obs), 2, figsize=(11, 3.2 * len(obs)), squeeze=False)
