@@ -119,9 +119,19 @@ _GEO: dict = {}
 
 
 def _geometry(model, inclination):
+    """The straight track of the measured configurations: they were measured (table above) with the gauge taken 14
+    mm below the crown in the inclined rail frame; since the track is gauged as EN 13848-1 does, the same rail
+    positions have a gauge wider by 2 (gfo cos a - 0.014 sin a - offset_EN(a)) = 0.16 mm (1:40) / 0.43 mm (1:20)."""
+    import math
+
+    from track_fe.rail_section import UIC60_GAUGE_FACE_OFFSET, uic60_gauge_point
+
     key = (id(model), inclination)
     if key not in _GEO:
-        _GEO[key] = straight_track(model, 1.435, inclination, length=60.0)
+        num, den = (float(x) for x in inclination.split("/"))
+        a = math.atan(num / den)
+        d = UIC60_GAUGE_FACE_OFFSET * math.cos(a) - 0.014 * math.sin(a) - uic60_gauge_point(a).offset
+        _GEO[key] = straight_track(model, 1.435 + 2 * d, inclination, length=60.0)
     return _GEO[key]
 
 
