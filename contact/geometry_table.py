@@ -59,8 +59,7 @@ def straight_track(model: WheelsetContactModel, gauge: float, inclination: str |
     """A straight ``track_fe.geometry.TrackGeometry`` with gauge ``gauge`` (m) measured as EN 13848-1 and the
     Manchester benchmark do: 14 mm below the top of the laid (inclined) rails, horizontally in the track plane, the
     gauge point taken from the model's own rail profile at that inclination (:func:`gauge_point_offset`)."""
-    from track_fe.interface import TrackGeometry
-    from track_fe.segments import parse_inclination
+    from track_fe.interface import TrackGeometry, parse_inclination
 
     alpha = math.atan(parse_inclination(inclination))
     z = np.zeros(2)

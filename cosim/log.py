@@ -91,7 +91,7 @@ class LogWriter:
                  scene: bool = False, encoding: str = "protobuf"):
         from mcap.writer import CompressionType, Writer
 
-        from track_fe.safe_files import open_new
+        from railcore.safe_files import open_new
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -313,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
                 np.savez(spec.result, **arrays)
         if transport.rejected:
             print(f"[{role}] dropped unauthenticated messages: {transport.rejected}", file=sys.stderr, flush=True)
-        log.info(f"[{role}] done after {steps} macro steps")
+        print(f"[{role}] done after {steps} macro steps", file=sys.stderr, flush=True)
     except ConfigError as exc:
         print(f"[{role}] error: {exc}", file=sys.stderr, flush=True)
         return 2
@@ -321,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{role}] interrupted", file=sys.stderr, flush=True)
         return 130
     except Exception as exc:
-        log.error(f"[{role}] FAILED: {type(exc).__name__}: {exc}")
+        print(f"[{role}] FAILED: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
         return 1
     finally:
         if transport is not None:

@@ -76,7 +76,7 @@ def run_two_process(vehicle_factory: str, track_factory: str, scenario: Any, set
     import uuid
     from pathlib import Path
 
-    from track_fe.safe_files import open_new
+    from railcore.safe_files import open_new
 
     from .auth import SECRET_ENV, new_secret
     from .participant import load_factory, spec_data

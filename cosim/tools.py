@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from track_fe.safe_files import save_figure
+from railcore.safe_files import save_figure
 
 from .errors import CosimTimeout
 from .logread import completeness_warning, end_record, read_log

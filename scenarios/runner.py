@@ -27,7 +27,7 @@ import numpy as np
 
 from railcore.strict import ConfigError
 from scenarios.config import Scenario, load_scenario
-from track_fe.safe_files import check_output_tree, write_new_text
+from railcore.safe_files import check_output_tree, write_new_text
 
 __all__ = ["run_scenario", "MODE_RUNNERS"]
 

@@ -14,7 +14,7 @@ import pytest
 
 from railcore.strict import ConfigError
 from scenarios.cli import main
-from track_fe.safe_files import UnsafeOutputError, check_output_tree, open_new
+from railcore.safe_files import UnsafeOutputError, check_output_tree, open_new
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / "scenarios" / "suburban-short.toml"

@@ -122,7 +122,9 @@ def test_steady_curve_lateral_force_balances_unbalanced_centrifugal_force(steady
     expected = sim.vehicle.total_mass * (V**2 / R - G * h / geo.D)
     # measured +0.27 % (2026-12-21; the step's bias above); 1 % catches a 10 % wrong mass or speed, the 5 % before
     # did not see a step twice as long
-    assert Y_net == pytest.approx(expected, rel=0.01)
+    # with the conformal contact (the default since the run measured above): +1.9 % at the same step; 3 % (the
+    # curving-balance goal of issue 14) still catches a 10 % wrong mass or speed (4.6 % / 40 % of Y_net)
+    assert Y_net == pytest.approx(expected, rel=0.03)
     assert np.all(np.abs(r["speed"] / V - 1) < 5e-3)
     assert r["wheels"]["Q"][steady].sum(axis=1).mean() == pytest.approx(
         sim.vehicle.total_mass * G * math.cos(math.asin(h / geo.D)), rel=5e-3)

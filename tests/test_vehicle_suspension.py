@@ -51,7 +51,7 @@ def decay():
     import exudyn as exu
 
     geo = TrackGeometry.from_config(from_mapping(GeometryConfig, {
-        "gauge": 1.435, "inclination": "1/40", "gauge_face_offset": 0.035981, "centroid_depth": 0.09105,
+        "gauge": 1.435, "inclination": "1/40", "centroid_depth": 0.09105,
         "segments": [{"kind": "straight", "start": 0.0, "length": 100.0}]}))
     cfg = load_vehicle_config("manchester_passenger", {"run": {"s_start": 40.0},
                                                        "solver": {"dt": 5e-4, "settle_damping_ratio": 0.0}})

@@ -13,8 +13,11 @@ from pathlib import Path
 
 from track_fe.config import load_track_config
 from track_fe.geometry import DATA_DIR, RailPose, TrackGeometry, load_geometry_toml
+from track_fe.loads import RailLoad
+from track_fe.segments import parse_inclination
 
-__all__ = ["TrackGeometry", "RailPose", "load_geometry_toml", "DATA_DIR", "scenario_geometry"]
+__all__ = ["TrackGeometry", "RailPose", "RailLoad", "load_geometry_toml", "DATA_DIR", "parse_inclination",
+           "scenario_geometry"]
 
 
 def scenario_geometry(path: str | Path) -> TrackGeometry:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from track_fe.safe_files import fresh_path, save_figure, write_new_text
+from railcore.safe_files import fresh_path, save_figure, write_new_text
 from track_fe.simulation import vertical_lateral
 
 __all__ = ["write_recorded_outputs", "net_rail_forces"]

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
-from track_fe.safe_files import fresh_path, save_figure, write_new_text
+from railcore.safe_files import fresh_path, save_figure, write_new_text
 
 __all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range",
            "VEHICLE_MASS"]

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from contact.slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE
-from track_fe.loads import RailLoad
+from track_fe.interface import RailLoad
 
 __all__ = ["RailLoad", "StepOutput", "Recorder", "POINT_DTYPE", "WHEEL_DTYPE", "BODY_DTYPE", "FLANGE_ANGLE",
            "points_to_records", "interval_means", "wheel_loads", "rail_loads", "interval_points",
