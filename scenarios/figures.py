@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import save_figure
 from scenarios.records import RailDisplacementHistory, WheelForceHistory, wheel_index
 from scenarios.summary import outer_side, track_sections
-from railcore.safe_files import save_figure
 
 __all__ = ["plot_net_forces", "plot_wheelset_forces", "plot_rail_displacements", "rail_roles", "passage_times",
            "write_figures"]

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import check_output_tree, write_new_text
 from railcore.strict import ConfigError
 from scenarios.config import Scenario, load_scenario
-from railcore.safe_files import check_output_tree, write_new_text
 
 __all__ = ["run_scenario", "MODE_RUNNERS"]
 

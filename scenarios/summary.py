@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios.records import N_WHEELS, WheelForceHistory, wheel_index
 from railcore.safe_files import open_new, write_new_text
+from scenarios.records import N_WHEELS, WheelForceHistory, wheel_index
 
 __all__ = ["Section", "track_sections", "outer_side", "section_of", "section_force_rows", "curve_ratio_rows",
            "write_summary", "markdown_table", "FORCE_COLUMNS", "RATIO_COLUMNS"]

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from railcore.safe_files import UnsafeOutputError, check_output_tree, open_new
 from railcore.strict import ConfigError
 from scenarios.cli import main
-from railcore.safe_files import UnsafeOutputError, check_output_tree, open_new
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ROOT / "scenarios" / "suburban-short.toml"

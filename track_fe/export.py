@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from track_fe.mesh import BEAM_PROP_COLUMNS, ELEMENT_TYPES, TrackMesh
 from railcore.safe_files import fresh_path, save_figure, write_new_text
+from track_fe.mesh import BEAM_PROP_COLUMNS, ELEMENT_TYPES, TrackMesh
 
 __all__ = ["write_mesh_vtu", "write_rail_series", "export_npz", "load_npz", "plot_mesh_png", "NPZ_README"]
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 from railcore.safe_files import fresh_path, save_figure, write_new_text
+from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 
 __all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range",
            "VEHICLE_MASS"]
