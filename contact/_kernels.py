@@ -572,6 +572,23 @@ def _second_minimum(c, B, CY, CZ, iw, ir, qj, q2nd, srj, ns, rv, ok1, pen1):
 
 
 @_jit
+def _kinematics(c, pw, pr, nn, t1, t2, o):
+    """The kinematic columns of an output row o for the contact frame (t1, t2, nn) at the wheel point pw and the
+    rail point pr (W): material-point velocities, wheel v_S + omega x (p_w - p_S), rail u_dot + theta_dot x
+    (p_r - centroid); v_rel = v_w - v_r in the contact frame (O_VREL), the relative spin about n (O_OMN), the
+    reference speed v_S . t1 (O_VREF) and the approach rate (O_PENDOT)."""
+    vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
+    vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
+    vrel = _sub(vw, vr)
+    o[O_VREL] = _dot(vrel, t1)
+    o[O_VREL + 1] = _dot(vrel, t2)
+    o[O_VREL + 2] = _dot(vrel, nn)
+    o[O_OMN] = _dot(_sub(_vec(c, F_WS), _vec(c, F_WT)), nn)
+    o[O_VREF] = _dot(_vec(c, F_VS), t1)
+    o[O_PENDOT] = -o[O_VREL + 2]
+
+
+@_jit
 def solve_candidates(cf, ci, B, CY, CZ, q, warm, out, nsamp, sref, RV):
     """Contact search for n candidates (one wheel's tread or flange set against one rail each).
 
@@ -703,16 +720,7 @@ def solve_candidates(cf, ci, B, CY, CZ, q, warm, out, nsamp, sref, RV):
         o[O_ANGLE] = math.atan2(-c[F_SIGW] * _dot(nn, ey), _dot(nn, ez))
         o[O_YW] = yw
         o[O_YR] = yr
-        # material-point velocities: wheel v_S + omega x (p_w - p_S), rail u_dot + theta_dot x (p_r - centroid)
-        vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(rw, _vec(c, F_PS))))
-        vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(rr, _vec(c, F_CEN))))
-        vrel = _sub(vw, vr)
-        o[O_VREL] = _dot(vrel, t1)
-        o[O_VREL + 1] = _dot(vrel, t2)
-        o[O_VREL + 2] = _dot(vrel, nn)
-        o[O_OMN] = _dot(_sub(_vec(c, F_WS), _vec(c, F_WT)), nn)
-        o[O_VREF] = _dot(_vec(c, F_VS), t1)
-        o[O_PENDOT] = -o[O_VREL + 2]
+        _kinematics(c, rw, rr, nn, t1, t2, o)
         # relative curvatures of the gap (Johnson eq 3.1-3.3 with aligned principal directions, rail k1 = 0)
         o[O_A] = 0.5 * kw1
         o[O_B] = 0.5 * (kw2 + kr2)
@@ -1362,15 +1370,7 @@ def _patch_row(c, S, W, p, o):
     o[O_YW] = yw * inv
     o[O_YR] = yr * inv
     o[O_IT] = jb - ja + 1
-    vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
-    vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
-    vrel = _sub(vw, vr)
-    o[O_VREL] = _dot(vrel, t1)
-    o[O_VREL + 1] = _dot(vrel, t2)
-    o[O_VREL + 2] = _dot(vrel, nn)
-    o[O_OMN] = _dot(_sub(_vec(c, F_WS), _vec(c, F_WT)), nn)
-    o[O_VREF] = _dot(_vec(c, F_VS), t1)
-    o[O_PENDOT] = -o[O_VREL + 2]
+    _kinematics(c, pw, pr, nn, t1, t2, o)
     o[O_A] = p[4]
     o[O_B] = p[5]
     o[O_NEFF] = p[8]

@@ -24,11 +24,13 @@ import sys
 
 import numpy as np
 import pytest
+import test_contact_flange_sweep as flange_sweep
 
 from contact import _kernels as K
 from contact.conformal import ConformalParams, hertz_extent_table, patch_summaries, strip_patches, wheel_strips
-from contact.geometry_table import gauge_point_offset, straight_track
+from contact.geometry_table import straight_track
 from contact.hertz import hertz_from_penetration
+from contact.search import pack_candidates
 from contact.wheelset import ContactConfig, WheelsetContactModel, WheelsetKinematics, _prepare, evaluate_arrays
 
 E, NU = 2.1e11, 0.28
@@ -115,12 +117,7 @@ def _pose_row(straight, y, dz, yaw=0.0):
     v = np.array([[20.0, 0.0, 0.0]])
     w = np.array([[0.0, 20.0 / model.r0, 0.0]])
     _, exps, _ = _prepare(model, geo, p, np.array([10.0]), None, None)
-    pk = model.pack
-    cf = np.empty((4, K.NF))
-    ci = np.empty((4, 4), dtype=np.int64)
-    e0, e1 = exps
-    K.pack(p, A, v, w, model.L, model.r0, pk.tread, pk.flange, pk.ranges, e0.R, e0.A, e0.centroid, e0.v_u,
-           e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, cf, ci)
+    cf, _ = pack_candidates(model.pack, p, A, model.L, model.r0, exps, v, w)
     return cf, p, A, v, w
 
 
@@ -157,19 +154,8 @@ def test_strip_spacing_convergence(straight):
     assert d[-1] < d[0]
 
 
-@pytest.fixture(scope="module")
-def curve():
-    from test_contact_flange_sweep import CANT, S0, R
-
-    from track_fe.geometry import TrackGeometry
-
-    model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))   # the sweep's touching heights
-    s = np.array([0.0, 100.0])
-    geo = TrackGeometry.from_table(s, np.full(2, -1.0 / R), np.full(2, CANT), np.zeros(2), gauge=1.435,
-                                   inclination="1/40",
-                                   gauge_point_offset=gauge_point_offset(model.rails[0], np.arctan(1 / 40)))
-    r_c, A_T = geo.centreline(np.array([S0]))
-    return model, geo, r_c[0], A_T[0]
+# the R = 300 m, 100 mm cant curve and the Hertz model of the flange sweep (its touching heights set the path)
+curve = flange_sweep.curve
 
 
 def test_flange_root_sweep_is_continuous(curve):

@@ -91,6 +91,7 @@ from contact.hertz import (
     ellipse_shape,
     hertz_from_penetration,
 )
+from contact.search import pack_candidates
 from contact.wheelset import ContactConfig, WheelsetContactModel, _prepare
 
 E_WHEEL, NU_WHEEL = 2.1e11, 0.28  # contact.normal.NormalContactParams defaults (wheel and rail alike)
@@ -142,13 +143,7 @@ def _row(model, geo, y, z):
     v = np.array([[20.0, 0.0, 0.0]])
     w = np.array([[0.0, 20.0 / model.r0, 0.0]])
     _, exps, _ = _prepare(model, geo, p, np.array([S0]), None, None)
-    pk = model.pack
-    cf = np.empty((4, K.NF))
-    ci = np.empty((4, 4), dtype=np.int64)
-    e0, e1 = exps
-    K.pack(p, A, v, w, model.L, model.r0, pk.tread, pk.flange, pk.ranges, e0.R, e0.A, e0.centroid, e0.v_u,
-           e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, cf, ci)
-    return cf[0]
+    return pack_candidates(model.pack, p, A, model.L, model.r0, exps, v, w)[0][0]
 
 
 def loaded_pose(model, inclination, y, pen, params=DEFAULT):
