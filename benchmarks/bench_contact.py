@@ -50,20 +50,31 @@ def _kins(model, zc, t):
     return out
 
 
-def bench_pipeline(steps: int, dt: float, reps: int = 3) -> tuple[float, float]:
-    """Best-of-reps time per wheel-rail pair (s) of evaluate_arrays and of the search alone over `steps` steps."""
-    from contact.wheelset import ContactWarm, _stack_kin, evaluate_arrays, geometry_search
+def _full_pipeline(normal_model: str, steps: int, dt: float, reps: int):
+    """Best-of-reps time per wheel (s) of evaluate_arrays over `steps` steps of the motion, and what it needs to time
+    the search alone: (time, model, geometry, stacked states, warm state after the first call)."""
+    from contact.wheelset import _stack_kin, evaluate_arrays
 
-    model, geo, zc = _setup()
+    model, geo, zc = _setup(normal_model)
     arrs = [_stack_kin(_kins(model, zc, k * dt)) for k in range(steps + 1)]
     _, warm0 = evaluate_arrays(model, geo, *arrs[0])   # compile + cold start
-    full = search = float("inf")
+    full = float("inf")
     for _ in range(reps):
         warm = warm0
         t0 = time.process_time()
         for k in range(1, steps + 1):
             _, warm = evaluate_arrays(model, geo, *arrs[k], warm=warm)
         full = min(full, (time.process_time() - t0) / steps / 8)
+    return full, model, geo, arrs, warm0
+
+
+def bench_pipeline(steps: int, dt: float, reps: int = 3) -> tuple[float, float]:
+    """Best-of-reps time per wheel-rail pair (s) of evaluate_arrays and of the search alone over `steps` steps."""
+    from contact.wheelset import ContactWarm, geometry_search
+
+    full, model, geo, arrs, warm0 = _full_pipeline("hertz", steps, dt, reps)
+    search = float("inf")
+    for _ in range(reps):
         warm = warm0
         t0 = time.process_time()
         for k in range(1, steps + 1):
@@ -78,19 +89,7 @@ def bench_pipeline(steps: int, dt: float, reps: int = 3) -> tuple[float, float]:
 def bench_conformal(steps: int, dt: float, reps: int = 3) -> float:
     """Best-of-reps time per wheel (s) of evaluate_arrays with the conformal model (strips over the whole wheel,
     all its patches, normal and tangential forces, resultants) over the same motion as bench_pipeline."""
-    from contact.wheelset import _stack_kin, evaluate_arrays
-
-    model, geo, zc = _setup("conformal")
-    arrs = [_stack_kin(_kins(model, zc, k * dt)) for k in range(steps + 1)]
-    _, warm0 = evaluate_arrays(model, geo, *arrs[0])   # compile + cold start
-    best = float("inf")
-    for _ in range(reps):
-        warm = warm0
-        t0 = time.process_time()
-        for k in range(1, steps + 1):
-            _, warm = evaluate_arrays(model, geo, *arrs[k], warm=warm)
-        best = min(best, (time.process_time() - t0) / steps / 8)
-    return best
+    return _full_pipeline("conformal", steps, dt, reps)[0]
 
 
 def bench_baseline(n: int = 20000) -> float:

@@ -33,18 +33,7 @@ def open_new(path: str | Path, mode: str = "wb", **kw):
     regular file of that name, never following a symbolic link (see the module docstring)."""
     if mode not in ("wb", "w"):
         raise ValueError(f"open_new: mode must be 'wb' or 'w', got {mode!r}")
-    path = Path(path)
-    try:
-        st = os.lstat(path)
-    except FileNotFoundError:
-        pass
-    else:
-        if stat.S_ISLNK(st.st_mode):
-            raise UnsafeOutputError(f"{path}: is a symbolic link; refusing to write through it (remove it, or "
-                                    "choose another output folder)")
-        if not stat.S_ISREG(st.st_mode):
-            raise UnsafeOutputError(f"{path}: exists and is not a regular file; refusing to replace it")
-        os.unlink(path)
+    path = fresh_path(path)
     try:
         fd = os.open(path, _flags(), 0o644)
     except FileExistsError:
