@@ -901,8 +901,15 @@ NSC = 20
 NPATCH = _SLOTS_NPATCH  # contact.slots: the record layout all models share
 #: parameters (prm) of :func:`pipeline_patches`: coarse strip spacing (m), fine strip spacing (m), coarse gap (m)
 #: below which a window of fine strips is evaluated, and the slot-matching distance (m)
-PP_HC, PP_HF, PP_GWIN, PP_MATCH, PP_RESCAN = 0, 1, 2, 3, 4
-NPP = 5
+PP_HC, PP_HF, PP_GWIN, PP_MATCH, PP_RESCAN, PP_TSP = 0, 1, 2, 3, 4, 5
+NPP = 6
+#: strip groups of a patch for its tangential forces (:func:`_patch_groups`): at most NTG per patch; columns: load
+#: share (-), kap = (pi/2) (alpha/beta) wsum / A_g (m^3, a_g / p_g = kap / N), a_g the group's semi-length along
+#: rolling (m), v_rel . t1_g, v_rel . t2_g (m/s), omega_rel . n_g (rad/s), then t1_g and t2_g in the patch frame
+#: (t1, t2, n) (6 direction cosines)
+NTG = 48
+TG_SH, TG_KAP, TG_A, TG_V1, TG_V2, TG_OM, TG_P = 0, 1, 2, 3, 4, 5, 6
+NTC = 12
 #: largest number of evaluated fine strips per wheel (buffer size; the patches and their neighbours only)
 MAX_STRIPS = 1024
 
@@ -1221,12 +1228,13 @@ def _seg_weights(h, p0, p1, w):
 
 
 @_jit
-def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds):
+def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
     """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
     strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] = (ja, jb, delta, I, A_eff,
     B_eff, beta, wsum, n_eff), its slot row prow[k] (:func:`_patch_row`) and centre offset pds[k]; W (MAX_STRIPS,)
-    is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B (contact.conformal.hertz_dk_table).
-    Returns the number of patches filled."""
+    is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B (contact.conformal.hertz_dk_table);
+    tg (pat rows, NTG, NTC), ntg (pat rows,) the patches' strip groups for the tangential forces (:func:`_patch_groups`,
+    groups about tsp (m) wide). Returns the number of patches filled."""
     npat = 0
     i = 0
     w2 = np.zeros(2)
@@ -1304,6 +1312,7 @@ def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds):
         # 3 - 2 delta W / I (1.5 - 0 for a parabola: Hertz's 1.5; ~1.25 for a flat, conformal gap)
         p[8] = 1.5 + _beta(math.log(A_eff / B_eff), dktab) * (3.0 - 2.0 * dl * Wd / I)
         pds[npat] = _patch_row(c, S, W, p, prow[npat])
+        ntg[npat] = _patch_groups(c, S, W, p, prow[npat], hf, tsp, tg[npat])
         npat += 1
         if npat == pat.shape[0]:
             break
@@ -1379,9 +1388,89 @@ def _patch_row(c, S, W, p, o):
 
 
 @_jit
+def _patch_groups(c, S, W, p, o, hf, tsp, tg):
+    """The strip groups of one patch for its strip-wise tangential forces (contact.conformal "Tangential forces"):
+    consecutive strips of the patch p (strip_patches' record) are lumped into groups about tsp (m) wide (at most
+    NTG); per group its load share W_g / wsum, its rolling semi-length a_g = sqrt(alpha/beta pv_g / A_g) (pv_g =
+    W_g / h_g the group's mean virtual interpenetration, alpha = 1 - beta: Hertz's a for an elliptic gap), the
+    factor kap = (pi/2)(alpha/beta) wsum / A_g giving a_g / p_g = kap / N (p_g the group's peak pressure of a
+    semi-elliptic distribution along rolling carrying its share of N), and the group's own kinematics (creepages
+    in its frame t1_g (wheel circumferential, normal to n_g), t2_g = n_g x t1_g, n_g the load-weighted strip
+    normal) with t1_g, t2_g expressed in the patch frame of its row o. Returns the number of groups (tg rows)."""
+    ja = int(p[0])
+    jb = int(p[1])
+    beta = p[6]
+    wsum = p[7]
+    ab = (1.0 - beta) / beta
+    nstr = jb - ja + 1
+    gs = max(1, int(tsp / hf + 0.5))
+    if (nstr + gs - 1) // gs > NTG:
+        gs = (nstr + NTG - 1) // NTG
+    t1 = (o[O_T1], o[O_T1 + 1], o[O_T1 + 2])
+    t2 = (o[O_T2], o[O_T2 + 1], o[O_T2 + 2])
+    nP = (o[O_N], o[O_N + 1], o[O_N + 2])
+    ex = _vec(c, F_EX)
+    ez = _vec(c, F_EZ)
+    ng = 0
+    j = ja
+    while j <= jb:
+        je = min(j + gs, jb + 1)
+        wg = 0.0
+        Ag = 0.0
+        pw = (0.0, 0.0, 0.0)
+        pr = (0.0, 0.0, 0.0)
+        nn = (0.0, 0.0, 0.0)
+        sn = 0.0
+        cs = 0.0
+        for k in range(j, je):
+            w = W[k]
+            if w <= 0.0:
+                continue
+            wg += w
+            Ag += w * S[k, S_A]
+            pw = _axpy(pw, w, _vec(S[k], S_PW))
+            pr = _axpy(pr, w, _vec(S[k], S_PR))
+            nn = _axpy(nn, w, _vec(S[k], S_N))
+            sn += w * S[k, S_SN]
+            cs += w * S[k, S_CS]
+        hg = (je - j) * hf
+        j = je
+        if wg <= 0.0:
+            continue
+        inv = 1.0 / wg
+        Ag *= inv
+        pw = _mul(pw, inv)
+        pr = _mul(pr, inv)
+        nn = _mul(nn, 1.0 / math.sqrt(_dot(nn, nn)))
+        ang = math.atan2(sn, cs)
+        et = _axpy(_mul(ex, math.cos(ang)), math.sin(ang), ez)
+        g1 = _axpy(et, -_dot(et, nn), nn)
+        g1 = _mul(g1, 1.0 / math.sqrt(_dot(g1, g1)))
+        g2 = _cross(nn, g1)
+        vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
+        vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
+        vrel = _sub(vw, vr)
+        r = tg[ng]
+        r[TG_SH] = wg / wsum
+        r[TG_KAP] = 0.5 * math.pi * ab * wsum / Ag
+        r[TG_A] = math.sqrt(ab * (wg / hg) / Ag)
+        r[TG_V1] = _dot(vrel, g1)
+        r[TG_V2] = _dot(vrel, g2)
+        r[TG_OM] = _dot(_sub(_vec(c, F_WS), _vec(c, F_WT)), nn)
+        r[TG_P] = _dot(g1, t1)
+        r[TG_P + 1] = _dot(g1, t2)
+        r[TG_P + 2] = _dot(g1, nP)
+        r[TG_P + 3] = _dot(g2, t1)
+        r[TG_P + 4] = _dot(g2, t2)
+        r[TG_P + 5] = _dot(g2, nP)
+        ng += 1
+    return ng
+
+
+@_jit
 def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
                      WTr, B, CY, CZ, prm, tab, ftab, dktab, prev_act, prev_v, prev_u, smem, out, qd, delta, ddot,
-                     Ac, Bc, vrel, wrel, V, v_imp):
+                     Ac, Bc, vrel, wrel, V, v_imp, tgs, ntgs):
     """The conformal model's counterpart of :func:`pipeline_geometry` for m wheelsets: per wheel the strips over the
     whole profile (tread and flange together), its patches, and up to NPATCH slot rows; out (n = 2 NPATCH m, NO)
     rows (inactive zeroed), qd (n, 4) with qd[:, 0] the centre's centreline offset ds (m) for :func:`assemble`,
@@ -1389,7 +1478,8 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
     the previously active slot of the same wheel whose centre u_w (prev_u, m; updated in place) is nearest
     (within prm[PP_MATCH]), else the first free one, so that eq 16's impact velocity (prev_v) follows its patch.
     More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept.
-    smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none; updated in place)."""
+    smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none; updated in place). tgs (n, NTG, NTC), ntgs (n,)
+    int: each slot's strip groups for the strip-wise tangential forces (:func:`_patch_groups`; ntgs 0 if inactive)."""
     m = p_S.shape[0]
     cf = np.empty((4 * m, NF))
     ci = np.empty((4 * m, 4), dtype=np.int64)
@@ -1400,6 +1490,8 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
     pat = np.empty((16, 9))
     prow = np.empty((16, NO))
     pds = np.empty(16)
+    tg = np.empty((16, NTG, NTC))
+    ntg = np.zeros(16, dtype=np.int64)
     rows = np.empty((NPATCH, NO))
     rds = np.empty(NPATCH)
     ru = np.empty(NPATCH)
@@ -1411,7 +1503,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
             uw_lo = flange[side, 0]
             uw_hi = tread[side, 1]
             ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S, smem[2 * i + side])
-            npat = strip_patches(c, S, ns, prm[PP_HF], tab, dktab, W, pat, prow, pds)
+            npat = strip_patches(c, S, ns, prm[PP_HF], tab, dktab, W, pat, prow, pds, prm[PP_TSP], tg, ntg)
             # the NPATCH largest by interpenetration integral
             nk = 0
             for k in range(npat):
@@ -1468,10 +1560,15 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                     vrel[j, kk] = 0.0
                 wrel[j] = 0.0
                 V[j] = 0.0
+                ntgs[j] = 0
             for k in range(nk):
                 j = base + slot_of[k]
                 was = prev_act[j]
                 out[j, :] = rows[k]
+                kk0 = keep[k]
+                ntgs[j] = ntg[kk0]
+                for g in range(ntg[kk0]):
+                    tgs[j, g, :] = tg[kk0, g, :]
                 qd[j, 0] = rds[k]
                 V[j] = out[j, O_VREF]
                 delta[j] = out[j, O_PEN] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)

@@ -2,7 +2,9 @@
 
 * :func:`polach_forces` - :func:`contact.polach.polach_forces` as one loop over contact points;
 * :func:`fused` - Hertz ellipse from penetration, normal force (eq. 16), creepages and Polach in one loop
-  (used by :func:`contact.forces.contact_forces`).
+  (used by :func:`contact.forces.contact_forces`);
+* :func:`strip_tangential` - the conformal patches' strip-wise Polach forces (contact.conformal "Tangential
+  forces"; no numpy twin: without numba the same code runs interpreted), and :func:`fused_strips`, both in one call.
 
 ``AVAILABLE`` is False when numba is not installed or ``RAILCOSIM_NUMBA=0`` is set before import; callers then use
 the numpy functions. The equations are documented in contact/hertz.py, normal.py, creepage.py, polach.py.
@@ -34,6 +36,23 @@ def _bilinear(T, i, w, j, v, m):
 
 
 @_njit
+def _kalker_c(ak, bk, nu, T):
+    """Kalker's creepage coefficients (c11, c22, c23) (-) of the ellipse ak (along rolling), bk (m) and Poisson
+    ratio nu, bilinear in Kalker's table (contact.kalker)."""
+    y = min(max(nu * 4.0, 0.0), 2.0)
+    j = min(int(y), 1)
+    v = y - j
+    if ak <= bk:
+        t = ak / bk - 1.0
+    else:
+        t = 1.0 - bk / ak
+    x = min(max((t + 0.9) * 10.0, 0.0), 18.0)
+    i = min(int(x), 17)
+    w = x - i
+    return _bilinear(T, i, w, j, v, 0), _bilinear(T, i, w, j, v, 1), _bilinear(T, i, w, j, v, 2)
+
+
+@_njit
 def _polach_point(q, ak, bk, sx, sy, ph, Vk, mu0, A, B, kA, kS, G, nu, spin, cap, T):
     """Polach force on the wheel (F_x, F_y) for one point (contact.polach, steps 1-6)."""
     if not (q > 0.0 and ak > 0.0 and bk > 0.0):
@@ -47,19 +66,7 @@ def _polach_point(q, ak, bk, sx, sy, ph, Vk, mu0, A, B, kA, kS, G, nu, spin, cap
     sc = math.sqrt(sx * sx + syc * syc)
     if not sc > 0.0:
         return 0.0, 0.0
-    y = min(max(nu * 4.0, 0.0), 2.0)
-    j = min(int(y), 1)
-    v = y - j
-    if ak <= bk:
-        t = ak / bk - 1.0
-    else:
-        t = 1.0 - bk / ak
-    x = min(max((t + 0.9) * 10.0, 0.0), 18.0)
-    i = min(int(x), 17)
-    w = x - i
-    c11 = _bilinear(T, i, w, j, v, 0)
-    c22 = _bilinear(T, i, w, j, v, 1)
-    c23 = _bilinear(T, i, w, j, v, 2)
+    c11, c22, c23 = _kalker_c(ak, bk, nu, T)
     if s > 0.0:
         cjj = math.sqrt((c11 * sx / s) ** 2 + (c22 * sy / s) ** 2)
     else:
@@ -214,3 +221,125 @@ def hertz(A, B, L, from_delta, e_star):
     out = np.empty((5, A.shape[0]))
     _hertz_kernel(A, B, L, from_delta, e_star, _HERTZ_T, _HERTZ_H, _HERTZ_N, _RATIO_MAX, out)
     return out
+
+
+# strip-wise tangential forces of the conformal patches (contact.conformal "Tangential forces") -------------------
+# columns of a strip-group row (contact._kernels.NTC layout: TG_SH, TG_KAP, TG_A, TG_V1, TG_V2, TG_OM, TG_P..)
+_G_SH, _G_KAP, _G_A, _G_V1, _G_V2, _G_OM, _G_P = 0, 1, 2, 3, 4, 5, 6
+
+
+@_njit
+def _strip_tangential_kernel(tgs, ntgs, N, a, b, V, nx, ny, ph, prm, T, Fx, Fy, dN):
+    v_min = prm[3]
+    mu0, A, B, kA, kS, G, nu = prm[4], prm[5], prm[6], prm[7], prm[8], prm[9], prm[10]
+    spin = prm[11] != 0.0
+    cap = prm[12] != 0.0
+    for k in range(N.shape[0]):
+        Fx[k] = 0.0
+        Fy[k] = 0.0
+        dN[k] = 0.0
+        q = N[k]
+        ak = a[k]
+        bk = b[k]
+        if ntgs[k] <= 0 or not (q > 0.0 and ak > 0.0 and bk > 0.0):
+            continue
+        c11, c22, c23 = _kalker_c(ak, bk, nu, T)
+        Vk = V[k]
+        veff = max(abs(Vk), v_min)
+        fx_p = 0.0
+        fy_p = 0.0
+        fn_p = 0.0
+        for g in range(ntgs[k]):
+            r = tgs[k, g]
+            sx = r[_G_V1] / veff
+            sy = r[_G_V2] / veff
+            phg = r[_G_OM] / veff
+            if Vk < 0.0:
+                phg = -phg
+            syc = sy
+            if spin:
+                sys_ = sy + phg * r[_G_A]
+                if abs(sys_) > abs(sy):
+                    syc = sys_
+            s = math.sqrt(sx * sx + sy * sy)
+            sc = math.sqrt(sx * sx + syc * syc)
+            if not sc > 0.0:
+                continue
+            if s > 0.0:
+                cjj = math.sqrt((c11 * sx / s) ** 2 + (c22 * sy / s) ** 2)
+            else:
+                cjj = c22
+            mu = mu0 * ((1.0 - A) * math.exp(-B * sc * abs(Vk)) + A)
+            # Polach's eps = C a_g s / (mu p_g) with C = 3 G c_jj / (8 a) (a: the patch's ellipse), a_g / p_g = kap / N
+            eps = min(0.375 * G * cjj * sc * r[_G_KAP] / (q * ak * mu), 1e30)
+            kae = kA * eps
+            F = (2.0 / math.pi) * mu * q * r[_G_SH] * (kae / (1.0 + kae * kae) + math.atan(kS * eps))
+            gx = -F * sx / sc
+            gy = -F * sy / sc
+            fx_p += gx * r[_G_P] + gy * r[_G_P + 3]
+            fy_p += gx * r[_G_P + 1] + gy * r[_G_P + 4]
+            fn_p += gx * r[_G_P + 2] + gy * r[_G_P + 5]
+        # the lateral force of spin (Polach, equation 18's F_yS) and the friction limit from the patch centre
+        sxc = nx[k]
+        syp = ny[k]
+        phc = ph[k]
+        sycp = syp
+        if spin:
+            t = syp + phc * ak
+            if abs(t) > abs(syp):
+                sycp = t
+        scp = math.sqrt(sxc * sxc + sycp * sycp)
+        mu_c = mu0 * ((1.0 - A) * math.exp(-B * scp * abs(Vk)) + A)
+        qmu = q * mu_c
+        if spin and scp > 0.0 and qmu > 0.0:
+            ks = 1.0 + 6.3 * (1.0 - math.exp(-ak / bk))
+            em = min((8.0 / 3.0) * G * bk * math.sqrt(ak * bk) * c23 * scp / (qmu * ks), 1e30)
+            fy_p -= 0.375 * ak * qmu * ks * em / (1.0 + em * em) ** 2 * phc / scp
+        if cap:
+            mag = math.sqrt(fx_p * fx_p + fy_p * fy_p)
+            if mag > qmu:
+                f = qmu / mag
+                fx_p *= f
+                fy_p *= f
+                fn_p *= f
+        Fx[k] = fx_p
+        Fy[k] = fy_p
+        dN[k] = fn_p
+
+
+@_njit
+def _fused_strips_kernel(delta, ddot, Ac, Bc, vrel, wrel, V, vimp, prm, T, H, out, tgs, ntgs, Fx, Fy, dN):
+    _fused_kernel(delta, ddot, Ac, Bc, vrel, wrel, V, vimp, prm, T, H, out)
+    _strip_tangential_kernel(tgs, ntgs, out[0], out[3], out[4], V, out[7], out[8], out[9], prm, T, Fx, Fy, dN)
+
+
+def fused_strips(delta, ddot, A, B, vrel, wrel, V, vimp, prm, out, tgs, ntgs):
+    """:func:`fused` and :func:`strip_tangential` in one compiled call (the conformal model's force laws): fills
+    ``out`` (10, n) as fused does (its F_x, F_y those of the equivalent ellipse) and returns the strip-wise
+    (F_x, F_y, dN) (n,) N."""
+    n = delta.shape[0]
+    Fx = np.empty(n)
+    Fy = np.empty(n)
+    dN = np.empty(n)
+    _fused_strips_kernel(delta, ddot, A, B, vrel, wrel, V, vimp, prm, _KALKER, _HERTZ_T, out, tgs, ntgs, Fx, Fy, dN)
+    return Fx, Fy, dN
+
+
+def strip_tangential(tgs, ntgs, N, a, b, V, nu_x, nu_y, phi, prm):
+    """Strip-wise Polach forces of n conformal patches (contact.conformal "Tangential forces"): tgs (n, NTG, NTC)
+    and ntgs (n,) the patches' strip groups (contact._kernels.pipeline_patches), N (n,) the normal loads (N), a, b
+    (n,) the semi-axes (m) of the equivalent ellipses of the force laws (Kalker's coefficients, Polach's stiffness
+    C = 3 G c / (8 a) and the spin term), V (n,) the reference speeds (m/s), nu_x, nu_y, phi (n,) the patch-centre
+    creepages (-, -, 1/m) for the spin term and the friction limit, prm from :func:`pack_params`. Returns (F_x,
+    F_y, dN) (n,) N: the tangential force on the wheel along the patch's t1, t2 and the normal component of the
+    groups' tangential forces (their tangent planes turn with the profile across a conformal patch)."""
+    n = N.shape[0]
+    Fx = np.empty(n)
+    Fy = np.empty(n)
+    dN = np.empty(n)
+    _strip_tangential_kernel(tgs, ntgs, np.ascontiguousarray(N, dtype=np.float64),
+                             np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
+                             np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(nu_x, dtype=np.float64),
+                             np.ascontiguousarray(nu_y, dtype=np.float64), np.ascontiguousarray(phi, dtype=np.float64),
+                             prm, _KALKER, Fx, Fy, dN)
+    return Fx, Fy, dN

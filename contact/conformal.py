@@ -53,9 +53,30 @@ crossings included, so every integral below is continuous in the pose. Per patch
   strips; normal ``n`` = direction of the load-weighted sum of the strip normals (the resultant's direction, which
   turns continuously as the load moves from root to flank); t1 the wheel's circumferential direction at the centre
   made normal to n, t2 = n x t1;
-* tangential forces (Polach, equations 17-18, with spin) per patch on the equivalent ellipse (a, b of Hertz for
-  A_eff, B_eff and N_e) with the creepages of the patch centre and the spin about the patch normal: on an elliptic
-  patch this is exactly the Hertz/Polach model, and Kalker's linear theory at small creepage.
+* the strips are lumped into groups about ``tangential_spacing`` wide for the tangential law (below).
+
+Tangential forces (``tangential = "strips"``, :func:`contact._polach_numba.strip_tangential`)
+---------------------------------------------------------------------------------------------
+Polach's method (equations 17-18) per strip group: each group g is a strip of the patch running along the rolling
+direction, with its own creepages (the relative velocity of its load-weighted wheel and rail points in its own frame
+t1_g, t2_g, n_g: across a conformal patch the rolling radius and the normal change, so the longitudinal creepage
+and the spin vary from group to group), its load share ``q_g / N = W_g / wsum`` and a semi-elliptic pressure along
+rolling of semi-length ``a_g = sqrt(alpha/beta pv_g / A_g)`` (pv_g the group's virtual interpenetration, alpha = 1
+- beta: Hertz's a for an elliptic gap). A brush along the strip, its traction growing linearly from the leading
+edge with Polach's stiffness ``C = 3 G c_jj / (8 a)`` and bounded by mu p, has the closed-form strip force
+
+    F_g = (2/pi) mu q_g [k_A eps_g / (1 + (k_A eps_g)^2) + arctan(k_S eps_g)],   eps_g = C a_g s_g / (mu p_g)
+
+(the 1-D integral: stick up to xi_s = (1 - eps^2)/(1 + eps^2), slip after), directed against the group's creepage,
+with the group's falling friction mu(s_g V) and Polach's spin correction of the creepage magnitude s_g. On an
+elliptic patch ``a_g / p_g = (2 pi/3) a^2 b / N`` is the same for every strip, so the sum is exactly Polach's
+force of the patch (tests/test_contact_conformal_tangential.py: within the strips' O(h^2) integral error; at small
+creepage Kalker's linear theory). The lateral force of spin (equation 18's F_yS) and the friction cap are those of
+the patch's equivalent ellipse with the creepages of its centre. The groups' forces are summed in the patch frame;
+their small component along the patch normal (the groups' tangent planes turn with the profile across a conformal
+patch) is added to the patch's N, so that N n + F_x t1 + F_y t2 is the exact resultant. ``tangential = "patch"``
+keeps Polach on the equivalent ellipse (a, b of Hertz for A_eff, B_eff and N_e) with the creepages of the patch
+centre, as before this law.
 
 Slots: up to NPATCH = 3 patches per wheel (the three with the largest I if there are more); a patch keeps its slot
 from call to call (matched by its centre's wheel coordinate), so that eq 16's impact velocity follows it.
@@ -68,6 +89,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Literal
 
 import numpy as np
 
@@ -76,7 +98,8 @@ from railcore.strict import ConfigError, param
 from . import _kernels as K
 from .hertz import RATIO_MAX, ellipse_shape
 
-__all__ = ["ConformalParams", "NPATCH", "hertz_extent_table", "packed_params", "wheel_strips", "strip_patches"]
+__all__ = ["ConformalParams", "NPATCH", "hertz_extent_table", "packed_params", "wheel_strips", "strip_patches",
+           "patch_groups"]
 
 NPATCH = K.NPATCH
 
@@ -99,6 +122,13 @@ class ConformalParams:
                                  gt=0.0, le=1e-3)
     match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
                                   "is nearer than this along the wheel profile", gt=0.0, le=0.05)
+    tangential: Literal["strips", "patch"] = param(
+        "strips", "-", "tangential law: strips = Polach per strip group with each group's own creepages, load and "
+        "rolling length (reduces to Polach on an elliptic patch), patch = Polach on the patch's equivalent ellipse "
+        "with the creepages of its centre")
+    tangential_spacing: float = param(1.0e-3, "m", "width of the strip groups of the strip-wise tangential law "
+                                      "(consecutive fine strips lumped; at most contact._kernels.NTG groups per "
+                                      "patch)", gt=1e-5, le=5e-3)
 
     def __post_init__(self) -> None:
         if not self.rescan_motion < self.window_gap:
@@ -118,6 +148,7 @@ def packed_params(p: ConformalParams) -> np.ndarray:
     prm[K.PP_GWIN] = p.window_gap
     prm[K.PP_MATCH] = p.match_distance
     prm[K.PP_RESCAN] = p.rescan_motion
+    prm[K.PP_TSP] = p.tangential_spacing
     return prm
 
 
@@ -211,9 +242,26 @@ def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tu
     pat = np.empty((16, 9))
     prow = np.empty((16, K.NO))
     pds = np.empty(16)
+    tg = np.empty((16, K.NTG, K.NTC))
+    ntg = np.zeros(16, dtype=np.int64)
     k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
-                        pds)
+                        pds, params.tangential_spacing, tg, ntg)
     return pat[:k].copy(), prow[:k].copy()
+
+
+def patch_groups(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> list[np.ndarray]:
+    """Per patch of the strips S (:func:`wheel_strips`) its strip groups for the strip-wise tangential law:
+    arrays (g, K.NTC) in the columns K.TG_* (:func:`contact._kernels._patch_groups`)."""
+    S = np.ascontiguousarray(S, dtype=float).copy()
+    W = np.empty(len(S) + 1)
+    pat = np.empty((16, 9))
+    prow = np.empty((16, K.NO))
+    pds = np.empty(16)
+    tg = np.empty((16, K.NTG, K.NTC))
+    ntg = np.zeros(16, dtype=np.int64)
+    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
+                        pds, params.tangential_spacing, tg, ntg)
+    return [tg[i, :ntg[i]].copy() for i in range(k)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,6 +287,7 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     """The conformal model for m wheelsets (contact.wheelset.evaluate_arrays with ``normal_model =
     "conformal"``): returns (ContactBatch with 2 NPATCH slots per wheelset, PatchWarm). Arrays as evaluate_arrays."""
     from . import _polach_numba
+    from .forces import _packed
     from .wheelset import ContactBatch, _forces, _prepare_expansions
 
     m = p_S.shape[0]
@@ -263,12 +312,25 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     qd = np.empty((n, 4))
     delta, ddot, Ac, Bc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     vrel, wrel, V, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+    tgs = np.empty((n, K.NTG, K.NTC))
+    ntgs = np.zeros(n, dtype=np.int64)
     K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
                        e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
                        pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(), hertz_dk_table(),
                        prev_act, prev_v, prev_u, smem, out, qd,
-                       delta, ddot, Ac, Bc, vrel, wrel, V, v_imp)
-    N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
+                       delta, ddot, Ac, Bc, vrel, wrel, V, v_imp, tgs, ntgs)
+    strips = cfg.conformal.tangential == "strips"
+    if strips and _polach_numba.AVAILABLE and cfg.polach.backend != "numpy":
+        fo = np.empty((10, n))
+        Fx, Fy, dN = _polach_numba.fused_strips(delta, ddot, Ac, Bc, vrel, wrel, V, v_imp,
+                                                _packed(cfg.normal, cfg.polach, cfg.v_min), fo, tgs, ntgs)
+        N, a, b, nu_x, nu_y, phi = fo[0] + dN, fo[3], fo[4], fo[7], fo[8], fo[9]
+    else:
+        N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
+        if strips:
+            Fx, Fy, dN = _polach_numba.strip_tangential(tgs, ntgs, N, a, b, V, nu_x, nu_y, phi,
+                                                        _packed(cfg.normal, cfg.polach, cfg.v_min))
+            N = N + dN
     f_n = np.empty((n, 3))
     f_t = np.empty((n, 3))
     force = np.empty((m, 3))
@@ -291,7 +353,6 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
         f_tangent_C=ftc.reshape(m, ns, 2), force_W=force, moment_W=moment, n_exp=out[:, K.O_NEFF].reshape(m, ns))
     new_warm = PatchWarm(active=act.reshape(m, ns), v_impact=v_imp.reshape(m, ns), u_centre=prev_u.reshape(m, ns),
                          strip_memory=smem, rigid=rigid, geometry_id=id(geometry))
-    _ = _polach_numba  # the force laws' backend is chosen in contact.wheelset._forces
     return batch, new_warm
 
 
