@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_contact_conformal import E, E_STAR, NU, _parabola_strips, _pose_row, _row
+from test_contact_conformal import E_STAR, NU, E, _parabola_strips, _pose_row, _row
 
 from contact import _kernels as K
 from contact import _polach_numba as P
@@ -120,7 +120,6 @@ def test_large_creepage_reaches_the_friction_limit():
 
 @pytest.fixture(scope="module")
 def root_patch():
-    from test_contact_conformal import straight  # noqa: F401 (fixture function, called directly below)
     from contact.geometry_table import straight_track
     from contact.wheelset import ContactConfig, WheelsetContactModel
 
