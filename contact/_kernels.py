@@ -572,14 +572,21 @@ def _second_minimum(c, B, CY, CZ, iw, ir, qj, q2nd, srj, ns, rv, ok1, pen1):
 
 
 @_jit
+def _vrel(c, pw, pr):
+    """Relative velocity (W, m/s) of the wheel's material point pw (v_S + omega x (p_w - p_S)) against the rail's
+    pr (u_dot + theta_dot x (p_r - centroid))."""
+    vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
+    vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
+    return _sub(vw, vr)
+
+
+@_jit
 def _kinematics(c, pw, pr, nn, t1, t2, o):
     """The kinematic columns of an output row o for the contact frame (t1, t2, nn) at the wheel point pw and the
     rail point pr (W): material-point velocities, wheel v_S + omega x (p_w - p_S), rail u_dot + theta_dot x
     (p_r - centroid); v_rel = v_w - v_r in the contact frame (O_VREL), the relative spin about n (O_OMN), the
     reference speed v_S . t1 (O_VREF) and the approach rate (O_PENDOT)."""
-    vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
-    vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
-    vrel = _sub(vw, vr)
+    vrel = _vrel(c, pw, pr)
     o[O_VREL] = _dot(vrel, t1)
     o[O_VREL + 1] = _dot(vrel, t2)
     o[O_VREL + 2] = _dot(vrel, nn)
@@ -1320,24 +1327,16 @@ def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
 
 
 @_jit
-def _patch_row(c, S, W, p, o):
-    """Slot row o (NO,) of one patch p (strip_patches' record) in the layout of solve_candidates' rows: load-
-    weighted centre (wheel and rail points, offset ds, radii and profile coordinates), the normal of the pressure
-    resultant, t1 the wheel's circumferential direction there, kinematics as in solve_candidates; O_PEN = delta,
-    O_A, O_B = the equivalent curvatures A_eff, B_eff. Returns the centre's ds (m)."""
-    ja = int(p[0])
-    jb = int(p[1])
+def _strip_sums(S, W, j0, j1):
+    """Load-weighted sums over the strips j0 <= j < j1 with weights W > 0: (sum W, sum W p_w, sum W p_r, unit
+    normal of sum W n, sum W sin, sum W cos of the wheel angle)."""
     ws = 0.0
     pw = (0.0, 0.0, 0.0)
     pr = (0.0, 0.0, 0.0)
     nn = (0.0, 0.0, 0.0)
-    ds = 0.0
-    rho = 0.0
-    yw = 0.0
-    yr = 0.0
     sn = 0.0
     cs = 0.0
-    for j in range(ja, jb + 1):
+    for j in range(j0, j1):
         w = W[j]
         if w <= 0.0:
             continue
@@ -1345,25 +1344,51 @@ def _patch_row(c, S, W, p, o):
         pw = _axpy(pw, w, _vec(S[j], S_PW))
         pr = _axpy(pr, w, _vec(S[j], S_PR))
         nn = _axpy(nn, w, _vec(S[j], S_N))
+        sn += w * S[j, S_SN]
+        cs += w * S[j, S_CS]
+    if ws > 0.0:
+        nn = _mul(nn, 1.0 / math.sqrt(_dot(nn, nn)))
+    return ws, pw, pr, nn, sn, cs
+
+
+@_jit
+def _wheel_frame(c, sn, cs, nn):
+    """t1 = the wheel's circumferential direction at the wheel angle atan2(sn, cs) made normal to nn; t2 = nn x t1."""
+    ang = math.atan2(sn, cs)
+    et = _axpy(_mul(_vec(c, F_EX), math.cos(ang)), math.sin(ang), _vec(c, F_EZ))
+    t1 = _axpy(et, -_dot(et, nn), nn)
+    t1 = _mul(t1, 1.0 / math.sqrt(_dot(t1, t1)))
+    return t1, _cross(nn, t1)
+
+
+@_jit
+def _patch_row(c, S, W, p, o):
+    """Slot row o (NO,) of one patch p (strip_patches' record) in the layout of solve_candidates' rows: load-
+    weighted centre (wheel and rail points, offset ds, radii and profile coordinates), the normal of the pressure
+    resultant, t1 the wheel's circumferential direction there, kinematics as in solve_candidates; O_PEN = delta,
+    O_A, O_B = the equivalent curvatures A_eff, B_eff. Returns the centre's ds (m)."""
+    ja = int(p[0])
+    jb = int(p[1])
+    ws, pw, pr, nn, sn, cs = _strip_sums(S, W, ja, jb + 1)
+    ds = 0.0
+    rho = 0.0
+    yw = 0.0
+    yr = 0.0
+    for j in range(ja, jb + 1):
+        w = W[j]
+        if w <= 0.0:
+            continue
         ds += w * S[j, S_DS]
         rho += w * S[j, S_RHO]
         yw += w * S[j, S_YW]
         yr += w * S[j, S_YR]
-        sn += w * S[j, S_SN]
-        cs += w * S[j, S_CS]
     inv = 1.0 / ws
     pw = _mul(pw, inv)
     pr = _mul(pr, inv)
-    nn = _mul(nn, 1.0 / math.sqrt(_dot(nn, nn)))
     ds *= inv
-    ex = _vec(c, F_EX)
     ey = _vec(c, F_EY)
     ez = _vec(c, F_EZ)
-    ang = math.atan2(sn, cs)
-    et = _axpy(_mul(ex, math.cos(ang)), math.sin(ang), ez)
-    t1 = _axpy(et, -_dot(et, nn), nn)
-    t1 = _mul(t1, 1.0 / math.sqrt(_dot(t1, t1)))
-    t2 = _cross(nn, t1)
+    t1, t2 = _wheel_frame(c, sn, cs, nn)
     o[:] = 0.0
     o[O_OK] = 1.0
     o[O_PEN] = p[2]
@@ -1409,30 +1434,15 @@ def _patch_groups(c, S, W, p, o, hf, tsp, tg):
     t1 = (o[O_T1], o[O_T1 + 1], o[O_T1 + 2])
     t2 = (o[O_T2], o[O_T2 + 1], o[O_T2 + 2])
     nP = (o[O_N], o[O_N + 1], o[O_N + 2])
-    ex = _vec(c, F_EX)
-    ez = _vec(c, F_EZ)
     ng = 0
     j = ja
     while j <= jb:
         je = min(j + gs, jb + 1)
-        wg = 0.0
+        wg, pw, pr, nn, sn, cs = _strip_sums(S, W, j, je)
         Ag = 0.0
-        pw = (0.0, 0.0, 0.0)
-        pr = (0.0, 0.0, 0.0)
-        nn = (0.0, 0.0, 0.0)
-        sn = 0.0
-        cs = 0.0
         for k in range(j, je):
-            w = W[k]
-            if w <= 0.0:
-                continue
-            wg += w
-            Ag += w * S[k, S_A]
-            pw = _axpy(pw, w, _vec(S[k], S_PW))
-            pr = _axpy(pr, w, _vec(S[k], S_PR))
-            nn = _axpy(nn, w, _vec(S[k], S_N))
-            sn += w * S[k, S_SN]
-            cs += w * S[k, S_CS]
+            if W[k] > 0.0:
+                Ag += W[k] * S[k, S_A]
         hg = (je - j) * hf
         j = je
         if wg <= 0.0:
@@ -1441,15 +1451,8 @@ def _patch_groups(c, S, W, p, o, hf, tsp, tg):
         Ag *= inv
         pw = _mul(pw, inv)
         pr = _mul(pr, inv)
-        nn = _mul(nn, 1.0 / math.sqrt(_dot(nn, nn)))
-        ang = math.atan2(sn, cs)
-        et = _axpy(_mul(ex, math.cos(ang)), math.sin(ang), ez)
-        g1 = _axpy(et, -_dot(et, nn), nn)
-        g1 = _mul(g1, 1.0 / math.sqrt(_dot(g1, g1)))
-        g2 = _cross(nn, g1)
-        vw = _add(_vec(c, F_VS), _cross(_vec(c, F_WS), _sub(pw, _vec(c, F_PS))))
-        vr = _add(_vec(c, F_VU), _cross(_vec(c, F_WT), _sub(pr, _vec(c, F_CEN))))
-        vrel = _sub(vw, vr)
+        g1, g2 = _wheel_frame(c, sn, cs, nn)
+        vrel = _vrel(c, pw, pr)
         r = tg[ng]
         r[TG_SH] = wg / wsum
         r[TG_KAP] = 0.5 * math.pi * ab * wsum / Ag

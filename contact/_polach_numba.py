@@ -53,24 +53,35 @@ def _kalker_c(ak, bk, nu, T):
 
 
 @_njit
+def _creep_magnitudes(sx, sy, ph, a, spin):
+    """(s, s_c): the creepage magnitude and Polach's combined one with spin (the lateral creepage replaced by
+    sy + phi a where that is larger, contact.polach step 1); a the semi-axis along rolling (m)."""
+    syc = sy
+    if spin:
+        t = sy + ph * a
+        if abs(t) > abs(sy):
+            syc = t
+    return math.sqrt(sx * sx + sy * sy), math.sqrt(sx * sx + syc * syc)
+
+
+@_njit
+def _c_jj(c11, c22, sx, sy, s):
+    """Kalker's coefficient in the creepage direction sqrt((c11 sx/s)^2 + (c22 sy/s)^2) (c22 at s = 0)."""
+    if s > 0.0:
+        return math.sqrt((c11 * sx / s) ** 2 + (c22 * sy / s) ** 2)
+    return c22
+
+
+@_njit
 def _polach_point(q, ak, bk, sx, sy, ph, Vk, mu0, A, B, kA, kS, G, nu, spin, cap, T):
     """Polach force on the wheel (F_x, F_y) for one point (contact.polach, steps 1-6)."""
     if not (q > 0.0 and ak > 0.0 and bk > 0.0):
         return 0.0, 0.0
-    syc = sy
-    if spin:
-        sys_ = sy + ph * ak
-        if abs(sys_) > abs(sy):
-            syc = sys_
-    s = math.sqrt(sx * sx + sy * sy)
-    sc = math.sqrt(sx * sx + syc * syc)
+    s, sc = _creep_magnitudes(sx, sy, ph, ak, spin)
     if not sc > 0.0:
         return 0.0, 0.0
     c11, c22, c23 = _kalker_c(ak, bk, nu, T)
-    if s > 0.0:
-        cjj = math.sqrt((c11 * sx / s) ** 2 + (c22 * sy / s) ** 2)
-    else:
-        cjj = c22
+    cjj = _c_jj(c11, c22, sx, sy, s)
     mu = mu0 * ((1.0 - A) * math.exp(-B * sc * abs(Vk)) + A)
     qmu = q * mu
     if not qmu > 0.0:  # subnormal load underflows to zero
@@ -256,19 +267,10 @@ def _strip_tangential_kernel(tgs, ntgs, N, a, b, V, nx, ny, ph, prm, T, Fx, Fy, 
             phg = r[_G_OM] / veff
             if Vk < 0.0:
                 phg = -phg
-            syc = sy
-            if spin:
-                sys_ = sy + phg * r[_G_A]
-                if abs(sys_) > abs(sy):
-                    syc = sys_
-            s = math.sqrt(sx * sx + sy * sy)
-            sc = math.sqrt(sx * sx + syc * syc)
+            s, sc = _creep_magnitudes(sx, sy, phg, r[_G_A], spin)
             if not sc > 0.0:
                 continue
-            if s > 0.0:
-                cjj = math.sqrt((c11 * sx / s) ** 2 + (c22 * sy / s) ** 2)
-            else:
-                cjj = c22
+            cjj = _c_jj(c11, c22, sx, sy, s)
             mu = mu0 * ((1.0 - A) * math.exp(-B * sc * abs(Vk)) + A)
             # Polach's eps = C a_g s / (mu p_g) with C = 3 G c_jj / (8 a) (a: the patch's ellipse), a_g / p_g = kap / N
             eps = min(0.375 * G * cjj * sc * r[_G_KAP] / (q * ak * mu), 1e30)
@@ -280,15 +282,8 @@ def _strip_tangential_kernel(tgs, ntgs, N, a, b, V, nx, ny, ph, prm, T, Fx, Fy, 
             fy_p += gx * r[_G_P + 1] + gy * r[_G_P + 4]
             fn_p += gx * r[_G_P + 2] + gy * r[_G_P + 5]
         # the lateral force of spin (Polach, equation 18's F_yS) and the friction limit from the patch centre
-        sxc = nx[k]
-        syp = ny[k]
         phc = ph[k]
-        sycp = syp
-        if spin:
-            t = syp + phc * ak
-            if abs(t) > abs(syp):
-                sycp = t
-        scp = math.sqrt(sxc * sxc + sycp * sycp)
+        scp = _creep_magnitudes(nx[k], ny[k], phc, ak, spin)[1]
         mu_c = mu0 * ((1.0 - A) * math.exp(-B * scp * abs(Vk)) + A)
         qmu = q * mu_c
         if spin and scp > 0.0 and qmu > 0.0:

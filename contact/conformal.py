@@ -232,11 +232,8 @@ def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> n
     return S[S[:, K.S_OK] >= 0.0].copy()
 
 
-def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tuple[np.ndarray, np.ndarray]:
-    """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
-    (pat (k, 9): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the
-    elastic load's d ln N / d ln delta; rows (k, NO) the
-    patches' slot rows in the layout of contact._kernels' output columns)."""
+def _run_strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams):
+    """:func:`contact._kernels.strip_patches` on strips S (n, NSC): (k, pat, prow, tg, ntg) with k patches."""
     S = np.ascontiguousarray(S, dtype=float).copy()
     W = np.empty(len(S) + 1)
     pat = np.empty((16, 9))
@@ -246,21 +243,22 @@ def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tu
     ntg = np.zeros(16, dtype=np.int64)
     k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
                         pds, params.tangential_spacing, tg, ntg)
+    return k, pat, prow, tg, ntg
+
+
+def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tuple[np.ndarray, np.ndarray]:
+    """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
+    (pat (k, 9): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the
+    elastic load's d ln N / d ln delta; rows (k, NO) the
+    patches' slot rows in the layout of contact._kernels' output columns)."""
+    k, pat, prow, _, _ = _run_strip_patches(row, S, params)
     return pat[:k].copy(), prow[:k].copy()
 
 
 def patch_groups(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> list[np.ndarray]:
     """Per patch of the strips S (:func:`wheel_strips`) its strip groups for the strip-wise tangential law:
     arrays (g, K.NTC) in the columns K.TG_* (:func:`contact._kernels._patch_groups`)."""
-    S = np.ascontiguousarray(S, dtype=float).copy()
-    W = np.empty(len(S) + 1)
-    pat = np.empty((16, 9))
-    prow = np.empty((16, K.NO))
-    pds = np.empty(16)
-    tg = np.empty((16, K.NTG, K.NTC))
-    ntg = np.zeros(16, dtype=np.int64)
-    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
-                        pds, params.tangential_spacing, tg, ntg)
+    k, _, _, tg, ntg = _run_strip_patches(row, S, params)
     return [tg[i, :ntg[i]].copy() for i in range(k)]
 
 

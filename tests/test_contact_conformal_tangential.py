@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import test_contact_conformal
 from test_contact_conformal import E_STAR, NU, E, _parabola_strips, _pose_row, _row
 
 from contact import _kernels as K
@@ -30,6 +31,7 @@ from contact.normal import NormalContactParams
 from contact.polach import PolachParams, polach_forces
 
 V = 20.0
+straight = test_contact_conformal.straight   # the straight-track fixture
 
 
 def _ellipse(A, B, delta, h, vrel, omega_n=0.0, tsp=1e-3):
@@ -118,23 +120,12 @@ def test_large_creepage_reaches_the_friction_limit():
     assert fx < 0 and fy < 0 and abs(fy / fx - 0.2 / 0.3) < 1e-6
 
 
-@pytest.fixture(scope="module")
-def root_patch():
-    from contact.geometry_table import straight_track
-    from contact.wheelset import ContactConfig, WheelsetContactModel
-
-    model = WheelsetContactModel.from_config(ContactConfig())
-    geo = straight_track(model, 1.435, "1/40", length=60.0)
-    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
-    return model, geo, zc
-
-
 @pytest.mark.parametrize("y", [0.0062, 0.0068])
-def test_conformal_patch_bounded_and_converged(root_patch, y):
+def test_conformal_patch_bounded_and_converged(straight, y):
     """The S1002 root / UIC60 gauge corner (a conformal arc) with 5 mrad of lateral creepage and the wheelset's
     rolling: |F| <= mu N, and the force changes by < 1.5 % between 1 mm and 0.25 mm strip groups."""
-    model = root_patch[0]
-    cf, p, A_, v, w = _pose_row(root_patch, y, -2e-5)
+    model = straight[0]
+    cf, p, A_, v, w = _pose_row(straight, y, -2e-5)
     row = cf[0].copy()
     row[K.F_VS + 1] = 0.005 * V
     prm = ConformalParams()
@@ -153,13 +144,13 @@ def test_conformal_patch_bounded_and_converged(root_patch, y):
     assert np.hypot(*(res[0][:2] - res[1][:2])) < 0.015 * np.hypot(*res[1][:2])
 
 
-def test_patch_law_stays_selectable(root_patch):
+def test_patch_law_stays_selectable(straight):
     """``tangential = "patch"`` (Polach on the equivalent ellipse) is one key away; with no creepage along the
     patch (pure rolling at its centre on a straight, centred wheel) both laws give a small force, and with
     lateral creepage both oppose it."""
     from contact.wheelset import ContactConfig, WheelsetContactModel, evaluate_arrays
 
-    geo, zc = root_patch[1], root_patch[2]
+    geo, zc = straight[1], straight[2]
     out = {}
     for law in ("patch", "strips"):
         model = WheelsetContactModel.from_config(ContactConfig(conformal=ConformalParams(tangential=law)))
