@@ -919,6 +919,13 @@ TG_SH, TG_KAP, TG_A, TG_V1, TG_V2, TG_OM, TG_P = 0, 1, 2, 3, 4, 5, 6
 NTC = 12
 #: largest number of evaluated fine strips per wheel (buffer size; the patches and their neighbours only)
 MAX_STRIPS = 1024
+#: patch record columns (:func:`strip_patches`): strip range ja, jb, rigid depth delta (m), interpenetration
+#: integral I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff = d ln N / d ln delta (-) of
+#: Hertz's load of the equivalent ellipse, punch load ratio r (-) (the load over Hertz's of the equivalent
+#: ellipse at delta), load centre u_c along the wheel profile (m), elastic load per contact modulus N / E* (m) at
+#: delta, approach after the patches' interaction (m) (:func:`patch_interaction`)
+P_JA, P_JB, P_DL, P_I, P_A, P_B, P_BETA, P_WS, P_NEFF, P_R, P_UC, P_NE, P_DE = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12
+NPC = 13
 
 
 @_jit
@@ -1235,16 +1242,179 @@ def _seg_weights(h, p0, p1, w):
 
 
 @_jit
+def _agm(x, y):
+    """Arithmetic-geometric mean of x, y > 0 (m): the rigid flat elliptic punch of semi-axes x, y has the stiffness
+    N / delta = pi E* max / K(1 - (min/max)^2) = 2 E* AGM(x, y), since K(1 - k'^2) = pi / (2 AGM(1, k'))."""
+    for _ in range(40):
+        if abs(x - y) <= 1e-15 * x:
+            break
+        x, y = 0.5 * (x + y), math.sqrt(x * y)
+    return 0.5 * (x + y)
+
+
+@_jit
+def _punch_ratio(S, ja, jb, dl, A_eff, B_eff, beta, cut):
+    """Load ratio r = N / N_H (-) of one patch (strips S[ja:jb+1]) by the reciprocal theorem against a rigid flat
+    elliptic punch on the patch ellipse (model of contact.conformal): N = k_p mean_{|eta|<1} [pen - A a^2
+    (1 - eta^2) / 2], eta = (u - y_c) / b*, with [y_c - b*, y_c + b*] the lateral extent of the virtual
+    interpenetration pen - cut (its outermost zero crossings, cut = (1 - beta) delta), a = sqrt((1 - beta) delta /
+    A_eff) the rolling semi-axis of the unfloored equivalent Hertz ellipse and k_p = 2 E* AGM(a, b*); N_H = 2 E*
+    AGM(a, b) 2 delta / 3 (b = sqrt(beta delta / B_eff)) is the same formula on the Hertz gap, i.e. Hertz's load of
+    the equivalent ellipse. pen and A are piecewise linear between the strips and the integral is exact over the
+    clipped segments (Simpson: the integrand is cubic there), so r is continuous in the pose. Returns (r, u_lo,
+    u_hi)."""
+    u_lo = S[ja, S_U]
+    u_hi = S[jb, S_U]
+    first = True
+    for j in range(ja, jb + 1):
+        pv = -S[j, S_G] - cut
+        if pv <= 0.0:
+            continue
+        if first:
+            first = False
+            if j > ja:
+                p0 = -S[j - 1, S_G] - cut
+                u_lo = S[j - 1, S_U] + (S[j, S_U] - S[j - 1, S_U]) * (-p0) / (pv - p0)
+            else:
+                u_lo = S[j, S_U]
+        if j < jb:
+            p1 = -S[j + 1, S_G] - cut
+            if p1 <= 0.0:
+                u_hi = S[j, S_U] + (S[j + 1, S_U] - S[j, S_U]) * pv / (pv - p1)
+            else:
+                u_hi = S[j + 1, S_U]
+        else:
+            u_hi = S[j, S_U]
+    bs = 0.5 * (u_hi - u_lo)
+    if first or bs <= 0.0:
+        return 1.0, u_lo, u_hi
+    yc = 0.5 * (u_hi + u_lo)
+    a2 = (1.0 - beta) * dl / A_eff
+    total = 0.0
+    for j in range(ja, jb):
+        x0 = S[j, S_U]
+        x1 = S[j + 1, S_U]
+        lo = max(x0, u_lo)
+        hi = min(x1, u_hi)
+        if hi <= lo or x1 <= x0:
+            continue
+        q0 = -S[j, S_G]
+        q1 = -S[j + 1, S_G]
+        A0 = S[j, S_A]
+        A1 = S[j + 1, S_A]
+        fsum = 0.0
+        for k in range(3):
+            x = lo + 0.5 * k * (hi - lo)
+            t = (x - x0) / (x1 - x0)
+            e = (x - yc) / bs
+            f = q0 + (q1 - q0) * t - 0.5 * a2 * (A0 + (A1 - A0) * t) * (1.0 - e * e)
+            fsum += f * (4.0 if k == 1 else 1.0)
+        total += (hi - lo) * fsum / 6.0
+    mean = total / (2.0 * bs)
+    a = math.sqrt(a2)
+    b = math.sqrt(beta * dl / B_eff)
+    return _agm(a, bs) / _agm(a, b) * mean / (2.0 * dl / 3.0), u_lo, u_hi
+
+
+@_jit
+def patch_interaction(pat, idx, nk):
+    """Elastic interaction of the separate patches idx[:nk] of one wheel (model of contact.conformal): the approach
+    of patch k is reduced by the Boussinesq displacement of the others' loads, ``d_k = delta_k - sum_{j != k}
+    N_j / (pi E* |u_k - u_j|)`` (u the load centres along the wheel profile, m), with each patch's own law
+    ``N_k(d) = N_k(delta_k) (d / delta_k)^1.5``; Jacobi fixed point (at most 3 patches, displacements ~10 % of the
+    approach: converges in a few sweeps). Fills pat[:, P_DE] (m); a lone patch keeps d = delta. Continuous: a
+    patch appears with N -> 0."""
+    for k in range(nk):
+        pat[idx[k], P_DE] = pat[idx[k], P_DL]
+    if nk < 2:
+        return
+    d = np.empty(nk)
+    nn = np.empty(nk)
+    for k in range(nk):
+        d[k] = pat[idx[k], P_DL]
+        nn[k] = pat[idx[k], P_NE]
+    for it in range(50):
+        change = 0.0
+        for k in range(nk):
+            pk = pat[idx[k]]
+            u = 0.0
+            for j in range(nk):
+                if j != k:
+                    dist = max(abs(pk[P_UC] - pat[idx[j], P_UC]), 1e-6)
+                    u += nn[j] / (math.pi * dist)
+            dk = max(pk[P_DL] - u, 0.0)
+            change = max(change, abs(dk - d[k]) / pk[P_DL])
+            d[k] = dk
+        for k in range(nk):
+            pk = pat[idx[k]]
+            nn[k] = pk[P_NE] * (d[k] / pk[P_DL]) ** pk[P_NEFF]
+        if change < 1e-12:
+            break
+    for k in range(nk):
+        pat[idx[k], P_DE] = d[k]
+
+
+@_jit
+def _patch_load(S, ja, jb, i0, i1, hf, tab, w2):
+    """The normal problem of one patch (strips S[ja:jb+1], interpenetrating i0..i1, spacing hf m; model of
+    contact.conformal): (I (m^2) the rigid interpenetration integral, Wd (m) its width, delta (m) the depth,
+    A_eff, B_eff (1/m) the equivalent curvatures, beta (-), cut = (1 - beta) delta (m), r (-) the punch load
+    ratio, N / E* (m) the elastic load per contact modulus); I = 0 or delta = 0 for no patch."""
+    # rigid interpenetration integral I = int pen+ ds and the A-weighted one
+    I = 0.0
+    IA = 0.0
+    Wd = 0.0
+    kmax = i0
+    for j in range(ja, jb):
+        w2[0] = 0.0
+        w2[1] = 0.0
+        I += _seg_weights(hf, -S[j, S_G], -S[j + 1, S_G], w2)
+        IA += w2[0] * S[j, S_A] + w2[1] * S[j + 1, S_A]
+        # width of the interpenetration (d I / d delta for a rigid approach): the segment's positive part
+        p0 = -S[j, S_G]
+        p1 = -S[j + 1, S_G]
+        if p0 > 0.0 and p1 > 0.0:
+            Wd += hf
+        elif p0 > 0.0:
+            Wd += hf * p0 / (p0 - p1)
+        elif p1 > 0.0:
+            Wd += hf * p1 / (p1 - p0)
+    for j in range(i0, i1 + 1):
+        if S[j, S_G] < S[kmax, S_G]:
+            kmax = j
+    # depth: the vertex of the parabola through the deepest strip and its neighbours (continuous in the pose)
+    dl = -S[kmax, S_G]
+    if ja < kmax < jb:
+        pm = -S[kmax - 1, S_G]
+        pp = -S[kmax + 1, S_G]
+        den = 2.0 * dl - pm - pp
+        if den > 0.0:
+            dl = dl + (pp - pm) ** 2 / (8.0 * den)
+    if I <= 0.0 or dl <= 0.0:
+        return 0.0, 0.0, 0.0, 1.0, 1.0, 0.5, 0.0, 1.0, 0.0
+    A_eff = IA / I
+    # lateral relative curvature of the parabola with the same depth and integral: I = 4/3 delta sqrt(delta/B)
+    B_eff = (4.0 * dl * math.sqrt(dl) / (3.0 * I)) ** 2
+    beta = _beta(math.log(A_eff / B_eff), tab)
+    cut = (1.0 - beta) * dl
+    r, _, _ = _punch_ratio(S, ja, jb, dl, A_eff, B_eff, beta, cut)
+    # N / E* at delta: Hertz's load of the equivalent ellipse (the punch formula on its own gap) times r
+    ne = r * 4.0 / 3.0 * dl * _agm(math.sqrt((1.0 - beta) * dl / A_eff), math.sqrt(beta * dl / B_eff))
+    return I, Wd, dl, A_eff, B_eff, beta, cut, r, ne
+
+
+@_jit
 def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
     """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
-    strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] = (ja, jb, delta, I, A_eff,
-    B_eff, beta, wsum, n_eff), its slot row prow[k] (:func:`_patch_row`) and centre offset pds[k]; W (MAX_STRIPS,)
-    is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B (contact.conformal.hertz_dk_table);
-    tg (pat rows, NTG, NTC), ntg (pat rows,) the patches' strip groups for the tangential forces (:func:`_patch_groups`,
-    groups about tsp (m) wide). Returns the number of patches filled."""
+    strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] (NPC,) the record of columns
+    P_* (P_DE = delta: :func:`patch_interaction` sets it), its slot row prow[k] (:func:`_patch_row`) and centre
+    offset pds[k]; W (MAX_STRIPS,) is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B
+    (contact.conformal.hertz_dk_table); tg (pat rows, NTG, NTC), ntg (pat rows,) the patches' strip groups for the
+    tangential forces (:func:`_patch_groups`, groups about tsp (m) wide). Returns the number of patches filled."""
     npat = 0
     i = 0
     w2 = np.zeros(2)
+    gb = np.empty(n)
     while i < n:
         if S[i, S_OK] < 0.0 or S[i, S_G] >= 0.0:
             i += 1
@@ -1257,43 +1427,19 @@ def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
         # neighbours (outside the patch, gap >= 0) close the integrals with their zero crossings
         ja = i0 - 1 if (i0 > 0 and S[i0 - 1, S_OK] >= 0.0) else i0
         jb = i1 + 1 if (i1 + 1 < n and S[i1 + 1, S_OK] >= 0.0) else i1
-        # rigid interpenetration integral I = int pen+ ds and the A-weighted one
-        I = 0.0
-        IA = 0.0
-        Wd = 0.0
-        kmax = i0
-        for j in range(ja, jb):
-            w2[0] = 0.0
-            w2[1] = 0.0
-            I += _seg_weights(hf, -S[j, S_G], -S[j + 1, S_G], w2)
-            IA += w2[0] * S[j, S_A] + w2[1] * S[j + 1, S_A]
-            # width of the interpenetration (d I / d delta for a rigid approach): the segment's positive part
-            p0 = -S[j, S_G]
-            p1 = -S[j + 1, S_G]
-            if p0 > 0.0 and p1 > 0.0:
-                Wd += hf
-            elif p0 > 0.0:
-                Wd += hf * p0 / (p0 - p1)
-            elif p1 > 0.0:
-                Wd += hf * p1 / (p1 - p0)
-        for j in range(i0, i1 + 1):
-            if S[j, S_G] < S[kmax, S_G]:
-                kmax = j
-        # depth: the vertex of the parabola through the deepest strip and its neighbours (continuous in the pose)
-        dl = -S[kmax, S_G]
-        if ja < kmax < jb:
-            pm = -S[kmax - 1, S_G]
-            pp = -S[kmax + 1, S_G]
-            den = 2.0 * dl - pm - pp
-            if den > 0.0:
-                dl = dl + (pp - pm) ** 2 / (8.0 * den)
+        I, Wd, dl, A_eff, B_eff, beta, cut, r, ne = _patch_load(S, ja, jb, i0, i1, hf, tab, w2)
         if I <= 0.0 or dl <= 0.0:
             continue
-        A_eff = IA / I
-        # lateral relative curvature of the parabola with the same depth and integral: I = 4/3 delta sqrt(delta/B)
-        B_eff = (4.0 * dl * math.sqrt(dl) / (3.0 * I)) ** 2
-        beta = _beta(math.log(A_eff / B_eff), tab)
-        cut = (1.0 - beta) * dl
+        # the elastic load's d ln N / d ln delta (the vehicle's contact springs, patch_interaction): the same load
+        # law at an approach smaller by 0.1 % (all gaps of the patch raised, restored bitwise afterwards)
+        eta = 1e-3 * dl
+        for j in range(ja, jb + 1):
+            gb[j - ja] = S[j, S_G]
+            S[j, S_G] += eta
+        _, _, dl2, _, _, _, _, _, ne2 = _patch_load(S, ja, jb, i0, i1, hf, tab, w2)
+        for j in range(ja, jb + 1):
+            S[j, S_G] = gb[j - ja]
+        n_eff = math.log(ne / ne2) / math.log(dl / dl2) if (ne2 > 0.0 and dl2 > 0.0 and dl2 < dl) else 1.5
         # load weights of the virtual interpenetration pen - (1 - beta) delta (Hertz's patch for a parabola)
         for j in range(ja, jb + 1):
             W[j] = 0.0
@@ -1315,9 +1461,14 @@ def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
         p[5] = B_eff
         p[6] = beta
         p[7] = wsum
-        # d ln N / d ln delta = 1.5 + (d ln K_H / d ln B)(d ln B_eff / d ln delta), with d ln B_eff / d ln delta =
-        # 3 - 2 delta W / I (1.5 - 0 for a parabola: Hertz's 1.5; ~1.25 for a flat, conformal gap)
-        p[8] = 1.5 + _beta(math.log(A_eff / B_eff), dktab) * (3.0 - 2.0 * dl * Wd / I)
+        p[P_NEFF] = n_eff
+        p[P_R] = r
+        uc = 0.0
+        for j in range(ja, jb + 1):
+            uc += W[j] * S[j, S_U]
+        p[P_UC] = uc / wsum
+        p[P_NE] = ne
+        p[P_DE] = dl
         pds[npat] = _patch_row(c, S, W, p, prow[npat])
         ntg[npat] = _patch_groups(c, S, W, p, prow[npat], hf, tsp, tg[npat])
         npat += 1
@@ -1407,7 +1558,7 @@ def _patch_row(c, S, W, p, o):
     _kinematics(c, pw, pr, nn, t1, t2, o)
     o[O_A] = p[4]
     o[O_B] = p[5]
-    o[O_NEFF] = p[8]
+    o[O_NEFF] = p[P_NEFF]
     o[O_ACT] = 1.0
     return ds
 
@@ -1490,12 +1641,13 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
          WTr, cf, ci)
     S = np.empty((MAX_STRIPS, NSC))
     W = np.empty(MAX_STRIPS)
-    pat = np.empty((16, 9))
+    pat = np.empty((16, NPC))
     prow = np.empty((16, NO))
     pds = np.empty(16)
     tg = np.empty((16, NTG, NTC))
     ntg = np.zeros(16, dtype=np.int64)
     rows = np.empty((NPATCH, NO))
+    rfac = np.empty(NPATCH)
     rds = np.empty(NPATCH)
     ru = np.empty(NPATCH)
     keep = np.empty(16, dtype=np.int64)
@@ -1520,8 +1672,12 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                             keep[a] = keep[b]
                             keep[b] = t
                 nk = NPATCH
+            patch_interaction(pat, keep, nk)
             for k in range(nk):
                 rows[k, :] = prow[keep[k]]
+                # approach handed to the force laws (floored ellipse K_f): K_f delta_f^1.5 = r K_u delta^1.5 (d/delta)^n
+                pk = pat[keep[k]]
+                rfac[k] = pk[P_R] ** (2.0 / 3.0) * (pk[P_DE] / pk[P_DL]) ** (pk[P_NEFF] / 1.5)
                 rds[k] = pds[keep[k]]
                 ru[k] = rows[k, O_YW]
             base = (2 * i + side) * NPATCH
@@ -1574,7 +1730,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                     tgs[j, g, :] = tg[kk0, g, :]
                 qd[j, 0] = rds[k]
                 V[j] = out[j, O_VREF]
-                delta[j] = out[j, O_PEN] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)
+                delta[j] = out[j, O_PEN] * rfac[k] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)
                 ddot[j] = out[j, O_PENDOT]
                 Ac[j] = out[j, O_A]
                 Bc[j] = out[j, O_B]

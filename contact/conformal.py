@@ -236,21 +236,24 @@ def _run_strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams):
     """:func:`contact._kernels.strip_patches` on strips S (n, NSC): (k, pat, prow, tg, ntg) with k patches."""
     S = np.ascontiguousarray(S, dtype=float).copy()
     W = np.empty(len(S) + 1)
-    pat = np.empty((16, 9))
+    pat = np.empty((16, K.NPC))
     prow = np.empty((16, K.NO))
     pds = np.empty(16)
     tg = np.empty((16, K.NTG, K.NTC))
     ntg = np.zeros(16, dtype=np.int64)
     k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
                         pds, params.tangential_spacing, tg, ntg)
+    K.patch_interaction(pat, np.arange(k, dtype=np.int64), k)
     return k, pat, prow, tg, ntg
 
 
 def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tuple[np.ndarray, np.ndarray]:
     """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
-    (pat (k, 9): ja, jb, delta (m), I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the
-    elastic load's d ln N / d ln delta; rows (k, NO) the
-    patches' slot rows in the layout of contact._kernels' output columns)."""
+    (pat (k, K.NPC): the patch records of :func:`contact._kernels.strip_patches`, columns K.P_*: ja, jb, delta (m),
+    I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the elastic load's d ln N / d ln delta
+    (of Hertz's load of the equivalent ellipse), punch load ratio r (-), load centre u_c (m), N / E* (m), approach
+    after the interaction of all k patches (m); rows (k, NO) the patches' slot rows in the layout of
+    contact._kernels' output columns)."""
     k, pat, prow, _, _ = _run_strip_patches(row, S, params)
     return pat[:k].copy(), prow[:k].copy()
 
@@ -392,7 +395,8 @@ def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_s
     for k in range(len(pat)):
         ja, jb, dl, _, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
         a1, b1, K_h = hertz_unfloored(np.array([Ae]), np.array([Be]), E_star)
-        N = float(K_h[0] * dl ** 1.5)
+        # the model's load: punch ratio times Hertz's of the equivalent ellipse, at the interacting approach
+        N = float(pat[k, K.P_R] * K_h[0] * pat[k, K.P_DE] ** 1.5)
         a, b = float(a1[0] * np.cbrt(N)), float(b1[0] * np.cbrt(N))
         pv = pen[ja:jb + 1] - (1.0 - beta) * dl
         uu = u[ja:jb + 1]
