@@ -276,3 +276,58 @@ def test_conformal_params_are_checked():
         ConformalParams(window_gap=1e-4, rescan_motion=2e-4)
     with pytest.raises(ConfigError, match="strip_spacing"):
         ConformalParams(strip_spacing=3e-3, coarse_spacing=2e-3)
+
+
+def _quartic_strips(C, delta, h, offset):
+    """Strips of the flat-bottomed gap g(s) = C (s - offset)^4 - delta (the columns of :func:`_parabola_strips`)."""
+    half = (delta / C) ** 0.25 + 3 * h
+    i = np.arange(int(np.floor((offset - half) / h)), int(np.ceil((offset + half) / h)) + 1)
+    S = _parabola_strips(1.0, 1.0, 1.0, h)[:1].repeat(len(i), axis=0)
+    s = i * h
+    S[:, K.S_G] = C * (s - offset) ** 4 - delta
+    for col in (K.S_PW + 1, K.S_PR + 1, K.S_YW, K.S_U):
+        S[:, col] = s
+    return S
+
+
+def test_punch_load_is_continuous_in_the_pose():
+    """The punch-weighted load integrates the piecewise-linear interpenetration exactly over the patch ellipse, so
+    it does not jump when a strip crosses the patch edge: a flat-bottomed gap (quartic, 10 mm wide, ~40 strips)
+    shifted by one strip spacing in 40 steps gives the same load to 1e-3 (measured ripple 3e-5, largest step
+    3.5e-6; a mean over the strips inside the patch would jump by ~1/40 at every crossing)."""
+    h = 0.25e-3
+    delta = 50e-6
+    C = delta / 5e-3**4
+    p = ConformalParams(strip_spacing=h)
+    N = np.array([patch_summaries(_row(), _quartic_strips(C, delta, h, off), p, E_STAR)[0].N
+                  for off in np.linspace(0.0, h, 41)])
+    assert N.min() > 1e4
+    assert (N.max() - N.min()) / N.mean() < 1e-3
+    assert np.abs(np.diff(N)).max() / N.mean() < 1e-4
+
+
+def test_patch_interaction_fixed_point():
+    """Two equal parabolic patches D = 12 mm apart press on each other: each one's approach is reduced by the
+    other's Boussinesq displacement N / (pi E* D), with its own law N(d) = N_0 (d / delta)^1.5 (N_0 the lone
+    patch's load); the model's loads are the root of that scalar equation (scipy brentq) and a lone patch is
+    unchanged."""
+    from scipy.optimize import brentq
+
+    A, B, delta, h, D = 1.09, 4.0, 8e-5, 0.1e-3, 12e-3
+    p = ConformalParams(strip_spacing=h)
+    one = _parabola_strips(A, B, delta, h, offset=0.0)
+    (lone,) = patch_summaries(_row(), one, p, E_STAR)
+    pat, _ = strip_patches(_row(), one, p)
+    assert pat[0, K.P_DE] == pat[0, K.P_DL]
+    s = h * np.arange(int(-6e-3 / h), int((D + 6e-3) / h) + 1)
+    S = _parabola_strips(A, B, delta, h)[:1].repeat(len(s), axis=0)
+    S[:, K.S_G] = np.minimum(B * s**2, B * (s - D) ** 2) - delta
+    for col in (K.S_PW + 1, K.S_PR + 1, K.S_YW, K.S_U):
+        S[:, col] = s
+    two = patch_summaries(_row(), S, p, E_STAR)
+    assert len(two) == 2
+    N0 = lone.N
+    d = brentq(lambda x: x - delta + N0 * (x / delta) ** 1.5 / (np.pi * E_STAR * D), 0.0, delta, xtol=1e-16)
+    for q in two:
+        assert q.N == pytest.approx(N0 * (d / delta) ** 1.5, rel=1e-4)
+    assert 0.8 * N0 < two[0].N < 0.98 * N0   # a real, not negligible effect
