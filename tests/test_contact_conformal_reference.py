@@ -439,12 +439,12 @@ def test_elliptic_gap_gives_hertz(model, ratio):
                                   ("root", "1/20", 6.5, 30), ("flank", "1/40", 7.0, 80)],
                          ids=lambda c: f"{c[0]}-{c[1].replace('/', ':')}-y{c[2]}")
 def test_strip_spacing_convergence(model, case):
-    """At a fixed pose, halving the strip spacing (0.25 -> 0.125 mm) changes N by < 0.5 % and the load centre by
-    < 5 um, and the integrals converge at second order (the next halving changes N ~4 times less). Measured (N at
-    0.5 / 0.25 / 0.125 / 0.0625 mm, successive relative changes): tread 1:40 y 3 mm 80 um +4.2e-4 / +1.1e-4 /
-    +2.7e-5; centred 1:40 y 0.25 mm 80 um +2.9e-4 / +7.4e-5 / +1.9e-5; root 1:20 y 6.5 mm 30 um +5.8e-3 / +8.3e-4 /
-    +2.0e-4; flank 1:40 y 7 mm 80 um (5 strips across the patch at 0.25 mm) +1.5e-2 / +3.9e-3 / +9.7e-4; centre
-    changes <= 7 / 1.6 / 0.4 um."""
+    """At a fixed pose, halving the strip spacing (0.25 -> 0.125 mm) changes N by < 0.7 % and the load centre by
+    < 5 um, and the integrals converge at second order (the next halving changes N ~4 times less). Measured with
+    the punch-weighted load (N at 0.5 / 0.25 / 0.125 / 0.0625 mm, successive relative changes): tread 1:40 y 3 mm
+    80 um +1.5e-3 / +3.6e-4 / +9.2e-5; centred 1:40 y 0.25 mm 80 um +4.2e-4 / +1.1e-4 / +2.7e-5; root 1:20 y 6.5 mm
+    30 um +1.1e-2 / +2.9e-3 / +7.3e-4; flank 1:40 y 7 mm 80 um (5 strips across the patch at 0.25 mm) +2.2e-2 /
+    +5.4e-3 / +1.4e-3; centre changes <= 7.1 / 1.6 / 0.4 um."""
     _, inc, y, pen = case
     row, _ = loaded_pose(model, inc, y * 1e-3, pen * 1e-6)
     out = []
@@ -454,7 +454,7 @@ def test_strip_spacing_convergence(model, case):
         f = max(fs, key=lambda q: q.N)
         out.append((sum(q.N for q in fs), f.u_centre))
     (N1, c1), (N2, c2), (N3, _) = out
-    assert abs(N2 / N1 - 1.0) < 5e-3
+    assert abs(N2 / N1 - 1.0) < 7e-3
     assert abs(c2 - c1) < 5e-6
     assert abs(N3 - N2) < 0.4 * abs(N2 - N1) + 1e-5 * N3  # second order: ratio 1/4 (measured 0.25..0.27)
 
