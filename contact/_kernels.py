@@ -1631,9 +1631,12 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
     and the force-law inputs as in pipeline_geometry. Slots keep their identity from call to call: a patch takes
     the previously active slot of the same wheel whose centre u_w (prev_u, m; updated in place) is nearest
     (within prm[PP_MATCH]), else the first free one, so that eq 16's impact velocity (prev_v) follows its patch.
-    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept.
-    smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none; updated in place). tgs (n, NTG, NTC), ntgs (n,)
-    int: each slot's strip groups for the strip-wise tangential forces (:func:`_patch_groups`; ntgs 0 if inactive)."""
+    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept (and
+    interact, :func:`patch_interaction`). delta: the effective approach for the force laws' floored ellipse,
+    (K_u/K_f)^(2/3) r^(2/3) delta (d/delta)^(n/1.5) (ftab, the punch ratio r, the interacting approach d and the
+    stiffness exponent n of the patch record). smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none;
+    updated in place). tgs (n, NTG, NTC), ntgs (n,) int: each slot's strip groups for the strip-wise tangential
+    forces (:func:`_patch_groups`; ntgs 0 if inactive)."""
     m = p_S.shape[0]
     cf = np.empty((4 * m, NF))
     ci = np.empty((4 * m, 4), dtype=np.int64)

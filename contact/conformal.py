@@ -38,11 +38,30 @@ crossings included, so every integral below is continuous in the pose. Per patch
   For an elliptic (Hertzian) gap ``h = A x^2 + B y^2`` this returns B exactly; for a flat, conformal gap of width
   W it gives ``16 delta / (9 W^2)``: a wide, soft-shaped patch instead of the near-singular Hertz constant of the
   local curvature (K ~ B^-1/2 at B -> 0);
-* normal load (equation 16's elastic part) ``N_e = K_H(A_eff, B_eff) delta^1.5``: Hertz's load of the equivalent
-  ellipse, so that an elliptic case gives Hertz's patch and load exactly, without the curvature-ratio floor that
-  the force laws apply for Kalker's tables (:func:`hertz_unfloored`; the floor cost the flank patches, where
-  B_eff / A_eff ~ 100, a third of their load against the half-space reference); eq 16's hysteresis factor per
-  patch with the patch's approach rate;
+* normal load (equation 16's elastic part) by the reciprocal theorem (Betti) between the patch's pressure and a
+  rigid flat elliptic punch on the patch ellipse Omega: ``N = int_Omega (delta - h) p_punch dA / delta_punch``. Omega
+  has the lateral extent [u_lo, u_hi] of the virtual interpenetration below (centre y_c, half-width b*) and the
+  rolling semi-axis ``a = sqrt((1 - beta) delta / A_eff)`` of the unfloored equivalent Hertz ellipse; the punch
+  pressure ~ (1 - x^2/a^2 - eta^2)^-1/2 (eta = (u - y_c)/b*) integrates across the rolling direction to the same
+  value on every strip, so ``N_e = k_p mean_{|eta| < 1} [pen(eta) - A a^2 (1 - eta^2)/2]`` with the punch
+  stiffness ``k_p = pi E* max(a, b*) / K(1 - (min/max)^2) = 2 E* AGM(a, b*)`` (K the complete elliptic integral,
+  AGM the arithmetic-geometric mean). pen and A are piecewise linear between the strips and the mean is their
+  exact integral over [u_lo, u_hi] (:func:`contact._kernels._punch_ratio`), so N_e is continuous in the pose. For
+  an elliptic (Hertz) gap Omega is Hertz's ellipse and N_e Hertz's load ``K_H(A_eff, B_eff) delta^1.5`` exactly
+  (the kernels compute the ratio r = N_e / K_H delta^1.5 and use the tabled K_H, without the curvature-ratio floor
+  that the force laws apply for Kalker's tables: :func:`hertz_unfloored`; the floor cost the flank patches, where
+  B_eff / A_eff ~ 100, a third of their load against the half-space reference). On a flat-bottomed gap with a steep
+  edge (the root-flank arc) it weights the edge as the exact, punch-like pressure does: N_e 17 % above Hertz's load
+  of the equivalent ellipse there (tests/test_contact_conformal_reference.py);
+* separate patches of one wheel press on each other (:func:`contact._kernels.patch_interaction`): the approach of
+  patch k is reduced by the Boussinesq displacement of the others, ``d_k = delta_k - sum_{j != k} N_j / (pi E*
+  |u_k - u_j|)`` (u the load centres along the wheel profile), each patch following its own law ``N_k(d) =
+  N_k(delta_k) (d / delta_k)^1.5``, iterated to the fixed point (continuous: a patch appears with N_j -> 0; a lone
+  patch is unchanged); in two-point contact (tread + root) this removes the 21 % excess of independent patches;
+* the force laws (:mod:`contact._polach_numba`, contact.forces) compute N = K_f delta^1.5 with the floored ellipse
+  (K_f, needed by Kalker's tables for the tangential law) and eq 16's hysteresis factor per patch with the patch's
+  approach rate: they are handed the effective approach ``delta_f = (K_u / K_f)^(2/3) r^(2/3) d_k``
+  (:func:`hertz_floor_table`), so that K_f delta_f^1.5 = r K_u d_k^1.5 = N_e;
 * load distribution over the strips: Hertz's pressure integrated across the rolling direction is
   ``q(y) = 3 N / (4 b) (1 - y^2 / b^2)``, i.e. proportional to the *virtual* interpenetration
   ``pen(y) - (1 - beta) delta`` with ``beta = b^2 B / delta`` Hertz's lateral extent factor (a function of A/B only,
@@ -364,8 +383,9 @@ _AC_COLS = np.array([[K.O_T1 + i, K.O_T2 + i, K.O_N + i] for i in range(3)])
 @dataclass(frozen=True)
 class PatchSummary:
     """What the fast model says of one patch (for comparisons with an exact elastic solution): delta (m) rigid
-    depth, A_eff, B_eff (1/m) equivalent curvatures, beta (-), N (N) elastic normal load K_H delta^1.5, a, b (m)
-    semi-axes of the equivalent Hertz ellipse (a along the rolling direction), p_max = 3 N / (2 pi a b) (Pa),
+    depth, A_eff, B_eff (1/m) equivalent curvatures, beta (-), N (N) elastic normal load (punch-weighted, with the
+    interaction of the wheel's other patches: r K_H d^1.5), a, b (m) semi-axes of the unfloored Hertz ellipse of
+    A_eff, B_eff carrying N (a along the rolling direction), p_max = 3 N / (2 pi a b) (Pa),
     area = pi a b (m^2), u_centre (m) the load centre along the wheel profile (u_w), u_lo, u_hi (m) the lateral
     extent of the patch (where the virtual interpenetration pen - (1 - beta) delta > 0), the strip index range."""
 

@@ -7,17 +7,18 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
 ``delta = -min g`` is 30 or 80 um (wheel loads ~10-100 kN), the fast model's strips S
 (:func:`contact.conformal.wheel_strips`, default :class:`contact.conformal.ConformalParams`: 0.25 mm strips) give
 
-* the fast model: :func:`contact.conformal.patch_summaries` (per patch N = K_H(A_eff, B_eff) delta^1.5, the
-  equivalent Hertz ellipse a, b, p_max = 3N / (2 pi a b), area = pi a b, load centre u_centre and lateral extent
+* the fast model: :func:`contact.conformal.patch_summaries` (per patch the punch-weighted load N = r K_H(A_eff,
+  B_eff) d^1.5 with the approach d reduced by the wheel's other patches, the unfloored Hertz ellipse a, b of
+  A_eff, B_eff carrying N, p_max = 3N / (2 pi a b), area = pi a b, load centre u_centre and lateral extent
   [u_lo, u_hi] along the wheel profile arc u_w);
 * the reference: the exact frictionless half-space problem of the gap ``h(x, s) = g(s) - min g + A(s) x^2`` on the
   same strips (s = S_U, g = S_G, A = S_A; windows joined, the strips between windows marked far apart) pressed by the
   same approach ``-min g`` (tests/halfspace_reference.py, nx = 64 cells along x, one cell per strip laterally).
 
 Both see identical geometry, so the differences are the fast model's approximations alone: the equivalent ellipse
-(B_eff from the interpenetration integral, A_eff the interpenetration-weighted mean), the Hertz force law with its
-curvature-ratio floor (``contact.hertz.CURVATURE_RATIO_LIMIT`` = 36.5), the load distribution proportional to the
-virtual interpenetration, the independence of separate patches, and its depth delta (the vertex of the parabola
+(B_eff from the interpenetration integral, A_eff the interpenetration-weighted mean, the lateral extent from the
+virtual interpenetration), the punch-weighted load on that ellipse, the load distribution proportional to the
+virtual interpenetration, the point-load (Boussinesq) interaction of separate patches, and its depth delta (the vertex of the parabola
 through the deepest strips, larger than -min g by <= 4.7e-3 relative, on the flank at 30 um; <= 4.4e-4 elsewhere).
 
 The reference is converged on these grids: against strips of 0.0625 mm and nx = 128 at the same pose its load
@@ -25,51 +26,55 @@ differs by <= 5e-4, its pressure centre by <= 4 um, its p_max by <= 2.2 % and it
 the cell size) by <= 1 % (5 % on the flank, 3 cells across) (``test_reference_is_converged``, slow).
 
 Measured (fast vs reference; running this module as a script prints the table; 18 configurations; edges and
-centre along the wheel profile arc u_w; W the reference patch width):
+centre along the wheel profile arc u_w; W the reference patch width). The load column ``N`` is the model, with
+the punch-weighted load and the patches' interaction; ``N before`` the previous model (Hertz's load of the
+unfloored equivalent ellipse, independent patches; the script's column "unfl"):
 
-==================  ===========================  ===========  ===========  =======  ===========  ===========
-class (contact      configurations               N            area         edges    centre       p_max
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
+class (contact      configurations               N before     N            area         edges    centre       p_max
 angle)              (inclination, y mm, um)
-==================  ===========================  ===========  ===========  =======  ===========  ===========
-tread (1-5 deg)     1:40 3/30, 3/80; 1:20 0/30,  +0.1..+4.0%  -2.4..+4.8%  <= 0.94  <= 0.04 mm   -0.3..-15%
-                    0/80, 3/80                                             mm
-centred tread,      1:40 0/80, 0.25/30, 0.5/80   -6.5..-8.5%  -0.3..-1.9%  <= 0.71  +0.09..+0.24 -23..-37%
-near-conformal                                                             (W 21)   mm
-flange root         1:40 6.2/80, 6.6/30, 6.6/80; +0.8..+4.3%  -0.1..-0.7%  <= 0.81  <= 0.07 mm   -3..-13%
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
+tread (1-5 deg)     1:40 3/30, 3/80; 1:20 0/30,  +0.1..+4.0%  -1.1..-0.1%  -4.9..+2.0%  <= 0.94  <= 0.04 mm   -0.4..-17%
+                    0/80, 3/80                                                          mm
+centred tread,      1:40 0/80, 0.25/30, 0.5/80   -6.5..-8.5%  -1.2..-2.4%  +1.2..+4.1%  <= 0.71  +0.09..+0.24 -21..-36%
+near-conformal                                                                          (W 21)   mm
+flange root         1:40 6.2/80, 6.6/30, 6.6/80; +0.8..+4.3%  -0.4..-0.7%  -1.1..-3.5%  <= 0.81  <= 0.07 mm   -3..-15%
 (21-28 deg)         1:20 6.5/30
-root-flank arc      1:40 6.72/30, 6.76/80;       -17.3..      -7..-10%     <= 0.44  +0.62..+0.82 -49..-53%
-(49-52 deg)         1:20 6.73/30                 -17.5%                             mm
-flank (70 deg)      1:40 7/80; 1:20 8/30         -29..-38%    -35..-47%    <= 0.10  <= 0.03 mm   +1..+15%
-two-point (tread    1:20 6.4/80                  +21.5%       +21%         -        -            -
+root-flank arc      1:40 6.72/30, 6.76/80;       -17.3..      -6.1..-7.0%  -2.2..+1.3%  <= 0.44  +0.62..+0.82 -47..-51%
+(49-52 deg)         1:20 6.73/30                 -17.5%                                          mm
+flank (70 deg)      1:40 7/80; 1:20 8/30         -1.8..+0.3%  -1.2..-2.7%  -1.9..-8.4%  <= 0.15  <= 0.03 mm   -6..+4%
+two-point (tread    1:20 6.4/80                  +21.5%       -0.7%        -0.5%        -        -            -
 + root, 3 patches)
-==================  ===========================  ===========  ===========  =======  ===========  ===========
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
 
 Why, and what the tests hold to:
 
-* tread, centred tread, root: the model works. N within 6 % (tread, root) and 12 % (centred tread: the gap is
-  flat-bottomed over ~20 mm; the equivalent parabola of the same interpenetration integral gives Hertz's load of a
-  smooth patch, the exact load is up to 9 % higher), area within 10 % (includes the reference's cell-count error,
-  ~ half a cell along the perimeter), edges within 0.2 W + 0.25 mm (the strip grid's 0.25 mm), centre within
-  0.03 W. p_max of the equivalent ellipse within 20 % on tread and root; on the centred tread it is an average, not a
-  peak (the exact pressure has local maxima over the flat gap): 5 % above to 45 % below the exact maximum.
-* flank (fixed: was 29-38 % low): B_eff / A_eff = 90..125 there (a long thin patch, a/b ~ 20), beyond the force law's
-  curvature-ratio floor of 36.5 (axis ratio g >= 0.1, Kalker's table range): the floored A makes the ellipse too
-  short and N 30-40 % low. The unfloored Hertz constant of the same (A_eff, B_eff, delta) gives the exact load within
-  2 % (``test_flank_unfloored_hertz_matches_reference``): strips and B_eff are right, the floor belongs to the
-  tangential law only.
-* root-flank arc (xfail, strict): where the deepest point jumps from the root (~35 deg) to the flank (~70 deg) the gap
-  is flat to +-5 um over 10 mm and rises steeply at the flank end; the exact pressure has a punch-like peak at that
-  edge (strip load 4 times the mean) and N is 17 % above the equivalent ellipse's; the centre is 0.6-0.8 mm off
-  towards the root and p_max half the exact one.
-* two-point (xfail, strict): three rigid overlaps (root 80 um, tread 47 and 35 um) are three patches in both models,
-  but the exact patches press on each other (Boussinesq: u = N_j / (pi E* d), ~8 um from 43 kN at 15 mm): the sum of
-  independent Hertz loads is 21 % high.
+* the load (all classes): by the reciprocal theorem against a rigid flat elliptic punch on the patch ellipse
+  (contact.conformal, normal load): exact for an elliptic gap, and on a flat-bottomed gap it weights the patch
+  edge as the exact pressure does. Before it, the load was Hertz's of the equivalent ellipse: 6-9 % low on the
+  centred tread (flat-bottomed over ~20 mm), 17 % low on the root-flank arc. The tests hold N within 3 % (tread,
+  root), 4 % (centred tread), 4 % (flank), 9 % (arc) and 3 % (two-point total).
+* tread, centred tread, root: area within 10 % (includes the reference's cell-count error, ~ half a cell along the
+  perimeter), edges within 0.2 W + 0.25 mm (the strip grid's 0.25 mm), centre within 0.03 W. p_max of the
+  equivalent ellipse within 20 % on tread and root; on the centred tread it is an average, not a peak (the exact
+  pressure has local maxima over the flat gap): 5 % above to 45 % below the exact maximum.
+* flank: B_eff / A_eff = 90..125 there (a long thin patch, a/b ~ 20), beyond the force laws' curvature-ratio floor
+  of 36.5 (axis ratio g >= 0.1, Kalker's table range): the normal problem uses the unfloored ellipse (with the
+  floor it was 29-38 % low); the floor belongs to the tangential law only.
+* root-flank arc: where the deepest point jumps from the root (~35 deg) to the flank (~70 deg) the gap is flat to
+  +-5 um over 10 mm and rises steeply at the flank end; the exact pressure has a punch-like peak at that edge
+  (strip load 4 times the mean). The punch-weighted load takes most of it (N 6-7 % low, was 17 %); the load
+  distribution over the strips is still the virtual interpenetration's, so the centre stays 0.6-0.8 mm off
+  towards the root and p_max half the exact one (not held by a test).
+* two-point: three rigid overlaps (root 80 um, tread 47 and 35 um) are three patches in both models, and the exact
+  patches press on each other (Boussinesq: u = N_j / (pi E* d), ~8 um from 43 kN at 15 mm): with the interaction
+  the total is within 1 % (independent patches: 21 % high) and each patch within 3 % of the exact patch there.
 
-Proposed improvements, checked here against the same reference (functions :func:`punch_weighted_load` and
-:func:`interacting_loads` of this module; not in contact.conformal yet): the unfloored ellipse for the normal
-problem (flank -1.8..+0.3 %); a reciprocal-theorem (flat-punch weighted) load on the patch ellipse (tread
--1.0..+0.6 %, centred -1.6..-2.5 %, root -0.8..-0.1 %, flank -2.5..-0.4 %, arc -5.9..-7.4 %); the patches'
-Boussinesq interaction (two-point total +0.9 %).
+The model's formulas, also written here in their strip-sampled form as independent checks of the kernels
+(:func:`punch_weighted_load`: the strip mean instead of the exact piecewise-linear integral; :func:`interacting_loads`:
+30 fixed-point sweeps over the Hertz laws of the equivalent ellipses), give against the same reference: tread
+-1.0..+0.6 %, centred -1.6..-2.5 %, root -0.8..-0.1 %, flank -2.1..-1.7 %, arc -5.9..-7.4 %; two-point total
++0.9 %.
 
 Also here: an elliptic gap g = B s^2 - delta with constant A gives Hertz's load and lateral semi-axis (checks the
 B_eff / beta construction against both contact.hertz and the reference), and the strip-spacing convergence of the
@@ -227,7 +232,8 @@ def hertz_axes_unfloored(A, B, delta):
 
 
 def punch_weighted_load(S, patch):
-    """PROPOSED load estimate of one patch (not in contact.conformal yet; checked here against the reference).
+    """The model's punch-weighted load of one patch in its strip-sampled form (contact.conformal integrates the
+    piecewise-linear interpenetration exactly instead; this is an independent check of the kernel).
 
     Reciprocal theorem (Betti) between the patch's pressure and a rigid flat punch on the same contact area Omega:
     ``N = int_Omega (delta - h) p_punch dA / delta_punch``. With Omega the ellipse of the fast model's lateral
@@ -239,8 +245,8 @@ def punch_weighted_load(S, patch):
         k_p = pi E* max(a, b*) / K(1 - (min(a, b*)/max(a, b*))^2)   (rigid elliptical flat punch, N / delta).
 
     For a Hertz gap (Omega = Hertz's ellipse) this is Hertz's load exactly; on a flat-bottomed gap it weights the
-    patch edge as the exact pressure does. A kernel would integrate the piecewise-linear pen over eta exactly (the
-    strip mean is discontinuous when a strip crosses the edge)."""
+    patch edge as the exact pressure does. (The strip mean is discontinuous when a strip crosses the edge: the
+    kernel integrates the piecewise-linear pen over eta exactly.)"""
     from scipy.special import ellipk
 
     u = S[:, K.S_U]
@@ -256,7 +262,8 @@ def punch_weighted_load(S, patch):
 
 
 def interacting_loads(patches, load):
-    """PROPOSED elastic interaction of separate patches (checked here against the reference): each patch's approach
+    """The model's elastic interaction of separate patches (contact._kernels.patch_interaction), written here
+    independently (checked against the reference and the kernel): each patch's approach
     is reduced by the Boussinesq displacement of the others, u = N_j / (pi E* d_kj) (d the distance of the load
     centres along the profile), ``N_k = load_k(delta_k - sum_j u_kj)`` with load_k(d) = K_k d^1.5 the patch's own
     law; fixed point, 30 sweeps. Returns the loads (N)."""
@@ -279,7 +286,7 @@ def _ids(cases):
 # tread, centred tread, flange root: the model's accuracy
 
 
-N_TOL = {"tread": 0.06, "root": 0.06, "centred": 0.12}
+N_TOL = {"tread": 0.03, "root": 0.03, "centred": 0.04}
 PMAX_BAND = {"tread": (-0.20, 0.20), "root": (-0.20, 0.20), "centred": (-0.45, 0.05)}
 
 
@@ -291,30 +298,32 @@ def test_fast_model_matches_reference(model, case):
     c = compare(model, inc, y, pen)
     assert not c["boundary"]
     assert len(c["fast"]) == len(c["ref"].patches) == 1
-    # load at the same rigid approach (measured +0.1..+4.3 % tread/root, -6.5..-8.5 % centred)
+    # load at the same rigid approach (measured -1.1..-0.1 % tread/root, -1.2..-2.4 % centred)
     assert c["N_f"] == pytest.approx(c["N_r"], rel=N_TOL[cls])
-    # area of the equivalent ellipse vs the exact contact area (measured -2.4..+4.8 %; cell-count error included)
+    # area of the equivalent ellipse vs the exact contact area (measured -4.9..+4.1 %; cell-count error included)
     assert c["area_f"] == pytest.approx(c["area_r"], rel=0.10)
     # lateral extent and pressure centre along the wheel profile (measured: edges <= 0.94 mm, centre <= 0.24 mm)
     W = c["hi_r"] - c["lo_r"]
     assert abs(c["lo_f"] - c["lo_r"]) <= 0.2 * W + 0.25e-3
     assert abs(c["hi_f"] - c["hi_r"]) <= 0.2 * W + 0.25e-3
     assert abs(c["c_f"] - c["c_r"]) <= 0.03 * W
-    # maximum pressure (measured -0.3..-15 % tread/root; -23..-37 % centred: the ellipse's p_max is an average there)
+    # maximum pressure (measured -0.4..-17 % tread/root; -21..-36 % centred: the ellipse's p_max is an average there)
     lo, hi = PMAX_BAND[cls]
     assert lo < c["p_f"] / c["p_r"] - 1.0 < hi
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# known defects, measured (strict xfail: a fix makes them pass, then the mark goes)
+# flank, root-flank arc, two-point: the classes the unfloored ellipse, the punch-weighted load and the interaction
+# fixed (strict xfails until then)
 
 
 @pytest.mark.parametrize("case", FLANK, ids=_ids(FLANK))
 def test_flank_load(model, case):
     """Since the normal problem uses the unfloored ellipse (contact.conformal.hertz_unfloored) the flank's load is
-    the exact one within 6 % (it was 29-38 % low with the force law's curvature-ratio floor)."""
+    the exact one within 4 % (measured -1.2 / -2.7 %; it was 29-38 % low with the force law's curvature-ratio
+    floor)."""
     c = compare(model, *case[1:])
-    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.06)
+    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.04)
 
 
 @pytest.mark.parametrize("case", FLANK, ids=_ids(FLANK))
@@ -322,44 +331,52 @@ def test_flank_unfloored_hertz_matches_reference(model, case):
     """The flank's strips, A_eff and B_eff are right: the Hertz load of the same equivalent ellipse without the
     curvature-ratio floor is the exact load within 3 % (measured -1.8 / +0.3 % here; -1.0..+2.0 % on 24 flank poses
     1:40 y 6.88-7.28 mm, 1:20 y 6.83-6.95 mm at 30 and 80 um); the patch is where the reference puts it (centre
-    within 0.05 mm, edges within 0.3 mm: measured <= 0.03, <= 0.10)."""
+    within 0.05 mm, edges within 0.3 mm: measured <= 0.03, <= 0.15)."""
     c = compare(model, *case[1:])
     (f,) = c["fast"]
-    assert c["ratio"] > 36.6  # beyond the floor: this is what the xfail above is about
+    assert c["ratio"] > 36.6  # beyond the force laws' floor
     assert hertz_unfloored(f.A_eff, f.B_eff, f.delta) == pytest.approx(c["N_r"], rel=0.03)
     assert abs(c["c_f"] - c["c_r"]) < 0.05e-3
     assert abs(c["lo_f"] - c["lo_r"]) < 0.3e-3 and abs(c["hi_f"] - c["hi_r"]) < 0.3e-3
 
 
-@pytest.mark.xfail(strict=True, reason="root-flank arc: flat-bottomed gap with a steep flank edge, punch-like exact "
-                   "pressure; N 17.3-17.5 % low, centre 0.6-0.8 mm off, p_max -50 % (module docstring)")
 @pytest.mark.parametrize("case", ARC, ids=_ids(ARC))
 def test_root_flank_arc(model, case):
+    """Flat-bottomed gap with a steep flank edge (punch-like exact pressure): the punch-weighted load within 9 % of
+    the exact one (measured -6.1..-7.0 %; Hertz's load of the equivalent ellipse was 17.3-17.5 % low). The centre
+    (0.6-0.8 mm off) and p_max (-50 %) are not held: the load distribution is still the virtual interpenetration's."""
     c = compare(model, *case[1:])
-    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.15)
+    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.09)
 
 
-@pytest.mark.xfail(strict=True, reason="separate patches are independent in the fast model; the exact ones press on "
-                   "each other (sum of loads 21 % high at 1:20 y 6.4 mm, 80 um)")
 @pytest.mark.parametrize("case", TWO_POINT, ids=_ids(TWO_POINT))
 def test_two_point_total_load(model, case):
+    """Separate patches press on each other: with the Boussinesq interaction the total load within 3 % of the exact
+    one (measured -0.7 %; independent patches +21.5 %), each patch within 6 % of the reference patch at its centre
+    (measured in the strip-sampled form of the same formulas -2.3..+1.8 %; independent +7, +62, +44 %)."""
     c = compare(model, *case[1:])
-    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.06)
+    assert len(c["fast"]) == len(c["ref"].patches) == 3
+    assert c["N_f"] == pytest.approx(c["N_r"], rel=0.03)
+    for q in c["fast"]:
+        r = min(c["ref"].patches, key=lambda p: abs(p.y_c - q.u_centre))
+        assert abs(r.y_c - q.u_centre) < 0.5e-3
+        assert q.N == pytest.approx(r.N, rel=0.06)
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# proposed improvements, checked against the reference (formulas above; not in contact.conformal yet)
+# the model's formulas in their strip-sampled form (independent checks of the kernels) against the reference
 
 
 @pytest.mark.parametrize("case", TREAD + CENTRED + ROOT + ARC + FLANK, ids=_ids(TREAD + CENTRED + ROOT + ARC + FLANK))
 def test_proposed_punch_weighted_load(model, case):
     """:func:`punch_weighted_load` with the unfloored ellipse: measured vs the reference tread -1.0..+0.6 %, centred
-    -1.6..-2.5 %, root -0.8..-0.1 %, flank -2.5..-0.4 %, root-flank arc -5.9..-7.4 % (the model today: +4 %, -9 %,
-    +4 %, -42 %, -17.5 %)."""
+    -1.6..-2.5 %, root -0.8..-0.1 %, flank -2.1..-1.7 %, root-flank arc -5.9..-7.4 %; and the kernel's exact
+    integral of the same formula within 1.5 % of it (the strip mean's sampling error; measured <= 1.1 %)."""
     c = compare(model, *case[1:])
     (f,) = c["fast"]
     tol = 0.09 if case[0] == "arc" else 0.04
     assert punch_weighted_load(c["S"], f) == pytest.approx(c["N_r"], rel=tol)
+    assert f.N == pytest.approx(punch_weighted_load(c["S"], f), rel=0.015)
 
 
 @pytest.mark.parametrize("case", TWO_POINT, ids=_ids(TWO_POINT))
