@@ -921,9 +921,9 @@ NTC = 12
 MAX_STRIPS = 1024
 #: patch record columns (:func:`strip_patches`): strip range ja, jb, rigid depth delta (m), interpenetration
 #: integral I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff = d ln N / d ln delta (-) of
-#: Hertz's load of the equivalent ellipse, punch load ratio r (-) (the load over Hertz's of the equivalent
-#: ellipse at delta), load centre u_c along the wheel profile (m), elastic load per contact modulus N / E* (m) at
-#: delta, approach after the patches' interaction (m) (:func:`patch_interaction`)
+#: the patch's elastic load (the punch-weighted law, by a 0.1 % smaller approach), punch load ratio r (-) (the
+#: load over Hertz's of the equivalent ellipse at delta), load centre u_c along the wheel profile (m), elastic
+#: load per contact modulus N / E* (m) at delta, approach after the patches' interaction (m) (:func:`patch_interaction`)
 P_JA, P_JB, P_DL, P_I, P_A, P_B, P_BETA, P_WS, P_NEFF, P_R, P_UC, P_NE, P_DE = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12
 NPC = 13
 
@@ -1333,7 +1333,7 @@ def patch_interaction(pat, idx, nk):
     for k in range(nk):
         d[k] = pat[idx[k], P_DL]
         nn[k] = pat[idx[k], P_NE]
-    for it in range(50):
+    for _ in range(50):
         change = 0.0
         for k in range(nk):
             pk = pat[idx[k]]
@@ -1404,13 +1404,13 @@ def _patch_load(S, ja, jb, i0, i1, hf, tab, w2):
 
 
 @_jit
-def strip_patches(c, S, n, hf, tab, dktab, W, pat, prow, pds, tsp, tg, ntg):
+def strip_patches(c, S, n, hf, tab, W, pat, prow, pds, tsp, tg, ntg):
     """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
     strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] (NPC,) the record of columns
     P_* (P_DE = delta: :func:`patch_interaction` sets it), its slot row prow[k] (:func:`_patch_row`) and centre
-    offset pds[k]; W (MAX_STRIPS,) is scratch for the nodal load weights; dktab the table of d ln K_H / d ln B
-    (contact.conformal.hertz_dk_table); tg (pat rows, NTG, NTC), ntg (pat rows,) the patches' strip groups for the
-    tangential forces (:func:`_patch_groups`, groups about tsp (m) wide). Returns the number of patches filled."""
+    offset pds[k]; W (MAX_STRIPS,) is scratch for the nodal load weights; tg (pat rows, NTG, NTC), ntg (pat
+    rows,) the patches' strip groups for the tangential forces (:func:`_patch_groups`, groups about tsp (m) wide).
+    Returns the number of patches filled."""
     npat = 0
     i = 0
     w2 = np.zeros(2)
@@ -1623,7 +1623,7 @@ def _patch_groups(c, S, W, p, o, hf, tsp, tg):
 
 @_jit
 def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
-                     WTr, B, CY, CZ, prm, tab, ftab, dktab, prev_act, prev_v, prev_u, smem, out, qd, delta, ddot,
+                     WTr, B, CY, CZ, prm, tab, ftab, prev_act, prev_v, prev_u, smem, out, qd, delta, ddot,
                      Ac, Bc, vrel, wrel, V, v_imp, tgs, ntgs):
     """The conformal model's counterpart of :func:`pipeline_geometry` for m wheelsets: per wheel the strips over the
     whole profile (tread and flange together), its patches, and up to NPATCH slot rows; out (n = 2 NPATCH m, NO)
@@ -1661,7 +1661,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
             uw_lo = flange[side, 0]
             uw_hi = tread[side, 1]
             ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S, smem[2 * i + side])
-            npat = strip_patches(c, S, ns, prm[PP_HF], tab, dktab, W, pat, prow, pds, prm[PP_TSP], tg, ntg)
+            npat = strip_patches(c, S, ns, prm[PP_HF], tab, W, pat, prow, pds, prm[PP_TSP], tg, ntg)
             # the NPATCH largest by interpenetration integral
             nk = 0
             for k in range(npat):

@@ -56,12 +56,15 @@ crossings included, so every integral below is continuous in the pose. Per patch
 * separate patches of one wheel press on each other (:func:`contact._kernels.patch_interaction`): the approach of
   patch k is reduced by the Boussinesq displacement of the others, ``d_k = delta_k - sum_{j != k} N_j / (pi E*
   |u_k - u_j|)`` (u the load centres along the wheel profile), each patch following its own law ``N_k(d) =
-  N_k(delta_k) (d / delta_k)^1.5``, iterated to the fixed point (continuous: a patch appears with N_j -> 0; a lone
+  N_k(delta_k) (d / delta_k)^n_k``, iterated to the fixed point (continuous: a patch appears with N_j -> 0; a lone
   patch is unchanged); in two-point contact (tread + root) this removes the 21 % excess of independent patches;
 * the force laws (:mod:`contact._polach_numba`, contact.forces) compute N = K_f delta^1.5 with the floored ellipse
   (K_f, needed by Kalker's tables for the tangential law) and eq 16's hysteresis factor per patch with the patch's
-  approach rate: they are handed the effective approach ``delta_f = (K_u / K_f)^(2/3) r^(2/3) d_k``
-  (:func:`hertz_floor_table`), so that K_f delta_f^1.5 = r K_u d_k^1.5 = N_e;
+  approach rate: they are handed the effective approach ``delta_f = (K_u / K_f)^(2/3) r^(2/3) delta_k (d_k /
+  delta_k)^(n_k / 1.5)`` (:func:`hertz_floor_table`), so that K_f delta_f^1.5 = N_e(delta_k) (d_k / delta_k)^n_k;
+* the stiffness exponent ``n_k = d ln N_e / d ln delta`` (1.5 for Hertz; ~1.1-1.3 on a flat conformal arc) by the
+  same load law at an approach 0.1 % smaller (every strip gap of the patch raised by 1e-3 delta): the vehicle's
+  contact linearization springs (k = n N / delta, vehicle_mbs.linearization) and the patch interaction use it;
 * load distribution over the strips: Hertz's pressure integrated across the rolling direction is
   ``q(y) = 3 N / (4 b) (1 - y^2 / b^2)``, i.e. proportional to the *virtual* interpenetration
   ``pen(y) - (1 - beta) delta`` with ``beta = b^2 B / delta`` Hertz's lateral extent factor (a function of A/B only,
@@ -223,21 +226,6 @@ def hertz_floor_table(n: int = 801) -> np.ndarray:
     return np.concatenate([[lr[0], lr[1] - lr[0]], (K_u / K_f) ** (2.0 / 3.0)])
 
 
-@lru_cache(maxsize=1)
-def hertz_dk_table(n: int = 801) -> np.ndarray:
-    """d ln K_H / d ln B (-) at fixed A against ln(A/B) over |ln(A/B)| <= LR_MAX (the unfloored Hertz constant;
-    -1/4 for a circle, where K_H ~ (A B)^-1/4), in the layout of :func:`hertz_extent_table`: with it the kernel
-    forms a patch's stiffness exponent n_eff = d ln N / d ln delta = 1.5 + (d ln K_H / d ln B) (3 - 2 delta W / I)
-    (W the interpenetration width = d I / d delta), which the vehicle's contact linearization springs use
-    (k = n_eff N / delta: 1.5 for Hertz, ~1.25 on a flat conformal arc)."""
-    lr = np.linspace(-LR_MAX, LR_MAX, n)
-    A = np.exp(lr)
-    eps = 1e-4
-    K1 = hertz_unfloored(A, np.exp(-eps) * np.ones(n), 1.0e11)[2]
-    K2 = hertz_unfloored(A, np.exp(eps) * np.ones(n), 1.0e11)[2]
-    return np.concatenate([[lr[0], lr[1] - lr[0]], np.log(K2 / K1) / (2 * eps)])
-
-
 def wheel_strips(row: np.ndarray, pack, side: int, params: ConformalParams) -> np.ndarray:
     """The fine strips of one wheel (test and diagnostic entry): ``row`` a candidate row of
     :func:`contact._kernels.pack` (NF,), ``pack`` the model's SplinePack, ``side`` 0 left / 1 right.
@@ -260,7 +248,7 @@ def _run_strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams):
     pds = np.empty(16)
     tg = np.empty((16, K.NTG, K.NTC))
     ntg = np.zeros(16, dtype=np.int64)
-    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), hertz_dk_table(), W, pat, prow,
+    k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), W, pat, prow,
                         pds, params.tangential_spacing, tg, ntg)
     K.patch_interaction(pat, np.arange(k, dtype=np.int64), k)
     return k, pat, prow, tg, ntg
@@ -270,7 +258,7 @@ def strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams) -> tu
     """Patches of strips S (n, NSC) as returned by :func:`wheel_strips` (one window, no separators): returns
     (pat (k, K.NPC): the patch records of :func:`contact._kernels.strip_patches`, columns K.P_*: ja, jb, delta (m),
     I (m^2), A_eff, B_eff (1/m), beta (-), load-weight sum (m^2), n_eff (-) the elastic load's d ln N / d ln delta
-    (of Hertz's load of the equivalent ellipse), punch load ratio r (-), load centre u_c (m), N / E* (m), approach
+    (of the punch-weighted law), punch load ratio r (-), load centre u_c (m), N / E* (m), approach
     after the interaction of all k patches (m); rows (k, NO) the patches' slot rows in the layout of
     contact._kernels' output columns)."""
     k, pat, prow, _, _ = _run_strip_patches(row, S, params)
@@ -336,7 +324,7 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     ntgs = np.zeros(n, dtype=np.int64)
     K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
                        e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
-                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(), hertz_dk_table(),
+                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(),
                        prev_act, prev_v, prev_u, smem, out, qd,
                        delta, ddot, Ac, Bc, vrel, wrel, V, v_imp, tgs, ntgs)
     strips = cfg.conformal.tangential == "strips"

@@ -18,8 +18,9 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
 Both see identical geometry, so the differences are the fast model's approximations alone: the equivalent ellipse
 (B_eff from the interpenetration integral, A_eff the interpenetration-weighted mean, the lateral extent from the
 virtual interpenetration), the punch-weighted load on that ellipse, the load distribution proportional to the
-virtual interpenetration, the point-load (Boussinesq) interaction of separate patches, and its depth delta (the vertex of the parabola
-through the deepest strips, larger than -min g by <= 4.7e-3 relative, on the flank at 30 um; <= 4.4e-4 elsewhere).
+virtual interpenetration, the point-load (Boussinesq) interaction of separate patches, and its depth delta (the
+vertex of the parabola through the deepest strips, larger than -min g by <= 4.7e-3 relative, on the flank at
+30 um; <= 4.4e-4 elsewhere).
 
 The reference is converged on these grids: against strips of 0.0625 mm and nx = 128 at the same pose its load
 differs by <= 5e-4, its pressure centre by <= 4 um, its p_max by <= 2.2 % and its area (a cell count, first order in
@@ -30,10 +31,10 @@ centre along the wheel profile arc u_w; W the reference patch width). The load c
 the punch-weighted load and the patches' interaction; ``N before`` the previous model (Hertz's load of the
 unfloored equivalent ellipse, independent patches; the script's column "unfl"):
 
-==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ==========
 class (contact      configurations               N before     N            area         edges    centre       p_max
 angle)              (inclination, y mm, um)
-==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ==========
 tread (1-5 deg)     1:40 3/30, 3/80; 1:20 0/30,  +0.1..+4.0%  -1.1..-0.1%  -4.9..+2.0%  <= 0.94  <= 0.04 mm   -0.4..-17%
                     0/80, 3/80                                                          mm
 centred tread,      1:40 0/80, 0.25/30, 0.5/80   -6.5..-8.5%  -1.2..-2.4%  +1.2..+4.1%  <= 0.71  +0.09..+0.24 -21..-36%
@@ -45,7 +46,7 @@ root-flank arc      1:40 6.72/30, 6.76/80;       -17.3..      -6.1..-7.0%  -2.2.
 flank (70 deg)      1:40 7/80; 1:20 8/30         -1.8..+0.3%  -1.2..-2.7%  -1.9..-8.4%  <= 0.15  <= 0.03 mm   -6..+4%
 two-point (tread    1:20 6.4/80                  +21.5%       -0.7%        -0.5%        -        -            -
 + root, 3 patches)
-==================  ===========================  ===========  ===========  ===========  =======  ===========  ===========
+==================  ===========================  ===========  ===========  ===========  =======  ===========  ==========
 
 Why, and what the tests hold to:
 
