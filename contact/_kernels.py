@@ -908,8 +908,8 @@ NSC = 20
 NPATCH = _SLOTS_NPATCH  # contact.slots: the record layout all models share
 #: parameters (prm) of :func:`pipeline_patches`: coarse strip spacing (m), fine strip spacing (m), coarse gap (m)
 #: below which a window of fine strips is evaluated, and the slot-matching distance (m)
-PP_HC, PP_HF, PP_GWIN, PP_MATCH, PP_RESCAN, PP_TSP = 0, 1, 2, 3, 4, 5
-NPP = 6
+PP_HC, PP_HF, PP_GWIN, PP_MATCH, PP_RESCAN, PP_TSP, PP_LAW = 0, 1, 2, 3, 4, 5, 6
+NPP = 7   # PP_TSP: strip-group width (m); PP_LAW: 1 = punch-weighted load with interaction, 0 = equivalent
 #: strip groups of a patch for its tangential forces (:func:`_patch_groups`): at most NTG per patch; columns: load
 #: share (-), kap = (pi/2) (alpha/beta) wsum / A_g (m^3, a_g / p_g = kap / N), a_g the group's semi-length along
 #: rolling (m), v_rel . t1_g, v_rel . t2_g (m/s), omega_rel . n_g (rad/s), then t1_g and t2_g in the patch frame
@@ -1355,11 +1355,12 @@ def patch_interaction(pat, idx, nk):
 
 
 @_jit
-def _patch_load(S, ja, jb, i0, i1, hf, tab, w2):
+def _patch_load(S, ja, jb, i0, i1, hf, tab, w2, punch):
     """The normal problem of one patch (strips S[ja:jb+1], interpenetrating i0..i1, spacing hf m; model of
     contact.conformal): (I (m^2) the rigid interpenetration integral, Wd (m) its width, delta (m) the depth,
     A_eff, B_eff (1/m) the equivalent curvatures, beta (-), cut = (1 - beta) delta (m), r (-) the punch load
-    ratio, N / E* (m) the elastic load per contact modulus); I = 0 or delta = 0 for no patch."""
+    ratio (1 unless punch: the load of the equivalent Hertz ellipse), N / E* (m) the elastic load per contact
+    modulus); I = 0 or delta = 0 for no patch."""
     # rigid interpenetration integral I = int pen+ ds and the A-weighted one
     I = 0.0
     IA = 0.0
@@ -1397,20 +1398,21 @@ def _patch_load(S, ja, jb, i0, i1, hf, tab, w2):
     B_eff = (4.0 * dl * math.sqrt(dl) / (3.0 * I)) ** 2
     beta = _beta(math.log(A_eff / B_eff), tab)
     cut = (1.0 - beta) * dl
-    r, _, _ = _punch_ratio(S, ja, jb, dl, A_eff, B_eff, beta, cut)
+    r = _punch_ratio(S, ja, jb, dl, A_eff, B_eff, beta, cut)[0] if punch else 1.0
     # N / E* at delta: Hertz's load of the equivalent ellipse (the punch formula on its own gap) times r
     ne = r * 4.0 / 3.0 * dl * _agm(math.sqrt((1.0 - beta) * dl / A_eff), math.sqrt(beta * dl / B_eff))
     return I, Wd, dl, A_eff, B_eff, beta, cut, r, ne
 
 
 @_jit
-def strip_patches(c, S, n, hf, tab, W, pat, prow, pds, tsp, tg, ntg):
+def strip_patches(c, S, n, hf, tab, W, pat, prow, pds, tsp, tg, ntg, punch):
     """Patches of one wheel from its strips S[:n] (model of contact.conformal): each maximal run of interpenetrating
     strips (gap < 0) of one window is a patch. Per patch k (up to pat's rows): pat[k] (NPC,) the record of columns
     P_* (P_DE = delta: :func:`patch_interaction` sets it), its slot row prow[k] (:func:`_patch_row`) and centre
     offset pds[k]; W (MAX_STRIPS,) is scratch for the nodal load weights; tg (pat rows, NTG, NTC), ntg (pat
-    rows,) the patches' strip groups for the tangential forces (:func:`_patch_groups`, groups about tsp (m) wide).
-    Returns the number of patches filled."""
+    rows,) the patches' strip groups for the tangential forces (:func:`_patch_groups`, groups about tsp (m) wide);
+    punch: the punch-weighted load (else Hertz's load of the equivalent ellipse). Returns the number of patches
+    filled."""
     npat = 0
     i = 0
     w2 = np.zeros(2)
@@ -1427,7 +1429,7 @@ def strip_patches(c, S, n, hf, tab, W, pat, prow, pds, tsp, tg, ntg):
         # neighbours (outside the patch, gap >= 0) close the integrals with their zero crossings
         ja = i0 - 1 if (i0 > 0 and S[i0 - 1, S_OK] >= 0.0) else i0
         jb = i1 + 1 if (i1 + 1 < n and S[i1 + 1, S_OK] >= 0.0) else i1
-        I, Wd, dl, A_eff, B_eff, beta, cut, r, ne = _patch_load(S, ja, jb, i0, i1, hf, tab, w2)
+        I, Wd, dl, A_eff, B_eff, beta, cut, r, ne = _patch_load(S, ja, jb, i0, i1, hf, tab, w2, punch)
         if I <= 0.0 or dl <= 0.0:
             continue
         # the elastic load's d ln N / d ln delta (the vehicle's contact springs, patch_interaction): the same load
@@ -1436,7 +1438,7 @@ def strip_patches(c, S, n, hf, tab, W, pat, prow, pds, tsp, tg, ntg):
         for j in range(ja, jb + 1):
             gb[j - ja] = S[j, S_G]
             S[j, S_G] += eta
-        _, _, dl2, _, _, _, _, _, ne2 = _patch_load(S, ja, jb, i0, i1, hf, tab, w2)
+        _, _, dl2, _, _, _, _, _, ne2 = _patch_load(S, ja, jb, i0, i1, hf, tab, w2, punch)
         for j in range(ja, jb + 1):
             S[j, S_G] = gb[j - ja]
         n_eff = math.log(ne / ne2) / math.log(dl / dl2) if (ne2 > 0.0 and dl2 > 0.0 and dl2 < dl) else 1.5
@@ -1631,13 +1633,14 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
     and the force-law inputs as in pipeline_geometry. Slots keep their identity from call to call: a patch takes
     the previously active slot of the same wheel whose centre u_w (prev_u, m; updated in place) is nearest
     (within prm[PP_MATCH]), else the first free one, so that eq 16's impact velocity (prev_v) follows its patch.
-    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept (and
-    interact, :func:`patch_interaction`). delta: the effective approach for the force laws' floored ellipse,
-    (K_u/K_f)^(2/3) r^(2/3) delta (d/delta)^(n/1.5) (ftab, the punch ratio r, the interacting approach d and the
-    stiffness exponent n of the patch record). smem (2m, NMEM): wheel_strips' memory per wheel (zeros: none;
-    updated in place). tgs (n, NTG, NTC), ntgs (n,) int: each slot's strip groups for the strip-wise tangential
-    forces (:func:`_patch_groups`; ntgs 0 if inactive)."""
+    More than NPATCH patches on one wheel: the NPATCH with the largest interpenetration integrals are kept (and,
+    with the punch-weighted law prm[PP_LAW], interact: :func:`patch_interaction`). delta: the effective approach
+    for the force laws' floored ellipse, (K_u/K_f)^(2/3) r^(2/3) delta (d/delta)^(n/1.5) (ftab, the punch ratio
+    r, the interacting approach d and the stiffness exponent n of the patch record). smem (2m, NMEM):
+    wheel_strips' memory per wheel (zeros: none; updated in place). tgs (n, NTG, NTC), ntgs (n,) int: each slot's
+    strip groups for the strip-wise tangential forces (:func:`_patch_groups`; ntgs 0 if inactive)."""
     m = p_S.shape[0]
+    punch = prm[PP_LAW] != 0.0
     cf = np.empty((4 * m, NF))
     ci = np.empty((4 * m, 4), dtype=np.int64)
     pack(p_S, A_S, v_S, w_S, geo_f[0], geo_f[1], tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
@@ -1661,7 +1664,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
             uw_lo = flange[side, 0]
             uw_hi = tread[side, 1]
             ns = wheel_strips(c, B, CY, CZ, ci[j4, 0:2], ci[j4, 2:4], uw_lo, uw_hi, prm, S, smem[2 * i + side])
-            npat = strip_patches(c, S, ns, prm[PP_HF], tab, W, pat, prow, pds, prm[PP_TSP], tg, ntg)
+            npat = strip_patches(c, S, ns, prm[PP_HF], tab, W, pat, prow, pds, prm[PP_TSP], tg, ntg, punch)
             # the NPATCH largest by interpenetration integral
             nk = 0
             for k in range(npat):
@@ -1675,7 +1678,8 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                             keep[a] = keep[b]
                             keep[b] = t
                 nk = NPATCH
-            patch_interaction(pat, keep, nk)
+            if punch:
+                patch_interaction(pat, keep, nk)
             for k in range(nk):
                 rows[k, :] = prow[keep[k]]
                 # approach handed to the force laws (floored ellipse K_f): K_f delta_f^1.5 = r K_u delta^1.5 (d/delta)^n

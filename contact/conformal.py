@@ -38,8 +38,10 @@ crossings included, so every integral below is continuous in the pose. Per patch
   For an elliptic (Hertzian) gap ``h = A x^2 + B y^2`` this returns B exactly; for a flat, conformal gap of width
   W it gives ``16 delta / (9 W^2)``: a wide, soft-shaped patch instead of the near-singular Hertz constant of the
   local curvature (K ~ B^-1/2 at B -> 0);
-* normal load (equation 16's elastic part) by the reciprocal theorem (Betti) between the patch's pressure and a
-  rigid flat elliptic punch on the patch ellipse Omega: ``N = int_Omega (delta - h) p_punch dA / delta_punch``. Omega
+* normal load (equation 16's elastic part), ``load_law = "equivalent"`` (the default): Hertz's load of the
+  equivalent ellipse ``N_e = K_H(A_eff, B_eff) delta^1.5`` (unfloored, below), patches independent;
+* ``load_law = "punch"``: by the reciprocal theorem (Betti) between the patch's pressure and a rigid flat elliptic
+  punch on the patch ellipse Omega: ``N = int_Omega (delta - h) p_punch dA / delta_punch``. Omega
   has the lateral extent [u_lo, u_hi] of the virtual interpenetration below (centre y_c, half-width b*) and the
   rolling semi-axis ``a = sqrt((1 - beta) delta / A_eff)`` of the unfloored equivalent Hertz ellipse; the punch
   pressure ~ (1 - x^2/a^2 - eta^2)^-1/2 (eta = (u - y_c)/b*) integrates across the rolling direction to the same
@@ -53,7 +55,8 @@ crossings included, so every integral below is continuous in the pose. Per patch
   B_eff / A_eff ~ 100, a third of their load against the half-space reference). On a flat-bottomed gap with a steep
   edge (the root-flank arc) it weights the edge as the exact, punch-like pressure does: N_e 17 % above Hertz's load
   of the equivalent ellipse there (tests/test_contact_conformal_reference.py);
-* separate patches of one wheel press on each other (:func:`contact._kernels.patch_interaction`): the approach of
+* with ``load_law = "punch"`` separate patches of one wheel press on each other
+  (:func:`contact._kernels.patch_interaction`): the approach of
   patch k is reduced by the Boussinesq displacement of the others, ``d_k = delta_k - sum_{j != k} N_j / (pi E*
   |u_k - u_j|)`` (u the load centres along the wheel profile), each patch following its own law ``N_k(d) =
   N_k(delta_k) (d / delta_k)^n_k``, iterated to the fixed point (continuous: a patch appears with N_j -> 0; a lone
@@ -144,6 +147,11 @@ class ConformalParams:
                                  gt=0.0, le=1e-3)
     match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
                                   "is nearer than this along the wheel profile", gt=0.0, le=0.05)
+    load_law: Literal["equivalent", "punch"] = param(
+        "equivalent", "-", "normal load of a patch: equivalent = Hertz's load of the equivalent ellipse (A_eff, "
+        "B_eff), independent patches; punch = weighted by a rigid flat punch on the patch ellipse (reciprocal "
+        "theorem) with the Boussinesq interaction of a wheel's patches: closer to the exact half-space load on the "
+        "root-flank arc and in two-point contact, but rougher at vehicle steps above 0.25 ms (README)")
     tangential: Literal["strips", "patch"] = param(
         "strips", "-", "tangential law: strips = Polach per strip group with each group's own creepages, load and "
         "rolling length (reduces to Polach on an elliptic patch), patch = Polach on the patch's equivalent ellipse "
@@ -171,6 +179,7 @@ def packed_params(p: ConformalParams) -> np.ndarray:
     prm[K.PP_MATCH] = p.match_distance
     prm[K.PP_RESCAN] = p.rescan_motion
     prm[K.PP_TSP] = p.tangential_spacing
+    prm[K.PP_LAW] = 1.0 if p.load_law == "punch" else 0.0
     return prm
 
 
@@ -249,8 +258,9 @@ def _run_strip_patches(row: np.ndarray, S: np.ndarray, params: ConformalParams):
     tg = np.empty((16, K.NTG, K.NTC))
     ntg = np.zeros(16, dtype=np.int64)
     k = K.strip_patches(row, S, len(S), params.strip_spacing, hertz_extent_table(), W, pat, prow,
-                        pds, params.tangential_spacing, tg, ntg)
-    K.patch_interaction(pat, np.arange(k, dtype=np.int64), k)
+                        pds, params.tangential_spacing, tg, ntg, params.load_law == "punch")
+    if params.load_law == "punch":
+        K.patch_interaction(pat, np.arange(k, dtype=np.int64), k)
     return k, pat, prow, tg, ntg
 
 
@@ -403,8 +413,9 @@ def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_s
     for k in range(len(pat)):
         ja, jb, dl, _, Ae, Be, beta = int(pat[k, 0]), int(pat[k, 1]), *pat[k, 2:7]
         a1, b1, K_h = hertz_unfloored(np.array([Ae]), np.array([Be]), E_star)
-        # the model's load: punch ratio times Hertz's of the equivalent ellipse, at the interacting approach
-        N = float(pat[k, K.P_R] * K_h[0] * pat[k, K.P_DE] ** 1.5)
+        # the model's load: punch ratio (1 with the equivalent law) times Hertz's of the equivalent ellipse, at the
+        # interacting approach with the patch's own exponent (as contact._kernels.pipeline_patches)
+        N = float(pat[k, K.P_R] * K_h[0] * dl ** 1.5 * (pat[k, K.P_DE] / dl) ** pat[k, K.P_NEFF])
         a, b = float(a1[0] * np.cbrt(N)), float(b1[0] * np.cbrt(N))
         pv = pen[ja:jb + 1] - (1.0 - beta) * dl
         uu = u[ja:jb + 1]

@@ -298,7 +298,7 @@ def test_punch_load_is_continuous_in_the_pose():
     h = 0.25e-3
     delta = 50e-6
     C = delta / 5e-3**4
-    p = ConformalParams(strip_spacing=h)
+    p = ConformalParams(strip_spacing=h, load_law="punch")
     N = np.array([patch_summaries(_row(), _quartic_strips(C, delta, h, off), p, E_STAR)[0].N
                   for off in np.linspace(0.0, h, 41)])
     assert N.min() > 1e4
@@ -314,7 +314,7 @@ def test_patch_interaction_fixed_point():
     from scipy.optimize import brentq
 
     A, B, delta, h, D = 1.09, 4.0, 8e-5, 0.1e-3, 12e-3
-    p = ConformalParams(strip_spacing=h)
+    p = ConformalParams(strip_spacing=h, load_law="punch")
     one = _parabola_strips(A, B, delta, h, offset=0.0)
     (lone,) = patch_summaries(_row(), one, p, E_STAR)
     pat, _ = strip_patches(_row(), one, p)
@@ -326,6 +326,11 @@ def test_patch_interaction_fixed_point():
         S[:, col] = s
     two = patch_summaries(_row(), S, p, E_STAR)
     assert len(two) == 2
+    # the default (equivalent) law keeps the patches independent
+    eq = ConformalParams(strip_spacing=h)
+    (lone_eq,) = patch_summaries(_row(), one, eq, E_STAR)
+    indep = patch_summaries(_row(), S, eq, E_STAR)
+    assert [q.N for q in indep] == pytest.approx([lone_eq.N, lone_eq.N], rel=1e-9)
     N0 = lone.N
     d = brentq(lambda x: x - delta + N0 * (x / delta) ** 1.5 / (np.pi * E_STAR * D), 0.0, delta, xtol=1e-16)
     for q in two:

@@ -7,10 +7,11 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
 ``delta = -min g`` is 30 or 80 um (wheel loads ~10-100 kN), the fast model's strips S
 (:func:`contact.conformal.wheel_strips`, default :class:`contact.conformal.ConformalParams`: 0.25 mm strips) give
 
-* the fast model: :func:`contact.conformal.patch_summaries` (per patch the punch-weighted load N = r K_H(A_eff,
-  B_eff) d^1.5 with the approach d reduced by the wheel's other patches, the unfloored Hertz ellipse a, b of
-  A_eff, B_eff carrying N, p_max = 3N / (2 pi a b), area = pi a b, load centre u_centre and lateral extent
-  [u_lo, u_hi] along the wheel profile arc u_w);
+* the fast model: :func:`contact.conformal.patch_summaries`, with both load laws (``load_law = "equivalent"``,
+  the default: N = K_H(A_eff, B_eff) delta^1.5, independent patches; ``"punch"``: per patch the punch-weighted
+  load N = r K_H(A_eff, B_eff) d^1.5 with the approach d reduced by the wheel's other patches), the unfloored
+  Hertz ellipse a, b of A_eff, B_eff carrying N, p_max = 3N / (2 pi a b), area = pi a b, load centre u_centre
+  and lateral extent [u_lo, u_hi] along the wheel profile arc u_w);
 * the reference: the exact frictionless half-space problem of the gap ``h(x, s) = g(s) - min g + A(s) x^2`` on the
   same strips (s = S_U, g = S_G, A = S_A; windows joined, the strips between windows marked far apart) pressed by the
   same approach ``-min g`` (tests/halfspace_reference.py, nx = 64 cells along x, one cell per strip laterally).
@@ -104,7 +105,9 @@ E_WHEEL, NU_WHEEL = 2.1e11, 0.28  # contact.normal.NormalContactParams defaults 
 E_STAR = float(contact_modulus(E_WHEEL, NU_WHEEL, E_WHEEL, NU_WHEEL))
 S0 = 10.0  # m, track position of the wheelset
 NX = 64  # reference cells along the rolling direction
-DEFAULT = ConformalParams()  # 0.25 mm strips
+DEFAULT = ConformalParams()  # 0.25 mm strips, the equivalent-ellipse load (load_law = "equivalent")
+PUNCH = ConformalParams(load_law="punch")  # the punch-weighted load with the patches' interaction
+LAWS = {"equivalent": DEFAULT, "punch": PUNCH}
 
 # (class, inclination, y (mm), rigid interpenetration (um))
 TREAD = [("tread", "1/40", 3.0, 30), ("tread", "1/40", 3.0, 80), ("tread", "1/20", 0.0, 30),
@@ -287,43 +290,49 @@ def _ids(cases):
 # tread, centred tread, flange root: the model's accuracy
 
 
-N_TOL = {"tread": 0.03, "root": 0.03, "centred": 0.04}
+# load tolerances per law (measured in the module docstring's table: "N before" is the equivalent law, "N" the
+# punch-weighted one)
+N_TOL = {"equivalent": {"tread": 0.06, "root": 0.06, "centred": 0.12},
+         "punch": {"tread": 0.03, "root": 0.03, "centred": 0.04}}
 PMAX_BAND = {"tread": (-0.20, 0.20), "root": (-0.20, 0.20), "centred": (-0.45, 0.05)}
 
 
+@pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("case", TREAD + CENTRED + ROOT, ids=_ids(TREAD + CENTRED + ROOT))
-def test_fast_model_matches_reference(model, case):
+def test_fast_model_matches_reference(model, case, law):
     """Load, area, lateral extent, pressure centre and maximum pressure of the fast model within the tolerances of
-    the module docstring (measured values there and in the comments)."""
+    the module docstring (measured values there and in the comments), for both load laws."""
     cls, inc, y, pen = case
-    c = compare(model, inc, y, pen)
+    c = compare(model, inc, y, pen, LAWS[law])
     assert not c["boundary"]
     assert len(c["fast"]) == len(c["ref"].patches) == 1
-    # load at the same rigid approach (measured -1.1..-0.1 % tread/root, -1.2..-2.4 % centred)
-    assert c["N_f"] == pytest.approx(c["N_r"], rel=N_TOL[cls])
-    # area of the equivalent ellipse vs the exact contact area (measured -4.9..+4.1 %; cell-count error included)
+    # load at the same rigid approach (measured: equivalent +0.1..+4.3 % tread/root, -6.5..-8.5 % centred; punch
+    # -1.1..-0.1 % tread/root, -1.2..-2.4 % centred)
+    assert c["N_f"] == pytest.approx(c["N_r"], rel=N_TOL[law][cls])
+    # area of the equivalent ellipse vs the exact contact area (measured -4.9..+4.8 %; cell-count error included)
     assert c["area_f"] == pytest.approx(c["area_r"], rel=0.10)
     # lateral extent and pressure centre along the wheel profile (measured: edges <= 0.94 mm, centre <= 0.24 mm)
     W = c["hi_r"] - c["lo_r"]
     assert abs(c["lo_f"] - c["lo_r"]) <= 0.2 * W + 0.25e-3
     assert abs(c["hi_f"] - c["hi_r"]) <= 0.2 * W + 0.25e-3
     assert abs(c["c_f"] - c["c_r"]) <= 0.03 * W
-    # maximum pressure (measured -0.4..-17 % tread/root; -21..-36 % centred: the ellipse's p_max is an average there)
+    # maximum pressure (measured -0.3..-17 % tread/root; -21..-37 % centred: the ellipse's p_max is an average there)
     lo, hi = PMAX_BAND[cls]
     assert lo < c["p_f"] / c["p_r"] - 1.0 < hi
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# flank, root-flank arc, two-point: the classes the unfloored ellipse, the punch-weighted load and the interaction
-# fixed (strict xfails until then)
+# flank, root-flank arc, two-point: the unfloored ellipse fixed the flank for both laws; the punch-weighted load and
+# the interaction fixed the arc and two-point contact, which the equivalent law still gets wrong (strict xfails)
 
 
+@pytest.mark.parametrize("law", LAWS)
 @pytest.mark.parametrize("case", FLANK, ids=_ids(FLANK))
-def test_flank_load(model, case):
+def test_flank_load(model, case, law):
     """Since the normal problem uses the unfloored ellipse (contact.conformal.hertz_unfloored) the flank's load is
-    the exact one within 4 % (measured -1.2 / -2.7 %; it was 29-38 % low with the force law's curvature-ratio
-    floor)."""
-    c = compare(model, *case[1:])
+    the exact one within 4 % (measured -1.2 / -2.7 % punch, -1.8 / +0.3 % equivalent; it was 29-38 % low with the
+    force law's curvature-ratio floor)."""
+    c = compare(model, *case[1:], LAWS[law])
     assert c["N_f"] == pytest.approx(c["N_r"], rel=0.04)
 
 
@@ -341,21 +350,29 @@ def test_flank_unfloored_hertz_matches_reference(model, case):
     assert abs(c["lo_f"] - c["lo_r"]) < 0.3e-3 and abs(c["hi_f"] - c["hi_r"]) < 0.3e-3
 
 
+_XFAIL_ARC = pytest.mark.xfail(strict=True, reason="equivalent law on the root-flank arc: flat-bottomed gap with a "
+                               "steep flank edge, punch-like exact pressure; N 17.3-17.5 % low (module docstring)")
+_XFAIL_TWO = pytest.mark.xfail(strict=True, reason="equivalent law: separate patches are independent; the exact ones "
+                               "press on each other (sum of loads 21 % high at 1:20 y 6.4 mm, 80 um)")
+
+
+@pytest.mark.parametrize("law", [pytest.param("equivalent", marks=_XFAIL_ARC), "punch"])
 @pytest.mark.parametrize("case", ARC, ids=_ids(ARC))
-def test_root_flank_arc(model, case):
+def test_root_flank_arc(model, case, law):
     """Flat-bottomed gap with a steep flank edge (punch-like exact pressure): the punch-weighted load within 9 % of
-    the exact one (measured -6.1..-7.0 %; Hertz's load of the equivalent ellipse was 17.3-17.5 % low). The centre
+    the exact one (measured -6.1..-7.0 %; Hertz's load of the equivalent ellipse is 17.3-17.5 % low). The centre
     (0.6-0.8 mm off) and p_max (-50 %) are not held: the load distribution is still the virtual interpenetration's."""
-    c = compare(model, *case[1:])
+    c = compare(model, *case[1:], LAWS[law])
     assert c["N_f"] == pytest.approx(c["N_r"], rel=0.09)
 
 
+@pytest.mark.parametrize("law", [pytest.param("equivalent", marks=_XFAIL_TWO), "punch"])
 @pytest.mark.parametrize("case", TWO_POINT, ids=_ids(TWO_POINT))
-def test_two_point_total_load(model, case):
+def test_two_point_total_load(model, case, law):
     """Separate patches press on each other: with the Boussinesq interaction the total load within 3 % of the exact
     one (measured -0.7 %; independent patches +21.5 %), each patch within 6 % of the reference patch at its centre
     (measured in the strip-sampled form of the same formulas -2.3..+1.8 %; independent +7, +62, +44 %)."""
-    c = compare(model, *case[1:])
+    c = compare(model, *case[1:], LAWS[law])
     assert len(c["fast"]) == len(c["ref"].patches) == 3
     assert c["N_f"] == pytest.approx(c["N_r"], rel=0.03)
     for q in c["fast"]:
@@ -373,7 +390,7 @@ def test_proposed_punch_weighted_load(model, case):
     """:func:`punch_weighted_load` with the unfloored ellipse: measured vs the reference tread -1.0..+0.6 %, centred
     -1.6..-2.5 %, root -0.8..-0.1 %, flank -2.1..-1.7 %, root-flank arc -5.9..-7.4 %; and the kernel's exact
     integral of the same formula within 1.5 % of it (the strip mean's sampling error; measured <= 1.1 %)."""
-    c = compare(model, *case[1:])
+    c = compare(model, *case[1:], PUNCH)
     (f,) = c["fast"]
     tol = 0.09 if case[0] == "arc" else 0.04
     assert punch_weighted_load(c["S"], f) == pytest.approx(c["N_r"], rel=tol)
