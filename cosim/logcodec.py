@@ -7,20 +7,22 @@ API, no generated code): one field per key, in the message's key order, numbered
 value                                  field
 =====================================  =================================================================
 float                                  ``double``
+numpy float32 scalar                   ``float`` (single precision: the value exactly as the float32 it was)
 int                                    ``sint64``
 bool                                   ``bool``
 str                                    ``string``
 array / nested list of floats           ``repeated double`` (packed, row-major), trailing shape in the channel
+float32 array                           ``repeated float`` (packed; what the writer chose to log in single precision)
 array / nested list of ints / bools     ``repeated sint64`` / ``repeated bool`` (packed)
 =====================================  =================================================================
 
 The channel's schema is the type's ``FileDescriptorSet`` (MCAP schema encoding ``protobuf``); the channel metadata
 ``railcosim.shapes`` (JSON) holds every array's trailing dimensions (``f_W`` of the loads: ``[3]``, ``c_W``:
 ``[3, 3]``), so :func:`decoder` returns exactly the nested lists the JSON encoding gave (floats are doubles, bit for
-bit). A message whose keys, types or trailing shapes differ from its topic's type gets a second channel on the same
-topic; a value this table cannot express (a nested mapping, a ragged list, an empty inner dimension) makes
-:func:`message_type` return None
-and the writer falls back to JSON for it. In Foxglove the fields plot as ``/topic.f_W[5]`` (flat index).
+bit; float32 values come back as the doubles equal to them, also exactly). A message whose keys, types or trailing
+shapes differ from its topic's type gets a second channel on the same topic; a value this table cannot express (a
+nested mapping, a ragged list, an empty inner dimension) makes :func:`message_type` return None and the writer falls
+back to JSON for it. In Foxglove the fields plot as ``/topic.f_W[5]`` (flat index).
 """
 
 from __future__ import annotations
@@ -35,7 +37,9 @@ __all__ = ["SHAPES_KEY", "decoder", "message_type"]
 
 SHAPES_KEY = "railcosim.shapes"
 
-_KIND = {"f": ("double", 1), "i": ("sint64", 18), "b": ("bool", 8)}  # numpy kind -> (name, FieldDescriptor type)
+# kind -> (name, FieldDescriptor type); "F" is float32 (numpy's kind "f" with itemsize 4)
+_KIND = {"f": ("double", 1), "F": ("float", 2), "i": ("sint64", 18), "b": ("bool", 8)}
+_DTYPE = {"f": np.float64, "F": np.float32, "i": np.int64, "b": np.bool_}
 
 
 def _field_of(value: Any):
@@ -44,6 +48,8 @@ def _field_of(value: Any):
         return True, "b", ()
     if isinstance(value, (int, np.integer)):
         return True, "i", ()
+    if isinstance(value, np.float32):
+        return True, "F", ()
     if isinstance(value, (float, np.floating)):
         return True, "f", ()
     if isinstance(value, str):
@@ -58,6 +64,8 @@ def _field_of(value: Any):
         kind = arr.dtype.kind
         if kind == "u":
             kind = "i"
+        elif arr.dtype == np.float32:
+            kind = "F"
         if arr.size == 0:
             kind = "f"
         if kind not in _KIND or 0 in arr.shape[1:]:  # an empty inner dimension hides the outer ones: JSON
@@ -91,8 +99,7 @@ class MessageType:
             if sc:
                 setattr(msg, k, v.item() if isinstance(v, np.generic) else v)
             else:
-                dt = {"f": np.float64, "i": np.int64, "b": np.bool_}[kind]
-                getattr(msg, k).extend(np.asarray(v, dtype=dt).ravel().tolist())
+                getattr(msg, k).extend(np.asarray(v, dtype=_DTYPE[kind]).ravel().tolist())
         return msg.SerializeToString()
 
 

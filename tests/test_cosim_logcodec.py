@@ -16,10 +16,12 @@ from cosim.logread import read_log
 
 _floats = hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=3, min_side=0, max_side=4),
                      elements=st.floats(allow_nan=True, allow_infinity=True, width=64))
+_floats32 = hnp.arrays(np.float32, hnp.array_shapes(min_dims=1, max_dims=3, min_side=1, max_side=4),
+                       elements=st.floats(allow_nan=True, allow_infinity=True, width=32))
 _ints = hnp.arrays(np.int64, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=4),
                    elements=st.integers(-2**62, 2**62))
 _bools = hnp.arrays(np.bool_, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=4))
-_values = st.one_of(_floats, _ints, _bools, st.floats(width=64), st.integers(-2**62, 2**62), st.booleans(),
+_values = st.one_of(_floats, _floats32, _ints, _bools, st.floats(width=64), st.floats(width=32).map(np.float32), st.integers(-2**62, 2**62), st.booleans(),
                     st.text(max_size=8))
 _messages = st.dictionaries(st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True), _values, min_size=1, max_size=5)
 
@@ -48,6 +50,26 @@ def test_round_trip_equals_the_json_encoding(tmp_path, msgs):
         for k in m:
             # the JSON reading is the reference (what earlier logs gave); empty inner dimensions are empty lists
             assert _same(a[k], b[k]), (k, a[k], b[k])
+
+
+def test_float32_values_are_single_precision_fields_and_come_back_exactly(tmp_path):
+    """A float32 array is a packed ``repeated float`` (4 bytes a value in the payload, not 8) and reads back as the
+    doubles equal to its float32 values; the same values in float64 would be ``repeated double``."""
+    from mcap.reader import make_reader
+
+    x = np.linspace(-1.0, 1.0, 300).reshape(100, 3) * 6.1e4
+    path = tmp_path / "x.mcap"
+    with LogWriter(path, {}) as w:
+        w.write("/a", 0.0, {"f_W": x.astype(np.float32), "g": np.float32(0.1)})
+        w.write("/b", 0.0, {"f_W": x})
+    got = read_log(path, strict=True)
+    assert got.topic("/a")[0]["f_W"] == x.astype(np.float32).astype(float).tolist()
+    assert got.topic("/a")[0]["g"] == float(np.float32(0.1)) != 0.1
+    assert got.topic("/b")[0]["f_W"] == x.tolist()
+    with open(path, "rb") as fh:
+        sizes = {ch.topic: len(m.data) for _, ch, m in make_reader(fh).iter_messages()}
+    # packed payload: tag + length varint + 4 or 8 bytes a value (+ the scalar's 5 bytes on /a)
+    assert sizes["/a"] == 3 + 4 * 300 + 5 and sizes["/b"] == 3 + 8 * 300
 
 
 def test_a_new_layout_on_a_topic_gets_its_own_channel_and_reads_in_order(tmp_path):
