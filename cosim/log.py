@@ -16,8 +16,15 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 ``/track/observation``  the track's ``observe()`` arrays (rail displacements at observation points)
 =====================  ======================================================================================
 
-Floats are doubles (JSON: Python's ``repr``, the shortest round-tripping form), so a log reproduces every exchanged
-value bit for bit. A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the
+Precision (:class:`CosimRecorder`): the contact loads of a log whose loads are a track's input (the extract log
+``loads.mcap``, the simplified and track-only logs) are doubles, so that the track run they drive is reproduced
+bit for bit from the log (:func:`cosim.modes.track_from_log`, ``railcosim replay``). Everything else is a record
+for figures, the scene and inspection and is logged in float32 (relative resolution 6e-8: 0.004 N at 60 kN, 2e-11
+m at 0.3 mm of rail displacement, far below what any figure or the scene shows): the rail states, the
+observations, the vehicle states, and the coupled run's loads and contact dampers (a coupled run is reproduced by
+running it again, not from its log). Times and positions (:data:`EXACT_KEYS`: ``t``, arc lengths, world
+positions) stay doubles everywhere: float32 would resolve positions only to 61 um at 1 km and 1 mm at 16 km.
+Doubles are written bit for bit (JSON: Python's ``repr``, the shortest round-tripping form). A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the
 last record before the summary is ``end``: ``status`` ``finished`` or ``aborted`` (with its ``reason``: the
 exception, Ctrl-C, a derailment, the writing process gone) and ``t_last``, the latest simulated time logged (s). A
 log without it was not closed (its writer was killed), which :func:`cosim.logread.end_record` reports too. Chunks
@@ -36,10 +43,21 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LogWriter", "CosimRecorder", "software_versions", "TOPICS"]
+__all__ = ["LogWriter", "CosimRecorder", "software_versions", "TOPICS", "EXACT_KEYS", "single_precision"]
 
 TOPICS = ("/cosim/loads", "/cosim/rail_state", "/cosim/coupling", "/cosim/timing", "/vehicle/state",
           "/track/observation")
+
+
+#: fields a record keeps in double precision: times, arc lengths along the line and positions in the world frame (m)
+EXACT_KEYS = frozenset({"t", "t_record", "s", "s_obs", "s_rail", "p_W", "p_contact_W"})
+
+
+def single_precision(data: Mapping[str, Any], keep=EXACT_KEYS) -> dict:
+    """``data`` with its float64 arrays as float32 (logged as ``repeated float``, :mod:`cosim.logcodec`) except
+    the keys in ``keep``; scalars, integers and other values unchanged."""
+    return {k: (v.astype(np.float32) if k not in keep and isinstance(v, np.ndarray) and v.dtype == np.float64
+                else v) for k, v in data.items()}
 
 
 def software_versions() -> dict[str, str]:
@@ -257,24 +275,28 @@ def exit_reason(exc_type, exc) -> str:
 
 
 class CosimRecorder:
-    """Adapter from the coupling loop (``record_step``) and the single-participant modes to :class:`LogWriter`."""
+    """Adapter from the coupling loop (``record_step``) and the single-participant modes to :class:`LogWriter`.
 
-    def __init__(self, writer, every: int = 1):
+    ``exact_loads``: the contact loads in double precision (a track's input: replayed bit for bit); False (the
+    coupled run) logs their forces, dampers and reference velocities in float32. The other topics are records:
+    float32 except :data:`EXACT_KEYS` (see the module docstring)."""
+
+    def __init__(self, writer, every: int = 1, exact_loads: bool = True):
         self.w = writer  # LogWriter or cosim.logproc.ProcessLogWriter
+        self.exact_loads = bool(exact_loads)
         self._last_wall = 0.0  # logging wall time of the previous step (logged with the next one)
         # the rail states (~10 kB) and vehicle body/contact states are logged every ``every`` macro steps; loads,
         # observations, coupling residuals and timing at every step (``[cosim] log_every``)
         self.every = int(every)
 
-    @staticmethod
-    def _loads_msg(loads, i: int, step: int, it: int) -> dict:
+    def _loads_msg(self, loads, i: int, step: int, it: int) -> dict:
         msg = {"t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
                "patch": loads.patch, "s_rail": loads.s_rail[i],
                "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
                "active": loads.active[i]}
         if getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
             msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]
-        return msg
+        return msg if self.exact_loads else single_precision(msg)
 
     def record_loads(self, loads, step: int = 0, it: int = 0) -> None:
         items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, it)) for i in range(loads.m)]
@@ -285,11 +307,11 @@ class CosimRecorder:
                 self.w.write(*item)
 
     def record_rail(self, rail, step: int = 0) -> None:
-        self.w.write("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()})
+        self.w.write("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **single_precision(rail.arrays())})
 
     def record_obs(self, topic: str, t: float, obs: Mapping[str, np.ndarray], step: int = 0) -> None:
         if obs:
-            self.w.write(topic, t, {"t": t, "step": step, **obs})
+            self.w.write(topic, t, {"t": t, "step": step, **single_precision(obs)})
 
     def record_step(self, *, step: int, t: float, loads, stations, rail, track_obs, vehicle_obs, iterations: int,
                     residuals, wall: Mapping[str, float]) -> None:
@@ -298,11 +320,12 @@ class CosimRecorder:
                  for i in range(loads.m)]
         heavy = step % self.every == 0
         if heavy:
-            items.append(("/cosim/rail_state", rail.t, {"t": rail.t, "step": step, **rail.arrays()}))
+            items.append(("/cosim/rail_state", rail.t, {"t": rail.t, "step": step,
+                                                        **single_precision(rail.arrays())}))
         if vehicle_obs and heavy:
-            items.append(("/vehicle/state", t, {"t": t, "step": step, **vehicle_obs}))
+            items.append(("/vehicle/state", t, {"t": t, "step": step, **single_precision(vehicle_obs)}))
         if track_obs:
-            items.append(("/track/observation", t, {"t": t, "step": step, **track_obs}))
+            items.append(("/track/observation", t, {"t": t, "step": step, **single_precision(track_obs)}))
         items.append(("/cosim/coupling", t, {"t": t, "step": step, "iterations": iterations,
                                              "residuals": [float(r) for r in residuals]}))
         timing = {"t": t, "step": step, **{k: float(v) for k, v in wall.items()}, "logging": self._last_wall}

@@ -270,7 +270,7 @@ def run_coupled(scenario, out_dir, *, transport: str | None = None, scheme: str 
     with writer(path, _scenario_meta(case), flush_sim=case.cosim.log_flush_sim,
                 extra_metadata=_log_meta({"mode": {"mode": "coupled", "transport": transport}}, log_meta),
                 scene=case.cosim.scene) as w:
-        rec = CosimRecorder(w, every=case.cosim.log_every)
+        rec = CosimRecorder(w, every=case.cosim.log_every, exact_loads=False)  # a record, not a track input
         if transport == "inprocess":
             r = run_inprocess(veh, build_track(case), settings, _hash(case), rec, progress)
         else:

@@ -1,5 +1,5 @@
-"""MCAP logs: bit-exact round trip of every logged signal of a coupled toy run, schemas, metadata, a SIGKILLed
-writer leaves a readable file missing at most the last flush interval, malformed files fail naming the offset."""
+"""MCAP logs: bit-exact round trip of every logged signal of a coupled toy run (records in float32: their exact
+roundings), schemas, metadata, a SIGKILLed writer leaves a readable file missing at most the last flush interval, malformed files fail naming the offset."""
 
 import json
 import signal
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import LogFormatError
-from cosim.log import TOPICS, CosimRecorder, LogWriter
+from cosim.log import EXACT_KEYS, TOPICS, CosimRecorder, LogWriter
 from cosim.logread import loads_history, rail_history, read_log, topic_arrays
 from cosim.runner import run_inprocess
 from cosim.schemes import CouplingSettings
@@ -58,13 +58,37 @@ def test_every_topic_round_trips_bit_for_bit(coupled_log):
     for a, b in zip(rail_history(log), tap.rails, strict=True):
         assert a.t == b.t
         for name, arr in b.arrays().items():
-            assert getattr(a, name).tobytes() == arr.tobytes(), name
+            # rail states are a record: float32 (the stations' arc lengths and the sides exactly)
+            want = arr.astype(np.float32).astype(float) if name not in EXACT_KEYS and arr.dtype == float else arr
+            assert getattr(a, name).tobytes() == want.tobytes(), name
+        assert a.u_W.tobytes() != b.u_W.tobytes()  # single precision indeed (the toy's states are not float32)
     assert topic_arrays(log, "/cosim/coupling", "iterations").tolist() == res.iterations
     assert [m["residuals"][-1] for m in log.topic("/cosim/coupling")] == res.residuals
     assert set(log.topic("/cosim/timing")[0]) >= {"vehicle", "track", "exchange", "logging"}
     assert "z1" in log.topic("/vehicle/state")[0] and "z2" in log.topic("/track/observation")[0]
     assert log.scenario == scen
     assert "numpy" in log.metadata["software"] and "mcap" in log.metadata["software"]
+
+
+def test_coupled_loads_are_logged_in_float32_except_positions(tmp_path):
+    """``CosimRecorder(exact_loads=False)`` (the coupled run): forces, dampers and reference velocities are their
+    float32 roundings, times, arc lengths and contact points exact; the default keeps every load value exact."""
+    n = 4
+    rng = np.random.default_rng(3)
+    loads = ContactLoads(np.array([0.1, 0.2]), np.array([0, 1, 0, 1]), np.arange(n), 100 + rng.random((2, n)),
+                         rng.random((2, n, 3)) * 300, rng.normal(size=(2, n, 3)) * 6e4, np.ones((2, n), bool),
+                         c_W=rng.random((2, n, 3, 3)) * 5e5, v_ref_W=rng.normal(size=(2, n, 3)) * 1e-2)
+    for exact in (True, False):
+        path = tmp_path / f"{exact}.mcap"
+        with LogWriter(path, {}) as w:
+            CosimRecorder(w, exact_loads=exact).record_loads(loads)
+        got = loads_history(read_log(path, strict=True))
+        for name, arr in loads.arrays().items():
+            want = arr
+            if not exact and name in ("f_W", "c_W", "v_ref_W"):
+                want = arr.astype(np.float32).astype(float)
+                assert np.abs(want - arr).max() <= 6e-8 * np.abs(arr).max() and want.tobytes() != arr.tobytes()
+            assert getattr(got, name).tobytes() == want.tobytes(), (exact, name)
 
 
 def test_schemas_describe_the_messages(coupled_log):

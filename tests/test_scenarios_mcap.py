@@ -70,8 +70,10 @@ def test_records_from_mcap_round_trip(tmp_path, geo):
     assert forces.label == disps.label == "coupled"
     np.testing.assert_array_equal(disps.t, t)
     np.testing.assert_array_equal(disps.s_obs, obs_s)
-    np.testing.assert_allclose(disps.vertical[:, 1, 0], -1.2e-4 * np.sin(t), rtol=1e-15)
-    np.testing.assert_allclose(disps.lateral, 0.1 * disps.vertical, rtol=1e-15)
+    # observations are a record, logged in float32 (cosim.log): the values are exactly their float32 roundings
+    vert = (-1.2e-4 * np.sin(t)).astype(np.float32).astype(float)
+    np.testing.assert_array_equal(disps.vertical[:, 1, 0], vert)
+    np.testing.assert_allclose(disps.lateral, 0.1 * disps.vertical, rtol=1.2e-7)
 
     # figures and tables from the log alone
     figs = write_figures([forces], [disps], geo, tmp_path / "out")
