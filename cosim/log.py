@@ -24,7 +24,8 @@ m at 0.3 mm of rail displacement, far below what any figure or the scene shows):
 observations, the vehicle states, and the coupled run's loads and contact dampers (a coupled run is reproduced by
 running it again, not from its log). Times and positions (:data:`EXACT_KEYS`: ``t``, arc lengths, world
 positions) stay doubles everywhere: float32 would resolve positions only to 61 um at 1 km and 1 mm at 16 km.
-Doubles are written bit for bit (JSON: Python's ``repr``, the shortest round-tripping form). A metadata record ``scenario`` holds the full scenario (JSON) and ``software`` the versions; the
+Doubles are written bit for bit (JSON: Python's ``repr``, the shortest round-tripping form). A metadata record
+``scenario`` holds the full scenario (JSON) and ``software`` the versions; the
 last record before the summary is ``end``: ``status`` ``finished`` or ``aborted`` (with its ``reason``: the
 exception, Ctrl-C, a derailment, the writing process gone) and ``t_last``, the latest simulated time logged (s). A
 log without it was not closed (its writer was killed), which :func:`cosim.logread.end_record` reports too. Chunks

@@ -1,5 +1,6 @@
 """MCAP logs: bit-exact round trip of every logged signal of a coupled toy run (records in float32: their exact
-roundings), schemas, metadata, a SIGKILLed writer leaves a readable file missing at most the last flush interval, malformed files fail naming the offset."""
+roundings), schemas, metadata, a SIGKILLed writer leaves a readable file missing at most the last flush interval,
+malformed files fail naming the offset."""
 
 import json
 import signal

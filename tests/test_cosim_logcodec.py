@@ -21,8 +21,8 @@ _floats32 = hnp.arrays(np.float32, hnp.array_shapes(min_dims=1, max_dims=3, min_
 _ints = hnp.arrays(np.int64, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=4),
                    elements=st.integers(-2**62, 2**62))
 _bools = hnp.arrays(np.bool_, hnp.array_shapes(min_dims=1, max_dims=2, min_side=1, max_side=4))
-_values = st.one_of(_floats, _floats32, _ints, _bools, st.floats(width=64), st.floats(width=32).map(np.float32), st.integers(-2**62, 2**62), st.booleans(),
-                    st.text(max_size=8))
+_values = st.one_of(_floats, _floats32, _ints, _bools, st.floats(width=64), st.floats(width=32).map(np.float32),
+                    st.integers(-2**62, 2**62), st.booleans(), st.text(max_size=8))
 _messages = st.dictionaries(st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True), _values, min_size=1, max_size=5)
 
 
