@@ -4,6 +4,7 @@
 checked), so every problem is reported with the byte offset where it starts. A file whose writer was killed has no
 summary and may end inside a record: with ``strict=False`` (default) everything before the damaged record is
 returned and :attr:`LogData.truncated_at` holds its offset; with ``strict=True`` a :class:`LogFormatError` is raised.
+A log with a :data:`LOADS_LINK` record gets the ``/cosim/loads`` of the log it names (checked by its sha256).
 """
 
 from __future__ import annotations
@@ -19,10 +20,16 @@ import numpy as np
 from .errors import LogFormatError
 from .signals import ContactLoads, RailStates
 
-__all__ = ["end_record", "completeness_warning", "LogData", "read_log", "loads_history", "loads_from_messages",
+__all__ = ["LOADS_LINK", "loads_link", "end_record",
+           "completeness_warning", "LogData", "read_log", "loads_history", "loads_from_messages",
            "rail_history", "topic_arrays"]
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
+
+#: metadata record of a log whose contact loads are another log's (the realistic run's track log and its extract
+#: log ``extract/loads.mcap``: the same loads are not written twice): ``log`` (path relative to this log's folder)
+#: and ``sha256`` of that file. :func:`read_log` reads its ``/cosim/loads`` in their place.
+LOADS_LINK = "loads_link"
 
 
 @dataclass
@@ -36,6 +43,7 @@ class LogData:
     schemas: dict[str, dict] = field(default_factory=dict)
     truncated_at: int | None = None
     complete: bool = False
+    linked_loads: Path | None = None  # the log the ``/cosim/loads`` messages were read from (LOADS_LINK), if not this
 
     @property
     def scenario(self) -> dict:
@@ -170,7 +178,41 @@ def read_log(path: str | Path, strict: bool = False, topics: set[str] | None = N
         out.truncated_at = exc.offset
     if strict and not out.complete:
         raise LogFormatError(f"{path} has no footer: the writer did not finish (killed run?)", len(raw))
+    link = out.metadata.get(LOADS_LINK)
+    if link is not None and (topics is None or "/cosim/loads" in topics) and not out.messages.get("/cosim/loads"):
+        _read_linked_loads(out, link, strict)
     return out
+
+
+def loads_link(log_path: str | Path, loads_log: str | Path) -> dict[str, str]:
+    """The :data:`LOADS_LINK` metadata of a log at ``log_path`` whose contact loads are those of ``loads_log``
+    (a finished log in the same folder or below it): its relative path and its sha256."""
+    import hashlib
+
+    rel = Path(loads_log).resolve().relative_to(Path(log_path).resolve().parent)
+    return {"log": rel.as_posix(), "sha256": hashlib.sha256(Path(loads_log).read_bytes()).hexdigest()}
+
+
+def _read_linked_loads(out: LogData, link: dict, strict: bool) -> None:
+    """The ``/cosim/loads`` messages of the log ``link`` names, into ``out`` (its sha256 checked)."""
+    import hashlib
+
+    rel = Path(str(link.get("log", "")))
+    if not rel.parts or rel.is_absolute() or ".." in rel.parts:
+        raise LogFormatError(f"{out.path}: its {LOADS_LINK!r} record names {str(rel)!r}, not a path below its folder")
+    target = out.path.parent / rel
+    try:
+        digest = hashlib.sha256(target.read_bytes()).hexdigest()
+    except OSError:
+        raise LogFormatError(f"{out.path}: its contact loads are in {target}, which cannot be read (copy that log "
+                             "along with this one, same relative path)") from None
+    if digest != link.get("sha256"):
+        raise LogFormatError(f"{out.path}: its contact loads are in {target}, which changed since this log was "
+                             "written (sha256 differs)")
+    sub = read_log(target, strict=strict, topics={"/cosim/loads"})
+    out.messages["/cosim/loads"] = sub.messages.get("/cosim/loads", [])
+    out.schemas["/cosim/loads"] = sub.schemas.get("/cosim/loads", {})
+    out.linked_loads = target
 
 
 def end_record(log: LogData) -> dict:

@@ -12,6 +12,8 @@ Layout of ``out_dir``::
 
 Every analysis writes one MCAP log holding the contact loads on the rails (``/cosim/loads``) and the rail
 displacements at the observation points (``/track/observation``); :mod:`scenarios.report` reads only those logs.
+``realistic.mcap`` holds its loads by reference: a ``loads_link`` record naming ``extract/loads.mcap`` and its
+sha256 (:data:`cosim.logread.LOADS_LINK`; the reader takes the loads from there), not a second copy of them.
 """
 
 from __future__ import annotations
@@ -43,18 +45,28 @@ def _observation_points(scn: Scenario) -> tuple[float, ...]:
     return scn.sections.get("simplified", SimplifiedConfig()).observation_points
 
 
-def _write_log(path: Path, scn: Scenario, mode: str, loads, result, log_meta: dict) -> Path:
-    """One MCAP log of a track run: the applied contact loads and the observed rail displacements."""
+def _write_log(path: Path, scn: Scenario, mode: str, loads, result, log_meta: dict,
+               loads_log: Path | None = None) -> Path:
+    """One MCAP log of a track run: the applied contact loads and the observed rail displacements. ``loads_log``:
+    the finished log that already holds these loads (the realistic run's extract log): the log links to it
+    (``cosim.logread.LOADS_LINK``) instead of writing them twice."""
     from cosim.log import CosimRecorder, LogWriter
+    from cosim.logread import LOADS_LINK, loads_link
     from cosim.signals import ContactLoads
 
     if not isinstance(loads, ContactLoads):  # a track_fe LoadHistory
         loads = ContactLoads(loads.t, loads.side[0], loads.wheel, loads.s_rail, loads.p_contact_W, loads.f_W,
                              loads.active)
-    with LogWriter(path, {"doc": scn.raw, "base_dir": str(scn.path.parent.resolve())},
-                   extra_metadata={"mode": {"mode": mode}, "run": log_meta}) as w:
+    meta = {"mode": {"mode": mode}, "run": log_meta}
+    if loads_log is not None:
+        meta[LOADS_LINK] = loads_link(path, loads_log)
+    # written in one go after the run: one chunk per 10 s of simulated time (larger chunks compress the
+    # repetitive simplified loads 1.5x better than the 0.5 s chunks a live run flushes)
+    with LogWriter(path, {"doc": scn.raw, "base_dir": str(scn.path.parent.resolve())}, extra_metadata=meta,
+                   flush_sim=10.0, flush_wall=60.0) as w:
         rec = CosimRecorder(w)
-        rec.record_loads(loads)
+        if loads_log is None:
+            rec.record_loads(loads)
         s_obs = np.asarray(result.observation_points, dtype=float)
         for k, t in enumerate(result.t):
             rec.record_obs("/track/observation", float(t), {"t": float(t), "s": s_obs,
@@ -63,8 +75,8 @@ def _write_log(path: Path, scn: Scenario, mode: str, loads, result, log_meta: di
     return path
 
 
-def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | None, mode: str, log_meta: dict
-               ) -> dict:
+def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | None, mode: str, log_meta: dict,
+               loads_log: Path | None = None) -> dict:
     from track_fe.recorded import run_recorded
     from track_fe.simplified import SimplifiedConfig
 
@@ -75,7 +87,7 @@ def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | No
                        integration=integration, output_interval=OUTPUT_INTERVAL,
                        vtk_interval=simp.output_interval if simp.vtk else None)
     files = dict(res.paths)
-    files["mcap"] = _write_log(out / f"{mode}.mcap", scn, mode, history, res, log_meta)
+    files["mcap"] = _write_log(out / f"{mode}.mcap", scn, mode, history, res, log_meta, loads_log)
     return {"files": files, "simulated_time": float(history.t[-1] - history.t[0])}
 
 
@@ -119,7 +131,8 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> 
         veh.sim.results()))
     cl = ex.loads
     history = LoadHistory(cl.t, cl.side, cl.s_rail, cl.p_contact_W, cl.f_W, cl.active, cl.wheel)
-    r = _track_run(scn, history, out, progress, None, "realistic", log_meta)
+    # the track log links to the extract log's loads (exactly these, bit for bit) instead of repeating them
+    r = _track_run(scn, history, out, progress, None, "realistic", log_meta, loads_log=ex.files["loads_mcap"])
     r["files"]["extract_mcap"] = ex.files["loads_mcap"]
     r["files"]["wheel_signals"] = wheel_npz
     r["wall_vehicle"] = wall_vehicle

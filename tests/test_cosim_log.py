@@ -242,3 +242,40 @@ def test_process_writer_round_trip(tmp_path):
     m = log.topic("/cosim/timing")[0]
     assert np.array(m["x"]).tobytes() == data["x"].tobytes() and m["k"] == [0, 1, 2]
     assert log.scenario == {"a": 1}
+
+
+def test_a_log_linked_to_another_logs_loads_reads_them_and_checks_the_link(tmp_path):
+    """``cosim.logread.LOADS_LINK``: a track log that names the extract log holding its loads reads them from there
+    bit for bit; the link is refused when that file is missing, changed, or outside the log's folder."""
+    from cosim.errors import LogFormatError
+    from cosim.logread import LOADS_LINK, loads_link
+
+    n = 4
+    rng = np.random.default_rng(5)
+    loads = ContactLoads(np.array([0.1, 0.2, 0.3]), np.array([0, 1, 0, 1]), np.arange(n),
+                         100 + rng.random((3, n)), rng.random((3, n, 3)), rng.normal(size=(3, n, 3)) * 6e4,
+                         np.ones((3, n), bool))
+    src = tmp_path / "extract" / "loads.mcap"
+    with LogWriter(src, {}) as w:
+        CosimRecorder(w).record_loads(loads)
+    track = tmp_path / "realistic.mcap"
+    with LogWriter(track, {}, extra_metadata={LOADS_LINK: loads_link(track, src)}) as w:
+        CosimRecorder(w).record_obs("/track/observation", 0.1, {"s": np.array([5.0]), "vertical": np.ones((1, 2))})
+    log = read_log(track, strict=True)
+    assert log.metadata[LOADS_LINK]["log"] == "extract/loads.mcap" and log.linked_loads == src
+    got = loads_history(log)
+    for name, arr in loads.arrays().items():
+        assert getattr(got, name).tobytes() == arr.tobytes(), name
+    assert read_log(track, topics={"/track/observation"}).linked_loads is None  # loads not asked for: not read
+    data = bytearray(src.read_bytes())
+    src.write_bytes(bytes(data[:-1]) + bytes([data[-1] ^ 1]))
+    with pytest.raises(LogFormatError, match="changed since"):
+        read_log(track)
+    src.unlink()
+    with pytest.raises(LogFormatError, match="cannot be read"):
+        read_log(track)
+    bad = tmp_path / "bad.mcap"
+    with LogWriter(bad, {}, extra_metadata={LOADS_LINK: {"log": "../elsewhere.mcap", "sha256": "0"}}):
+        pass
+    with pytest.raises(LogFormatError, match="not a path below its folder"):
+        read_log(bad)
