@@ -85,7 +85,7 @@ def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | No
     simp = scn.sections.get("simplified", SimplifiedConfig())
     res = run_recorded(track, history, out, observation_points=_observation_points(scn), progress=progress,
                        integration=integration, output_interval=OUTPUT_INTERVAL,
-                       vtk_interval=simp.output_interval if simp.vtk else None)
+                       vtk_interval=simp.output_interval if simp.vtk else None, vtk_window=simp.vtk_window)
     files = dict(res.paths)
     files["mcap"] = _write_log(out / f"{mode}.mcap", scn, mode, history, res, log_meta, loads_log)
     return {"files": files, "simulated_time": float(history.t[-1] - history.t[0])}

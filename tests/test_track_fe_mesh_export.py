@@ -112,7 +112,13 @@ def test_vtu_and_pvd_read_back(tmp_path):
     files = re.findall(r'file="([^"]+)"', pvd.read_text())
     assert len(files) == 3
     last = meshio.read(tmp_path / files[-1])
-    np.testing.assert_allclose(last.point_data["displacement"], np.concatenate([frames[2, 0], frames[2, 1]]))
+    # float32 values (exactly the roundings), LZMA-compressed
+    want = np.concatenate([frames[2, 0], frames[2, 1]]).astype(np.float32)
+    assert last.point_data["displacement"].dtype == np.float32
+    np.testing.assert_array_equal(last.point_data["displacement"], want)
+    nodes = np.concatenate([mesh.nodes_W[mesh.rail_nodes(0)], mesh.nodes_W[mesh.rail_nodes(1)]])
+    np.testing.assert_array_equal(last.points, nodes.astype(np.float32))
+    assert 'compressor="vtkLZMADataCompressor"' in (tmp_path / files[-1]).read_text(errors="replace")
 
 
 def test_cli_mesh_sharp_curves(tmp_path, capsys):

@@ -39,7 +39,7 @@ def test_recorded_reproduces_simplified(window, tmp_path, method):
     paths = run_simplified(track, scfg, tmp_path / "simplified", progress=False)
     hist = history_from_simplified(track, scfg)
     res = run_recorded(track, hist, tmp_path / "recorded", observation_points=scfg.observation_points,
-                       progress=False, vtk_interval=0.1)
+                       progress=False, vtk_interval=0.1, vtk_window=1.0)
     ref = np.genfromtxt(paths["displacements_csv"], delimiter=",", names=True)
     got = np.genfromtxt(res.paths["displacements_csv"], delimiter=",", names=True)
     assert got.size == ref.size and got.size > 50
@@ -62,6 +62,25 @@ def test_recorded_reproduces_simplified(window, tmp_path, method):
     np.testing.assert_allclose(np.diff(res.wheel_s_rail[:, 0]), scfg.speed * DT, rtol=1e-6)
     # every 0.1 s = 25 steps
     assert len(list((tmp_path / "recorded" / "vtk").glob("*.vtu"))) == (res.t.size - 1) // 25 + 1
+    # vtk_window = 1 m: each frame holds the rail nodes from 1 m behind the rearmost to 1 m ahead of the foremost
+    # loaded point (the nodes inside that window: the outermost within one node spacing of its ends; the mesh
+    # ends clip it)
+    import re
+
+    import meshio
+
+    mesh = TrackSimulation(track).mesh
+    node_s = mesh.node_s[mesh.rail_nodes(0)]
+    pvd = res.paths["pvd"].read_text()
+    for t_f, name in re.findall(r'timestep="([^"]+)".*?file="([^"]+)"', pvd):
+        pts = meshio.read(res.paths["pvd"].parent / name).points
+        left = pts[: pts.shape[0] // 2].astype(float)
+        idx = [int(np.argmin(np.linalg.norm(mesh.nodes_W[mesh.rail_nodes(0)] - p, axis=1))) for p in left]
+        ld = hist.at(float(t_f))
+        s_on = ld.s_rail[ld.active]
+        lo, hi = max(node_s[0], s_on.min() - 1.0), min(node_s[-1], s_on.max() + 1.0)
+        assert lo - 1e-9 <= node_s[idx[0]] < lo + 0.31 and hi - 0.31 < node_s[idx[-1]] <= hi + 1e-9, t_f
+        assert len(idx) < node_s.size
     for key in ("wheel_displacements_csv", "displacements_png", "forces_png", "summary_json", "pvd"):
         assert res.paths[key].stat().st_size > 0
 

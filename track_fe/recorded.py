@@ -239,7 +239,7 @@ class SpringForcePeaks:
 def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_points: Sequence[float] | None = None,
                  progress: bool = True, *, integration=None, output_interval: float | None = None,
                  vtk_interval: float | None = None, sim: TrackSimulation | None = None,
-                 interpolation: str = "linear") -> RecordedResult:
+                 interpolation: str = "linear", vtk_window: float | None = None) -> RecordedResult:
     """Integrate the FE track loaded by ``history`` (realistic loading, section 3.3) and record its rails.
 
     Args:
@@ -253,6 +253,11 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         observation_points: centreline arc lengths (m); default the paper's 675.3 and 1055.7 m where they lie on
             the meshed track, else the middle of the track.
         output_interval: time between recorded samples (s, rounded to whole steps); default every step.
+        vtk_window: the VTK frames hold the rail nodes from this far (m) behind the rearmost to this far ahead of
+            the foremost loaded point (as ``[simplified] vtk_window``; the rest of the rails is at rest and would
+            only bloat the files; None: the whole rails). The nodes are selected by their centreline arc length
+            against the loads' rail arc lengths, which differ by less than 0.3 % of the distance into a curve of
+            R >= 300 m (immaterial against a window of tens of metres).
         sim: an existing TrackSimulation of the same configuration (reused, restarted).
     All input is checked before anything is written.
     """
@@ -274,7 +279,8 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     if n_steps < 1:
         raise ConfigError(f"load history spans {history.t[-1] - history.t[0]:g} s, less than one track step "
                           f"dt = {dt:g} s.")
-    for name, val in (("output_interval", output_interval), ("vtk_interval", vtk_interval)):
+    for name, val in (("output_interval", output_interval), ("vtk_interval", vtk_interval),
+                      ("vtk_window", vtk_window)):
         if val is not None and not (math.isfinite(val) and val > 0):
             raise ConfigError(f"{name} = {val!r} must be a positive time in s (or None).")
     every = 1 if output_interval is None else max(1, int(round(output_interval / dt)))
@@ -287,8 +293,9 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         ("obs_v", (r, len(obs), 2)), ("obs_l", (r, len(obs), 2)), ("w_s", (r, wheels.size)),
         ("w_v", (r, wheels.size)), ("w_l", (r, wheels.size)))}
     slot_wheel = np.searchsorted(wheels, history.wheel)
-    frames, frame_t = [], []
+    frames, frame_t, frame_ranges = [], [], []
     rail_nodes = [sim.mesh.rail_nodes(sd) for sd in (0, 1)]
+    rail_node_s = sim.mesh.node_s[rail_nodes[0]]  # both rails share the stations
     obs_srail, obs_xi = sim._observation_setup(obs_arr)  # (2,p) m, (2,p,3)
     reader = _RailReader(sim.model, np.repeat([0, 1], obs_arr.size), obs_srail.ravel(), obs_xi.reshape(-1, 3))
     p = obs_arr.size
@@ -317,9 +324,17 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         springs.record(sim.state, S)
 
     def frame(k: int) -> None:
+        a, b = 0, rail_node_s.size
+        ld = sim.loads
+        if vtk_window is not None and np.any(ld.active):
+            s_on = np.asarray(ld.s_rail)[np.asarray(ld.active, bool)]
+            a = int(np.searchsorted(rail_node_s, s_on.min() - vtk_window))
+            b = max(a + 2, int(np.searchsorted(rail_node_s, s_on.max() + vtk_window, side="right")))
+            a, b = min(a, rail_node_s.size - 2), min(b, rail_node_s.size)
         full = sim.model.full_vector(sim.state.u)
-        frames.append(np.stack([full[rail_nodes[0], :3], full[rail_nodes[1], :3]]))
+        frames.append(np.stack([full[rail_nodes[0][a:b], :3], full[rail_nodes[1][a:b], :3]]))
         frame_t.append(sim.t)
+        frame_ranges.append((a, b))
 
     t0 = float(history.t[0])
     sim.start(history.sample(0), t0=t0)
@@ -392,7 +407,7 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     if out_dir is not None:
         from track_fe.recorded_outputs import write_recorded_outputs
 
-        paths = write_recorded_outputs(Path(out_dir), sim, history, result, frames, frame_t)
+        paths = write_recorded_outputs(Path(out_dir), sim, history, result, frames, frame_t, frame_ranges)
         result.paths.update(paths)
     return result
 

@@ -37,7 +37,7 @@ def net_rail_forces(sim, history) -> dict[str, np.ndarray]:
     return out
 
 
-def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> dict[str, Path]:
+def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t, frame_ranges=None) -> dict[str, Path]:
     """Write the files listed in :func:`track_fe.recorded.run_recorded` into ``out``; returns their paths."""
     import matplotlib
 
@@ -102,8 +102,8 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t) -> 
     if frames:
         from track_fe.export import write_rail_series
 
-        paths["pvd"] = write_rail_series(sim.mesh, np.array(frame_t), np.array(frames), out / "vtk",
-                                         out / "rail_displacement.pvd")
+        paths["pvd"] = write_rail_series(sim.mesh, np.array(frame_t), frames, out / "vtk",
+                                         out / "rail_displacement.pvd", ranges=frame_ranges)
     paths["summary_json"] = out / "summary.json"
     write_new_text(paths["summary_json"], json.dumps(result.summary, indent=2))
     return paths
