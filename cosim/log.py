@@ -6,9 +6,12 @@ Topics (log time = simulated time in ns, publish time = wall clock):
 =====================  ======================================================================================
 ``/cosim/loads``        every contact-load sample exchanged (or extracted): t, step, iter, side[], wheel[],
                         patch[] (patch index on the wheel, contact.slots), s_rail[] (m), p_contact_W[][3] (m),
-                        f_W[][3] (N, on the rail), active[] (an extracted sample: the interval mean)
-``/cosim/rail_state``   rail state at the stations after every macro step: side[], s_rail[], u_W, theta_W,
+                        f_W[][3] (N, on the rail), active[] (an extracted sample: the interval mean); written by
+                        ``record_loads`` (a track's input) also c_W, v_ref_W when the loads have contact dampers
+``/cosim/rail_state``   rail state at the stations every ``log_every`` macro steps: side[], s_rail[], u_W, theta_W,
                         du_W, dtheta_W (m, rad, m/s, rad/s)
+``/cosim/dampers``      coupled runs with contact dampers, every ``log_every`` macro steps: t, step, c_W[][3][3]
+                        (N s/m), v_ref_W[][3] (m/s) of the last load sample (per point as in ``/cosim/loads``)
 ``/cosim/coupling``     step, t, iterations, residuals[] (relative residual of each implicit iteration)
 ``/cosim/timing``       per macro step wall-clock seconds: vehicle, track, exchange, logging
 ``/vehicle/state``      the vehicle's ``observe()`` arrays (body states, wheel loads, per contact slot its side,
@@ -290,12 +293,12 @@ class CosimRecorder:
         # observations, coupling residuals and timing at every step (``[cosim] log_every``)
         self.every = int(every)
 
-    def _loads_msg(self, loads, i: int, step: int, it: int) -> dict:
+    def _loads_msg(self, loads, i: int, step: int, it: int, dampers: bool = True) -> dict:
         msg = {"t": float(loads.t[i]), "step": step, "iter": it, "side": loads.side, "wheel": loads.wheel,
                "patch": loads.patch, "s_rail": loads.s_rail[i],
                "p_contact_W": loads.p_contact_W[i], "f_W": loads.f_W[i],
                "active": loads.active[i]}
-        if getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
+        if dampers and getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
             msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]
         return msg if self.exact_loads else single_precision(msg)
 
@@ -317,9 +320,15 @@ class CosimRecorder:
     def record_step(self, *, step: int, t: float, loads, stations, rail, track_obs, vehicle_obs, iterations: int,
                     residuals, wall: Mapping[str, float]) -> None:
         w0 = self.w.wall
-        items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, iterations - 1))
+        # the contact dampers (9 + 3 numbers a point against the force's 3: 2/3 of the loads' bytes) are a record of
+        # the coupling's linearization: on their own topic with the rail states, every ``every`` steps
+        items = [("/cosim/loads", float(loads.t[i]), self._loads_msg(loads, i, step, iterations - 1, dampers=False))
                  for i in range(loads.m)]
         heavy = step % self.every == 0
+        if heavy and getattr(loads, "c_W", None) is not None:
+            items.append(("/cosim/dampers", float(loads.t[-1]),
+                          single_precision({"t": float(loads.t[-1]), "step": step, "c_W": loads.c_W[-1],
+                                            "v_ref_W": loads.v_ref_W[-1]})))
         if heavy:
             items.append(("/cosim/rail_state", rail.t, {"t": rail.t, "step": step,
                                                         **single_precision(rail.arrays())}))

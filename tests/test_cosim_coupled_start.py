@@ -46,8 +46,11 @@ def test_coupled_creep_forces_are_smooth_with_the_contact_dampers(tmp_path):
     doc["cosim"]["observation_points"] = []
     case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
     res = run_coupled(case, tmp_path, transport="inprocess", duration=0.03, progress=False, log_process=False)
-    L = loads_history(read_log(res.files["cosim_mcap"]))
-    assert L.c_W is not None  # the dampers went over the wire and into the log
+    log = read_log(res.files["cosim_mcap"])
+    L = loads_history(log)
+    # the dampers went over the wire and into the log (their own topic, every log_every macro steps)
+    damp = log.topic("/cosim/dampers")
+    assert len(damp) == len(L.t) // case.cosim.log_every and np.abs(np.array(damp[-1]["c_W"])).max() > 1e3
     tread = np.flatnonzero(L.patch == 0)  # patch 0 of every wheel: the Hertz model's tread-set points
     fy = np.where(L.active[..., None], L.f_W, 0.0)[:, tread, 1]
     on = L.active[:, tread].all(axis=0)
