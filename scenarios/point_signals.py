@@ -5,7 +5,7 @@ Sources, per analysis folder of :func:`scenarios.runner.run_scenario` (or ``vehi
 * ``vehicle/wheel_signals.npz`` and ``realistic/extract/wheel_signals.npz``: Q, Y, Y/Q of the 8 wheels
   (:data:`vehicle_mbs.outputs.WHEEL_DTYPE`) and the wheelsets' arc lengths at every recorded vehicle step;
 * ``coupled/cosim.mcap``: the same from its ``/vehicle/state`` messages (every ``[cosim] log_every`` macro steps);
-* ``simplified|realistic/wheel_displacements.csv`` and ``displacements.csv`` (track_fe.recorded): the rail
+* ``simplified|realistic/wheel_displacements.csv.gz`` and ``displacements.csv.gz`` (track_fe.recorded): the rail
   displacements under the wheels and at the observation points; ``summary.json``: the peak pad and ballast
   forces; ``coupled/cosim.mcap`` ``/track/observation``.
 """
@@ -50,15 +50,19 @@ def wheel_signals_from_results(results: dict) -> WheelSignals:
 
 
 def save_wheel_signals(path, sig: WheelSignals) -> Path:
+    """``sig`` into the compressed NPZ ``path``: times and arc lengths in float64, Q, Y, Y/Q in float32 (relative
+    6e-8, against the assessment's limits and 2 m sliding means; half the file)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, t=sig.t, s_ws=sig.s_ws, Q=sig.Q, Y=sig.Y, YQ=sig.YQ)
+    np.savez_compressed(path, t=sig.t, s_ws=sig.s_ws, Q=np.asarray(sig.Q, np.float32),
+                        Y=np.asarray(sig.Y, np.float32), YQ=np.asarray(sig.YQ, np.float32))
     return path
 
 
 def load_wheel_signals(path) -> WheelSignals:
+    """What :func:`save_wheel_signals` wrote, every array as float64."""
     with np.load(path) as z:
-        return WheelSignals(z["t"], z["s_ws"], z["Q"], z["Y"], z["YQ"])
+        return WheelSignals(*(np.asarray(z[k], float) for k in ("t", "s_ws", "Q", "Y", "YQ")))
 
 
 def wheel_signals_from_log(path) -> WheelSignals:
@@ -81,9 +85,9 @@ def wheel_signals_from_log(path) -> WheelSignals:
 
 
 def _csv(path: Path) -> tuple[list[str], np.ndarray]:
-    cols = path.read_text().splitlines()[0].split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return cols, data
+    from railcore.tables import read_table
+
+    return read_table(path)
 
 
 def track_displacements(folder) -> dict[str, np.ndarray | None]:
@@ -98,13 +102,15 @@ def track_displacements(folder) -> dict[str, np.ndarray | None]:
         import json
 
         out["spring_peaks"] = json.loads(summary.read_text()).get("peak_spring_force_N")
-    wd, od = folder / "wheel_displacements.csv", folder / "displacements.csv"
-    if wd.is_file():
+    from railcore.tables import find_table
+
+    wd, od = find_table(folder, "wheel_displacements"), find_table(folder, "displacements")
+    if wd is not None:
         cols, data = _csv(wd)
         for what in ("vertical", "lateral"):
             idx = [i for i, c in enumerate(cols) if c.startswith("wheel") and c.endswith("_" + what)]
             out["wheel_" + what] = data[:, idx]
-    if od.is_file():
+    if od is not None:
         cols, data = _csv(od)
         for what in ("vertical", "lateral"):
             idx = [i for i, c in enumerate(cols) if f"_{what}_" in c]
