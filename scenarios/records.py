@@ -154,18 +154,14 @@ def wheel_forces_from_simplified(geometry, cfg, t, s_car, label: str = "simplifi
 
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    path = Path(path)
-    with path.open() as fh:
-        header = fh.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.shape[1] != len(header):
-        raise ValueError(f"{path}: {data.shape[1]} columns but {len(header)} names in the header")
-    return header, data
+    from railcore.tables import read_table
+
+    return read_table(path)
 
 
 def rail_displacements_from_csv(path, label: str = "simplified") -> RailDisplacementHistory:
-    """Read a ``displacements.csv`` of ``track_fe.simplified.run_simplified`` (columns ``t``, ``s_car``, then
-    ``{left,right}_{vertical,lateral}_{s}`` in m) into a :class:`RailDisplacementHistory`."""
+    """Read a ``displacements.csv.gz`` (or ``.csv``) of ``track_fe.simplified.run_simplified`` (columns ``t``,
+    ``s_car``, then ``{left,right}_{vertical,lateral}_{s}`` in m) into a :class:`RailDisplacementHistory`."""
     header, data = _read_csv(path)
     col = {name: i for i, name in enumerate(header)}
     s_names: list[str] = []
@@ -184,9 +180,13 @@ def rail_displacements_from_csv(path, label: str = "simplified") -> RailDisplace
 
 def simplified_records(run_dir, geometry, cfg, label: str = "simplified"
                        ) -> tuple[WheelForceHistory, RailDisplacementHistory]:
-    """Both records of a finished simplified run in ``run_dir`` (its ``displacements.csv`` gives t and the car
+    """Both records of a finished simplified run in ``run_dir`` (its ``displacements.csv.gz`` gives t and the car
     position; the wheel forces are re-evaluated from equations 12-13, which is exactly what was applied)."""
-    path = Path(run_dir) / "displacements.csv"
+    from railcore.tables import find_table
+
+    path = find_table(run_dir, "displacements")
+    if path is None:
+        raise FileNotFoundError(f"{run_dir}: no displacements.csv.gz (or .csv)")
     disp = rail_displacements_from_csv(path, label=label)
     header, data = _read_csv(path)
     s_car = data[:, header.index("s_car")]

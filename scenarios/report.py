@@ -2,14 +2,14 @@
 
 Layout read (one sub-folder per analysis, as :func:`scenarios.runner.run_scenario` writes them)::
 
-    RUN_DIR/simplified/   displacements.csv (track_fe.simplified)            [and/or *.mcap]
-    RUN_DIR/realistic/    *.mcap, or results.npz (vehicle_mbs.run) + displacements.csv (track_fe.recorded)
+    RUN_DIR/simplified/   displacements.csv.gz (track_fe.simplified)         [and/or *.mcap]
+    RUN_DIR/realistic/    *.mcap, or results.npz (vehicle_mbs.run) + displacements.csv.gz (track_fe.recorded)
     RUN_DIR/coupled/      *.mcap (cosim.log)
 
 Per analysis: the wheel forces from the first ``*.mcap`` (topic ``/cosim/loads``), else from ``results.npz`` (the
 vehicle's contact forces), else - for ``simplified`` - from equations 12-13 at the car positions of its
-``displacements.csv``; the rail displacements from the log's ``/track/observation``, else from
-``displacements.csv``. Folders or files that are missing are skipped.
+``displacements.csv.gz``; the rail displacements from the log's ``/track/observation``, else from
+``displacements.csv.gz`` (a plain ``.csv`` of earlier runs too). Folders or files that are missing are skipped.
 """
 
 from __future__ import annotations
@@ -111,7 +111,9 @@ def collect_records(run_dir, geometry, simplified_cfg=None, modes: Sequence[str]
         log = log or _first(d, "*.mcap")
         if log is not None:
             f, r = records_from_mcap(log, geometry, label=mode)
-        csv = d / "displacements.csv"
+        from railcore.tables import find_table
+
+        csv = find_table(d, "displacements") or d / "displacements.csv.gz"
         if f is None and mode == "simplified" and simplified_cfg is not None and csv.is_file():
             f, r2 = simplified_records(d, geometry, simplified_cfg, label=mode)
             r = r if r is not None else r2

@@ -39,7 +39,7 @@ def test_every_output_is_present(run):
     for mode in ("simplified", "realistic", "coupled"):
         assert summary["modes"][mode]["status"] == "ok", summary["modes"][mode].get("error")
     expected = [
-        "simplified/simplified.mcap", "simplified/rail_displacement.pvd", "simplified/displacements.csv",
+        "simplified/simplified.mcap", "simplified/rail_displacement.pvd", "simplified/displacements.csv.gz",
         "simplified/displacements.png", "realistic/realistic.mcap", "realistic/extract/loads.mcap",
         "realistic/rail_displacement.pvd", "realistic/displacements.png", "coupled/cosim.mcap",
         "report/net_forces.png", "report/wheelset0_forces.png", "report/wheelset1_forces.png",

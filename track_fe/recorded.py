@@ -245,9 +245,10 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     Args:
         track_cfg: ``[track]`` configuration; ``integration`` overrides its ``[track.integration]`` (method, dt).
         history: the contact loads; ``interpolation`` between samples "linear" (module docstring) or "hold".
-        out_dir: folder for ``displacements.csv`` (t, then per observation point and rail the vertical and
-            lateral displacement, m; the columns of ``run_simplified``), ``wheel_displacements.csv``,
-            ``forces.csv`` (net vertical/lateral force on each rail at the history samples, N),
+        out_dir: folder for ``displacements.csv.gz`` (gzip CSV, railcore.tables; t, then per observation point
+            and rail the vertical and lateral displacement, m; the columns of ``run_simplified``),
+            ``wheel_displacements.csv.gz``,
+            ``forces.csv.gz`` (net vertical/lateral force on each rail at the history samples, N),
             ``displacements.png``, ``forces.png``, ``summary.json`` and, with ``vtk_interval`` (s),
             ``rail_displacement.pvd`` + ``vtk/``. None: nothing is written.
         observation_points: centreline arc lengths (m); default the paper's 675.3 and 1055.7 m where they lie on

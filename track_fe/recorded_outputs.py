@@ -1,7 +1,8 @@
 """Files of a recorded-loading track run (:func:`track_fe.recorded.run_recorded`): CSV, PNG, JSON and VTK.
 
-``displacements.csv`` has the columns of :func:`track_fe.simplified.run_simplified`'s file (``t`` then
-``{left,right}_{vertical,lateral}_{s:g}`` in m) without its ``s_car`` column, so both read alike.
+``displacements.csv.gz`` (gzip-compressed CSV, :mod:`railcore.tables`) has the columns of
+:func:`track_fe.simplified.run_simplified`'s file (``t`` then ``{left,right}_{vertical,lateral}_{s:g}`` in m)
+without its ``s_car`` column, so both read alike.
 """
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.safe_files import fresh_path, save_figure, write_new_text
+from railcore.safe_files import save_figure, write_new_text
+from railcore.tables import table_path, write_table
 from track_fe.simulation import vertical_lateral
 
 __all__ = ["write_recorded_outputs", "net_rail_forces"]
@@ -52,24 +54,19 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t, fra
         for sd, name in ((0, "left"), (1, "right")):
             cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
             data += [result.obs_vertical[:, i, sd], result.obs_lateral[:, i, sd]]
-    paths["displacements_csv"] = out / "displacements.csv"
-    np.savetxt(fresh_path(paths["displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
-               comments="", fmt="%.9g")
+    paths["displacements_csv"] = write_table(table_path(out, "displacements"), cols, np.column_stack(data))
 
     cols, data = ["t"], [t]
     for j, w in enumerate(result.wheel):
         side = ("left", "right")[int(result.wheel_side[j])]
         cols += [f"wheel{w}_{side}_s_rail", f"wheel{w}_{side}_vertical", f"wheel{w}_{side}_lateral"]
         data += [result.wheel_s_rail[:, j], result.wheel_vertical[:, j], result.wheel_lateral[:, j]]
-    paths["wheel_displacements_csv"] = out / "wheel_displacements.csv"
-    np.savetxt(fresh_path(paths["wheel_displacements_csv"]), np.column_stack(data), delimiter=",",
-               header=",".join(cols),
-               comments="", fmt="%.9g")
+    paths["wheel_displacements_csv"] = write_table(table_path(out, "wheel_displacements"), cols,
+                                                   np.column_stack(data))
 
     forces = net_rail_forces(sim, history)
-    paths["forces_csv"] = out / "forces.csv"
-    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack([history.t] + list(forces.values())), delimiter=",",
-               header=",".join(["t"] + list(forces)), comments="", fmt="%.9g")
+    paths["forces_csv"] = write_table(table_path(out, "forces"), ["t"] + list(forces),
+                                      np.column_stack([history.t] + list(forces.values())))
 
     n_obs = len(result.observation_points)
     fig, axes = plt.subplots(n_obs, 2, figsize=(11, 3.2 * n_obs), squeeze=False)

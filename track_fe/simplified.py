@@ -23,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.safe_files import fresh_path, save_figure, write_new_text
+from railcore.safe_files import save_figure, write_new_text
 from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
+from railcore.tables import table_path, write_table
 
 __all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range",
            "VEHICLE_MASS"]
@@ -145,10 +146,11 @@ def vehicle_range(cfg: SimplifiedConfig, s_lo: float, s_hi: float) -> tuple[floa
 def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progress: bool = True) -> dict[str, Path]:
     """Run the simplified moving-load analysis and write its outputs into ``out_dir``.
 
-    Outputs: ``displacements.csv`` (t, car position, then per observation point and rail the vertical and lateral
-    rail displacement, m), ``forces.csv`` (net vertical/lateral force on each rail and in total vs the car
-    position, N), ``displacements.png``, ``forces.png``, ``rail_displacement.pvd`` (+ ``vtk/*.vtu``) and
-    ``summary.json``. All input is checked before anything is written.
+    Outputs (tables gzip-compressed CSV, :mod:`railcore.tables`): ``displacements.csv.gz`` (t, car position,
+    then per observation point and rail the vertical and lateral rail displacement, m), ``forces.csv.gz`` (net
+    vertical/lateral force on each rail and in total vs the car position, N), ``displacements.png``,
+    ``forces.png``, ``rail_displacement.pvd`` (+ ``vtk/*.vtu``) and ``summary.json``.
+    All input is checked before anything is written.
     """
     import dataclasses
 
@@ -250,18 +252,13 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
         for sd, name in ((0, "left"), (1, "right")):
             cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
             data += [disp[:, i, sd, 0], disp[:, i, sd, 1]]
-    paths["displacements_csv"] = out / "displacements.csv"
-    np.savetxt(fresh_path(paths["displacements_csv"]), np.column_stack(data), delimiter=",", header=",".join(cols),
-               comments="", fmt="%.9g")
+    paths["displacements_csv"] = write_table(table_path(out, "displacements"), cols, np.column_stack(data))
     vert, lat = _vertical_lateral(W["f_W"], W["xi_W"])  # (k,4,2)
     fcols = ["t", "s_car", "net_vertical_left", "net_lateral_left", "net_vertical_right", "net_lateral_right",
              "net_vertical", "net_lateral", "wheel_vertical_leading_left", "wheel_lateral_leading_left"]
     fdata = [t, s_car, vert[:, :, 0].sum(1), lat[:, :, 0].sum(1), vert[:, :, 1].sum(1), lat[:, :, 1].sum(1),
              vert.sum((1, 2)), lat.sum((1, 2)), vert[:, 0, 0], lat[:, 0, 0]]
-    paths["forces_csv"] = out / "forces.csv"
-    np.savetxt(fresh_path(paths["forces_csv"]), np.column_stack(fdata), delimiter=",", header=",".join(fcols),
-               comments="",
-               fmt="%.9g")
+    paths["forces_csv"] = write_table(table_path(out, "forces"), fcols, np.column_stack(fdata))
 
     fig, axes = plt.subplots(len(obs), 2, figsize=(11, 3.2 * len(obs)), squeeze=False)
     for i, s in enumerate(obs):
