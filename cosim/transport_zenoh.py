@@ -110,6 +110,27 @@ class ZenohSettings:
     tls_private_key: str = param("", "-", "TLS: PEM private key of tls_certificate (keep it mode 0600)")
     tls_mtls: bool = param(True, "-", "TLS: mutual authentication; the listening side accepts only peers with a "
                            "certificate signed by tls_root_ca_certificate")
+    tls_allowed_common_names: tuple[str, ...] = param(
+        (), "-", "TLS with tls_mtls: zenoh access control (access_control, default deny): only peers whose "
+        "certificate has one of these common names (CN) may exchange any message with this participant; a peer "
+        "with another valid certificate of the same CA connects but can neither publish nor subscribe. Empty: no "
+        "access control")
+
+    #: the zenoh message kinds an allowed peer may exchange (zenoh 1.x access_control "messages")
+    ACL_MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+                    "liveliness_token", "declare_liveliness_subscriber", "liveliness_query")
+
+    def access_control(self) -> dict | None:
+        """zenoh's ``access_control`` section for :attr:`tls_allowed_common_names` (None if empty): default
+        deny, every message kind on every key allowed in both directions for the listed certificate CNs."""
+        if not self.tls_allowed_common_names:
+            return None
+        return {"enabled": True, "default_permission": "deny",
+                "rules": [{"id": "railcosim-run", "permission": "allow", "flows": ["ingress", "egress"],
+                           "messages": list(self.ACL_MESSAGES), "key_exprs": ["**"]}],
+                "subjects": [{"id": "railcosim-participants",
+                              "cert_common_names": list(self.tls_allowed_common_names)}],
+                "policies": [{"rules": ["railcosim-run"], "subjects": ["railcosim-participants"]}]}
 
     def tls_used(self) -> bool:
         return any(e.startswith("tls/") for e in (*self.track_listen, *self.vehicle_connect, *self.vehicle_listen,
@@ -132,6 +153,15 @@ class ZenohSettings:
                 raise ConfigError(f"cosim.zenoh.{key} = {path!r}: file not found")
         if bool(self.tls_certificate) != bool(self.tls_private_key):
             raise ConfigError("cosim.zenoh.tls_certificate and cosim.zenoh.tls_private_key go together")
+        if self.tls_allowed_common_names:
+            if not (self.tls_used() and self.tls_mtls and self.tls_certificate) or self.router:
+                raise ConfigError("cosim.zenoh.tls_allowed_common_names needs tls/ endpoints with tls_mtls = true "
+                                  "and this participant's certificate (the peers are told apart by their client "
+                                  "certificates), and no router (its own access control is the operator's)")
+            bad = [n for n in self.tls_allowed_common_names if not isinstance(n, str) or not n.strip()]
+            if bad:
+                raise ConfigError(f"cosim.zenoh.tls_allowed_common_names: {bad!r} are not certificate common names "
+                                  "(non-empty strings)")
 
     def endpoints(self, role: str) -> tuple[list[str], list[str], str]:
         """(listen, connect, mode) of ``role``."""
@@ -171,6 +201,9 @@ def zenoh_config(settings: ZenohSettings, role: str, *, exchange: bool = False):
                 conf.insert_json5(f"{tls}{side}_certificate", json.dumps(settings.tls_certificate))
                 conf.insert_json5(f"{tls}{side}_private_key", json.dumps(settings.tls_private_key))
         conf.insert_json5(tls + "enable_mtls", json.dumps(bool(settings.tls_mtls)))
+    acl = settings.access_control()
+    if acl is not None:
+        conf.insert_json5("access_control", json.dumps(acl))
     if mode == "peer":
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("connect/endpoints", json.dumps(connect))

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cosim_testcerts import make_certificates
+from cosim_testcerts import make_certificates, make_peer_certificate
 
 from cosim.auth import SECRET_ENV, MessageAuth, new_secret, read_secret_file, write_secret_file
 from cosim.participant import read_spec, scenario_from_data, scenario_to_data, spec_data, write_spec
@@ -315,3 +315,69 @@ def test_tls_with_client_certificates_keeps_a_session_without_one_out(tmp_path):
         ZenohSettings(track_listen=ep, vehicle_connect=ep).check_tls()
     with pytest.raises(ConfigError, match="tls_private_key = '/nonexistent.key': file not found"):
         replace(zs, tls_private_key="/nonexistent.key").check_tls()
+
+
+@pytest.mark.parametrize("acl", [True, False])
+def test_access_control_keeps_a_peer_with_a_valid_certificate_but_another_name_out(tmp_path, acl):
+    """``cosim.zenoh.tls_allowed_common_names`` (zenoh access_control, default deny): over mTLS on loopback a peer
+    whose certificate is signed by the same CA but has another common name ("intruder") connects, yet what it
+    publishes never reaches the listening participant and it receives nothing of it; the allowed peer's messages
+    arrive. Without the list (acl=False, the control) the same intruder's messages do arrive: the access control,
+    not TLS, keeps it out."""
+    import zenoh
+
+    from cosim.transport_zenoh import zenoh_config
+
+
+    certs = make_certificates(tmp_path)
+    bad = make_peer_certificate(tmp_path, "intruder", "intruder")
+    ep = (f"tls/127.0.0.1:{free_port()}",)
+    names = ("railcosim",) if acl else ()
+    zs = ZenohSettings(track_listen=ep, vehicle_connect=ep, tls_allowed_common_names=names, **certs)
+    got, leaked = [], []
+    track = zenoh.open(zenoh_config(zs, "track", exchange=True))
+    sessions = [track]
+    try:
+        sub = track.declare_subscriber("railcosim/**", lambda smp: got.append(bytes(smp.payload.to_bytes())))
+        time.sleep(0.5)
+        good = zenoh.open(zenoh_config(zs, "vehicle", exchange=True))
+        intruder = zenoh.open(zenoh_config(replace(zs, **bad), "vehicle", exchange=True))
+        sessions += [good, intruder]
+        isub = intruder.declare_subscriber("railcosim/**", lambda smp: leaked.append(bytes(smp.payload.to_bytes())))
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not list(intruder.info.peers_zid()):
+            time.sleep(0.1)
+        assert list(intruder.info.peers_zid()), "the intruder's valid certificate should let it connect"
+        time.sleep(1.0)
+        for _ in range(5):
+            good.put("railcosim/run/vehicle/msg", b"good")
+            intruder.put("railcosim/run/vehicle/msg", b"forged")
+            track.put("railcosim/run/track/msg", b"reply")
+            time.sleep(0.1)
+        time.sleep(1.0)
+        sub.undeclare()
+        isub.undeclare()
+    finally:
+        for z in sessions:
+            z.close()
+    assert got.count(b"good") == 5
+    assert leaked.count(b"forged") == 5  # its own puts, delivered within its own session
+    if acl:
+        assert b"forged" not in got and set(leaked) == {b"forged"}
+    else:  # the control: a valid certificate alone lets it in
+        assert got.count(b"forged") == 5 and leaked.count(b"reply") == 5
+
+
+def test_access_control_needs_mtls_and_names(tmp_path):
+    certs = make_certificates(tmp_path)
+    ep = (f"tls/127.0.0.1:{free_port()}",)
+    with pytest.raises(ConfigError, match="tls_allowed_common_names needs tls/ endpoints with tls_mtls"):
+        ZenohSettings(port=free_port(), tls_allowed_common_names=("railcosim",)).check_tls()
+    with pytest.raises(ConfigError, match="tls_allowed_common_names needs"):
+        ZenohSettings(track_listen=ep, vehicle_connect=ep, tls_mtls=False, tls_allowed_common_names=("railcosim",),
+                      **certs).check_tls()
+    with pytest.raises(ConfigError, match="not certificate common names"):
+        ZenohSettings(track_listen=ep, vehicle_connect=ep, tls_allowed_common_names=(" ",), **certs).check_tls()
+    acl = ZenohSettings(track_listen=ep, vehicle_connect=ep, tls_allowed_common_names=("a", "b"),
+                        **certs).access_control()
+    assert acl["default_permission"] == "deny" and acl["subjects"][0]["cert_common_names"] == ["a", "b"]

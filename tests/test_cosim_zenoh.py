@@ -1,6 +1,7 @@
 """zenoh transport between two OS processes: bitwise equality with the in-process run, loss of the peer noticed
 within a second, the handshake failing on a different scenario, and a two-host run in two network namespaces."""
 
+import json
 import os
 import shutil
 import signal
@@ -164,12 +165,35 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
 
     s = CouplingSettings(scheme="gauss-seidel", macro_step=2e-4, duration=4e-3, connect_timeout=30.0)
     port = 17000 + os.getpid() % 1000
-    from cosim_testcerts import make_certificates
+    from cosim_testcerts import make_certificates, make_peer_certificate
 
-    # zenoh's TLS transport with client certificates (mTLS) between the two hosts (cosim/README.md, "Two hosts")
+    # zenoh's TLS transport with client certificates (mTLS) between the two hosts (cosim/README.md, "Two hosts"),
+    # and zenoh's access control: only the certificate common name "railcosim" may exchange messages
     certs = make_certificates(tmp_path, ip=ADDR[0])
+    bad = make_peer_certificate(tmp_path, "intruder", "intruder", ip=ADDR[1])
     ep = (f"tls/{ADDR[0]}:{port}",)
-    zs = ZenohSettings(track_listen=ep, vehicle_connect=ep, **certs)
+    zs = ZenohSettings(track_listen=ep, vehicle_connect=ep, tls_allowed_common_names=("railcosim",), **certs)
+    # a third process on the vehicle's host with a valid certificate of the same CA under another name: it
+    # connects to the track, listens to everything and publishes garbage on the key the track receives frames on
+    intruder_py = (
+        "import json, os, time, zenoh\n"
+        "from dataclasses import replace\n"
+        "from cosim.transport_zenoh import ZenohSettings, zenoh_config\n"
+        f"zs = replace(ZenohSettings(track_listen={ep!r}, vehicle_connect={ep!r}, **{certs!r}), **{bad!r})\n"
+        "z = zenoh.open(zenoh_config(zs, 'vehicle'))\n"
+        "seen = []\n"
+        "sub = z.declare_subscriber('railcosim/**', lambda smp: seen.append(bytes(smp.payload.to_bytes())))\n"
+        "connected, sent, t_end = False, 0, time.monotonic() + 30.0\n"
+        f"while time.monotonic() < t_end and not os.path.exists({str(tmp_path / 'vehicle.npz')!r}):\n"
+        "    connected = connected or bool(list(z.info.peers_zid()))\n"
+        "    z.put('railcosim/netns/vehicle/msg', b'garbage' * 40)\n"
+        "    sent += 1\n"
+        "    time.sleep(0.01)\n"
+        "theirs = [b for b in seen if b'garbage' not in b]\n"
+        "print(json.dumps({'connected': connected, 'sent': sent, 'seen': len(theirs)}))\n"
+        "sub.undeclare(); z.close()\n")
+    intruder = subprocess.Popen(["ip", "netns", "exec", NS[1], sys.executable, "-c", intruder_py],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd())
     write_secret_file(tmp_path / "secret")  # one per run, copied to the other host (here: the same file)
     specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", P, s, zs, "netns",
                         secret_file=tmp_path / "secret"),
@@ -180,12 +204,21 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd(), env=env)
              for ns, spec in zip(NS, specs)]
     outs = [p.communicate(timeout=90)[0] for p in procs]
+    iout = intruder.communicate(timeout=60)[0]
     assert [p.returncode for p in procs] == [0, 0], outs
     got = np.load(tmp_path / "vehicle.npz")
     v, t = ToyVehicle(P), ToyTrack(P)
     ref = run_inprocess(v, t, s, keep_states=True)
     assert got["obs.z1"].tobytes() == np.array([v.z]).tobytes()
     assert got["rail_u_W"].tobytes() == np.stack([r.u_W for r in ref.rail_states]).tobytes()
+    # the intruder connected (its certificate is valid) and published all along, but the access control dropped
+    # everything both ways: it saw no message of the run, and the track never had a frame to reject (without
+    # the access control it drops them by their MAC and says so: "dropped unauthenticated messages", as
+    # tests/test_cosim_trust.py shows on loopback)
+    rep = json.loads(iout.strip().splitlines()[-1])
+    assert intruder.returncode == 0 and rep["connected"] and rep["sent"] > 100, iout
+    assert rep["seen"] == 0, rep  # not one message of the run (its own puts aside)
+    assert "dropped unauthenticated" not in outs[0], outs[0]
 
 
 def test_run_through_an_optional_zenoh_router(tmp_path):
