@@ -10,26 +10,30 @@ must be right:
 * the car body, the bogies and the wheelsets stand lower than on rigid rails by the mean rail deflection under
   their wheels (the same wheel loads, so the same suspension and Hertz deflections).
 
-What it does not see (perturbed once, 2026-12-21): the rail state reported 10 % too small by the track
-(cosim.adapters.TrackAdapter.rail_state, u_W x 0.9) passes both tests, because the static oracle reads its rail
-deflection through the same TrackAdapter.rail_state (equation 10) and the car consistently drops by what it is
-told. An oracle independent of that path (static_solve of the nodal loads and the rail's own shape functions)
-is still to be written. A 10 % error on the vehicle side (cosim.adapters.FieldProvider, u x 0.9) changes the
-drop by 86 um against tolerances of 10-30 um; that run did not finish within pytest's 900 s timeout on the
-loaded machine, so it is not demonstrated.
+The oracle is independent of the coupled path: track_fe's own full-length static solve (``TrackSimulation``
+with ``method = "full"``, i.e. ``K u = f`` over the whole mesh, built from the ``[track]`` table, the logged loads
+turned into ``RailLoads`` here) read by track_fe's numpy equation 10 (``region_io.rail_displacement``), never
+through cosim's ``TrackAdapter`` / ``FieldProvider`` nor the compiled reader of the run. Perturbed once each
+(2026-12-21, the figures in the tests): the rail state scaled by 0.9 on the track side
+(``cosim.adapters.TrackAdapter.rail_state``, what the car is sent and what is logged) fails both tests (the rail
+under the wheels 10 % off the static solve; the car drops 10 % less than the static deflection); scaled by 0.9 on
+the vehicle side (``cosim.adapters.FieldProvider.rail_states``, what the car reads) fails the car's drop (86 um
+against tolerances of 10-30 um) while the rail deflection under the wheels stays right (the loads are the car's
+weight either way).
 
 The run: scenarios/suburban-short.toml with every axle on the straight (car centre at 165 m), 20 ms coupled at the
 shipped 0.1 ms macro step, in-process transport.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from cosim.adapters import RealCase, build_track, build_vehicle_simulation
+from cosim.adapters import RealCase, build_vehicle_simulation
 from cosim.config import cosim_section_from_mapping
 from cosim.logread import loads_history, rail_history, read_log
 from cosim.modes import run_coupled
-from cosim.signals import ContactLoads, Stations
 from railcore.strict import load_toml
 
 PAD_K_VERT = 2.5e7  # N/m per rail seat: the case study's 2.5e8 / 10
@@ -53,12 +57,36 @@ def _wheel_deflections(rs, L, k):
     return out
 
 
+def _static_deflections(case, L, k, rs):
+    """The oracle: per wheel (8,) the mean vertical rail displacement (m) at its active contact points of track_fe's
+    full-length static equilibrium under the logged loads of sample ``k``, read at the logged stations ``rs`` by
+    track_fe's numpy equation 10 and interpolated between them like the logged state (:func:`_wheel_deflections`).
+    Nothing of cosim's adapters or the run's compiled reader is used."""
+    import dataclasses
+    from types import SimpleNamespace
+
+    from track_fe.config import track_config_from_mapping
+    from track_fe.region_io import rail_displacement
+    from track_fe.simulation import RailLoads, TrackSimulation
+
+    cfg = track_config_from_mapping(case.doc["track"], "track", base_dir=Path("scenarios"))
+    sim = TrackSimulation(cfg, dataclasses.replace(cfg.integration, method="full"))
+    sim.start(RailLoads(np.asarray(L.side), L.s_rail[k], L.p_contact_W[k], L.f_W[k], L.active[k]))
+    side, s_st = np.asarray(rs.side), np.asarray(rs.s_rail)
+    u = np.zeros((s_st.size, 3))
+    for sd in (0, 1):
+        m = side == sd
+        u[m] = rail_displacement(sim.model, sd, s_st[m], sim.state)[0]
+    return _wheel_deflections(SimpleNamespace(side=side, s_rail=s_st, u_W=u), L, k)
+
+
 @pytest.fixture(scope="module")
 def soft_run(tmp_path_factory):
     doc = load_toml("scenarios/suburban-short.toml")
     doc["track"]["pad"]["k_vert"] = PAD_K_VERT
     doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
     doc["cosim"]["observation_points"] = []
+    doc["cosim"]["log_every"] = 20  # rail states every 2 ms (the test's instants), whatever the demo logs
     # the soft track's static start takes longer than the stiff one's; on a busy machine more than the default 60 s
     doc["cosim"]["coupling"].update({"timeout": 900.0, "connect_timeout": 900.0})
     case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
@@ -75,17 +103,12 @@ def test_rail_deflection_under_the_wheels_is_the_static_solve_of_the_coupled_loa
     k = int(np.argmin(np.abs(L.t - float(rs.t))))
     assert abs(L.t[k] - float(rs.t)) < 1e-9 and L.t[k] > 0.015
     dyn = _wheel_deflections(rs, L, k)
-    # oracle: the track's static equilibrium under the loads of that instant (track_fe static solve)
-    track = build_track(case)
-    one = ContactLoads(L.t[k:k + 1], L.side, L.wheel, L.s_rail[k:k + 1], L.p_contact_W[k:k + 1], L.f_W[k:k + 1],
-                       L.active[k:k + 1])
-    track.start(one)
-    st = track.rail_state(Stations(np.asarray(rs.side), np.asarray(rs.s_rail)))
-    static = _wheel_deflections(st, L, k)
+    # oracle: track_fe's full-length static equilibrium under the loads of that instant (independent of the run)
+    static = _static_deflections(case, L, k, rs)
     assert np.all(static < -0.7e-3)  # 0.86 mm measured: 10 x softer pads than the case study's (~0.45 mm)
     # measured (2026-12-21): within 0.51 % (-0.51 / +0.40 / -0.28 / +0.21 % per wheelset: the sleeper-passing
-    # dynamics at 28 Hz); a 10 % error in either direction of the coupling (loads applied to the track, rail state
-    # returned to the car) fails it
+    # dynamics at 28 Hz); a 10 % error in the loads applied to the track or in the rail state the track reports
+    # fails it
     np.testing.assert_allclose(dyn, static, rtol=0.015)
 
 
@@ -95,7 +118,8 @@ def test_car_stands_lower_by_the_rail_deflection(soft_run):
     rails = rail_history(log)
     rs0 = rails[0]
     k0 = int(np.argmin(np.abs(L.t - float(rs0.t))))
-    d_w = _wheel_deflections(rs0, L, k0)  # (8,) m, t = 0: the state the car settled on
+    # (8,) m: the static deflection under the first loads (the car settled on it), by the independent oracle
+    d_w = _static_deflections(case, L, k0, rs0)
     v0 = log.topic("/vehicle/state")[0]
     z_coupled = np.asarray(v0["p_W"], dtype=float).reshape(7, 3)[:, 2]
     rigid = build_vehicle_simulation(case)  # the same car on rigid rails, settled at the same place
