@@ -14,12 +14,15 @@ The oracle is independent of the coupled path: track_fe's own full-length static
 with ``method = "full"``, i.e. ``K u = f`` over the whole mesh, built from the ``[track]`` table, the logged loads
 turned into ``RailLoads`` here) read by track_fe's numpy equation 10 (``region_io.rail_displacement``), never
 through cosim's ``TrackAdapter`` / ``FieldProvider`` nor the compiled reader of the run. Perturbed once each
-(2026-12-21, the figures in the tests): the rail state scaled by 0.9 on the track side
-(``cosim.adapters.TrackAdapter.rail_state``, what the car is sent and what is logged) fails both tests (the rail
-under the wheels 10 % off the static solve; the car drops 10 % less than the static deflection); scaled by 0.9 on
-the vehicle side (``cosim.adapters.FieldProvider.rail_states``, what the car reads) fails the car's drop (86 um
-against tolerances of 10-30 um) while the rail deflection under the wheels stays right (the loads are the car's
-weight either way).
+(2026-12-21, monkeypatched from a sitecustomize, nothing of it committed):
+
+* the rail displacement scaled by 0.9 on the track side (``cosim.adapters.TrackAdapter.rail_state``: what the
+  car is sent and what is logged) fails both tests: the rail under the wheels -0.773 mm against the static
+  solve's -0.863 mm (all 8 wheels, 10.5 % off against rtol 1.5 %), the car body's drop 0.790 mm against the
+  static deflection's 0.857 mm (67 um against 30 um);
+* scaled by 0.9 on the vehicle side (``cosim.adapters.FieldProvider.rail_state/rail_states``: what the car
+  reads) fails the car's drop the same way (0.790 against 0.857 mm), while the rail deflection under the wheels
+  stays right (the loads are the car's weight either way), as it should.
 
 The run: scenarios/suburban-short.toml with every axle on the straight (car centre at 165 m), 20 ms coupled at the
 shipped 0.1 ms macro step, in-process transport.
