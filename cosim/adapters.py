@@ -148,17 +148,11 @@ def _track_config(case: RealCase):
 
 def build_vehicle_simulation(case: RealCase, provider=None):
     """``VehicleSimulation`` of the scenario's [vehicle] table on its track (FlexibleTrack with ``provider``)."""
-    from railcore.strict import ConfigError
-    from vehicle_mbs.config import load_vehicle_config
+    from vehicle_mbs.config import load_vehicle_config, scenario_vehicle_overrides
     from vehicle_mbs.simulation import VehicleSimulation
     from vehicle_mbs.track import FlexibleTrack
 
-    veh = dict(case.doc.get("vehicle", {}))
-    vfile = veh.pop("file", "manchester_passenger_iberian")
-    bad = sorted(set(veh) - {"run", "solver", "contact"})
-    if bad:
-        raise ConfigError(f"unknown key(s) {', '.join('vehicle.' + b for b in bad)}; accepted: file, run, solver, "
-                          "contact.")
+    vfile, veh = scenario_vehicle_overrides(case.doc.get("vehicle", {}))
     vpath = Path(vfile)
     if not vpath.is_absolute() and (Path(case.base_dir) / vpath).is_file():
         vpath = Path(case.base_dir) / vpath

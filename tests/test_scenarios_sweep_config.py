@@ -11,7 +11,7 @@ import pytest
 
 from railcore.strict import ConfigError
 from scenarios.cli import main
-from scenarios.sweep_config import load_sweep
+from scenarios.sweep_config import load_sweep, point_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "suburban-short.toml"
@@ -39,6 +39,11 @@ values = [10.0, 12.0]
     (SPEED.replace("vehicle.run.speed", "speed"), "dotted scenario key"),
     (SPEED.replace("12.0", "nan"), r"values\[1\] = nan is not a finite number"),
     (SPEED.replace("12.0", "-5.0"), r"speed.*-5"),
+    (SPEED.replace("vehicle.run.speed", "vehicle.friction").replace("[10.0, 12.0]", "[0.3, 1.5]"),
+     r"vehicle\.friction = 1\.5: the wheel-rail friction coefficient must be a number in \(0, 1\]"),
+    (SPEED.replace("vehicle.run.speed", "vehicle.friction").replace("[10.0, 12.0]", "[0.0]"),
+     r"vehicle\.friction = 0\.0"),
+    (SPEED.replace("vehicle.run.speed", "vehicle.frictoin"), r"unknown key\(s\) vehicle\.frictoin"),
     (SPEED.replace('["vehicle"]', '["vehicle", "flying"]'), "unknown flying"),
     ('quantities = ["YQ_max", "wear"]\n' + SPEED, "unknown quantity wear"),
     (SPEED + "[assessment]\nquantile = 1.5\n", r"assessment\.quantile"),
@@ -93,6 +98,30 @@ values = [2.5e8, 1.0e8]
     s4 = load_sweep(_write(tmp_path, body.replace("stop = 14.0", "stop = 15.0"), name="o4.toml"), validate=False)
     assert s4.points[2].hash not in {q.hash for q in s1.points}  # 12.5 m/s: a new point
     assert len({q.id for q in s1.points}) == 6
+
+
+def test_friction_is_sweepable_and_reaches_the_contact_law_and_nadals_limit(tmp_path):
+    """``vehicle.friction`` of the scenario replaces the vehicle file's friction coefficient: each point's case has
+    it as Polach's mu0 and in its Nadal limit (the assessment's Y/Q limit), the other points keep theirs."""
+    import math
+
+    from scenarios.sweep import _vehicle_constants
+    from vehicle_mbs.contact_setup import contact_config
+    from vehicle_mbs.run import load_case
+
+    body = SPEED.replace("vehicle.run.speed", "vehicle.friction").replace("[10.0, 12.0]", "[0.2, 0.36]")
+    sw = load_sweep(_write(tmp_path, body))
+    assert [p.params for p in sw.points] == [{"vehicle.friction": 0.2}, {"vehicle.friction": 0.36}]
+    assert len({p.hash for p in sw.points}) == 2
+    for p, mu in zip(sw.points, (0.2, 0.36)):
+        path = tmp_path / f"point_{p.id}.toml"
+        path.write_text(point_toml(p.doc))
+        cfg, _ = load_case(path)
+        assert cfg.vehicle.friction == mu
+        assert contact_config(cfg.vehicle, cfg.contact).polach.mu0 == mu
+        gamma = cfg.vehicle.flange_angle
+        assert math.isclose(cfg.vehicle.nadal_limit, (math.tan(gamma) - mu) / (1 + mu * math.tan(gamma)))
+        assert _vehicle_constants(path)[1] == mu
 
 
 def test_latin_hypercube_is_stratified_and_reproducible(tmp_path):

@@ -213,6 +213,33 @@ class VehicleConfig:
                          "(profiles and friction come from [vehicle])")
 
 
+#: keys of a scenario's [vehicle] table besides ``file``: override tables of the vehicle file, and ``friction``
+SCENARIO_VEHICLE_KEYS = ("run", "solver", "contact", "friction")
+
+
+def scenario_vehicle_overrides(table: dict[str, Any], where: str = "vehicle") -> tuple[str, dict[str, Any]]:
+    """(vehicle file name or path, overrides for :func:`load_vehicle_config`) of a scenario's [vehicle] table:
+    ``file`` (default ``manchester_passenger_iberian``), override tables ``run``, ``solver``, ``contact`` of
+    the vehicle file, and ``friction`` (-): the wheel-rail friction coefficient mu, replacing the vehicle file's
+    ``[vehicle] friction`` (Polach's mu0 and Nadal's limit), so that a scenario or a sweep point can set it.
+    ConfigError naming the key for an unknown key or a friction that is not a number in (0, 1]."""
+    import math
+
+    veh = dict(table)
+    vfile = veh.pop("file", "manchester_passenger_iberian")
+    bad = sorted(set(veh) - set(SCENARIO_VEHICLE_KEYS))
+    if bad:
+        raise ConfigError(f"unknown key(s) {', '.join(f'{where}.{b}' for b in bad)} in the scenario's [vehicle] "
+                          f"table; accepted: file, {', '.join(SCENARIO_VEHICLE_KEYS)}.")
+    if "friction" in veh:
+        mu = veh.pop("friction")
+        if isinstance(mu, bool) or not isinstance(mu, (int, float)) or not math.isfinite(mu) or not 0.0 < mu <= 1.0:
+            raise ConfigError(f"{where}.friction = {mu!r}: the wheel-rail friction coefficient must be a number in "
+                              "(0, 1] (e.g. 0.36 dry, 0.2 wet, 0.1 leaves on the rail).")
+        veh["vehicle"] = {"friction": float(mu)}
+    return vfile, veh
+
+
 def load_vehicle_config(path: str | Path, overrides: dict[str, Any] | None = None) -> VehicleConfig:
     """Load a vehicle TOML file strictly; ``overrides`` ({"run": {"speed": 10.0}}) are merged table-wise first.
 

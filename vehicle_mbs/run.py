@@ -67,10 +67,11 @@ def load_case(path: str | Path, overrides: dict | None = None, geometry: str | N
     * vehicle TOML (``[vehicle.car_body]`` ...): the track is ``geometry`` (a geometry TOML path or a shipped name,
       default the case-study line ``suburban``);
     * scenario TOML (``[track.geometry]``): the track of the scenario; its optional ``[vehicle]`` table holds
-      ``file`` (vehicle TOML path or shipped name, default ``manchester_passenger_iberian``) and override tables
-      ``run``, ``solver``, ``contact`` of the vehicle file.
+      ``file`` (vehicle TOML path or shipped name, default ``manchester_passenger_iberian``), override tables
+      ``run``, ``solver``, ``contact`` of the vehicle file and ``friction``
+      (:func:`vehicle_mbs.config.scenario_vehicle_overrides`).
     """
-    from .config import DATA_DIR
+    from .config import DATA_DIR, scenario_vehicle_overrides
 
     path = Path(path)
     if not path.suffix and not path.exists():
@@ -83,12 +84,10 @@ def load_case(path: str | Path, overrides: dict | None = None, geometry: str | N
         veh = doc.get("vehicle", {})
         if not isinstance(veh, dict):
             raise ConfigError(f"{path}: [vehicle] must be a table.")
-        veh = dict(veh)
-        vfile = veh.pop("file", "manchester_passenger_iberian")
-        bad = sorted(set(veh) - {"run", "solver", "contact"})
-        if bad:
-            raise ConfigError(f"{path}: unknown key(s) {', '.join('vehicle.' + b for b in bad)} in the scenario's "
-                              f"[vehicle] table; accepted: file, run, solver, contact.")
+        try:
+            vfile, veh = scenario_vehicle_overrides(veh)
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
         vpath = Path(vfile)
         if not vpath.is_absolute() and (path.parent / vpath).is_file():
             vpath = path.parent / vpath
