@@ -262,6 +262,28 @@ def test_scene_without_vehicle_states_places_the_bodies_from_the_contact_points(
     assert truth["t"].size == 0
 
 
+def test_a_log_linked_to_the_extract_logs_loads_gives_the_same_scene(tmp_path):
+    """realistic.mcap holds no loads of its own (cosim.logread.LOADS_LINK to extract/loads.mcap): its scene is
+    that of a log with those loads (the loads are read through the link)."""
+    from cosim.logread import LOADS_LINK, loads_link, read_log
+
+    _synthetic_log(tmp_path / "extract" / "loads.mcap", duration=0.1, states=False, rail=False)
+    linked = tmp_path / "realistic.mcap"
+    with LogWriter(linked, _scenario(), extra_metadata={LOADS_LINK: loads_link(linked, tmp_path / "extract" /
+                                                                                "loads.mcap")}) as w:
+        w.write("/track/observation", 0.0, {"t": 0.0, "step": 0, "s_obs": [340.0, 350.0], "vertical": OBS_V,
+                                            "lateral": OBS_L})
+    assert not read_log(linked, topics={"/track/observation"}).messages.get("/cosim/loads")
+    a = write_scene(tmp_path / "extract" / "loads.mcap", tmp_path / "a.mcap")
+    b = write_scene(linked, tmp_path / "b.mcap")
+    assert a["frames"] == b["frames"] == 6
+
+    def contact(path):
+        return [m.SerializeToString() for topic, _, _, _, m in _read_scene(path) if topic == "/scene/contact"]
+
+    assert contact(tmp_path / "a.mcap") == contact(tmp_path / "b.mcap") and len(contact(tmp_path / "b.mcap")) == 6
+
+
 def test_the_scene_written_during_the_run_equals_the_offline_scene(scene, tmp_path):
     """[cosim] scene = true: LogWriter feeds cosim.scene as the messages come; same frames as railcosim scene."""
     _, _, offline, _ = scene
