@@ -183,28 +183,39 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
         "z = zenoh.open(zenoh_config(zs, 'vehicle'))\n"
         "seen = []\n"
         "sub = z.declare_subscriber('railcosim/**', lambda smp: seen.append(bytes(smp.payload.to_bytes())))\n"
-        "connected, sent, t_end = False, 0, time.monotonic() + 30.0\n"
-        f"while time.monotonic() < t_end and not os.path.exists({str(tmp_path / 'vehicle.npz')!r}):\n"
-        "    connected = connected or bool(list(z.info.peers_zid()))\n"
+        "t_end = time.monotonic() + 60.0\n"
+        "while time.monotonic() < t_end and not list(z.info.peers_zid()):\n"
+        "    time.sleep(0.05)\n"
+        "connected = bool(list(z.info.peers_zid()))\n"
+        "print('connected' if connected else 'not connected', flush=True)\n"
+        "sent, t_end = 0, time.monotonic() + 60.0\n"
+        f"while connected and time.monotonic() < t_end and not os.path.exists({str(tmp_path / 'vehicle.npz')!r}):\n"
         "    z.put('railcosim/netns/vehicle/msg', b'garbage' * 40)\n"
         "    sent += 1\n"
         "    time.sleep(0.01)\n"
         "theirs = [b for b in seen if b'garbage' not in b]\n"
         "print(json.dumps({'connected': connected, 'sent': sent, 'seen': len(theirs)}))\n"
         "sub.undeclare(); z.close()\n")
-    intruder = subprocess.Popen(["ip", "netns", "exec", NS[1], sys.executable, "-c", intruder_py],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd())
     write_secret_file(tmp_path / "secret")  # one per run, copied to the other host (here: the same file)
     specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", P, s, zs, "netns",
                         secret_file=tmp_path / "secret"),
              write_spec(tmp_path / "vehicle.json", "vehicle", "cosim.toy:make_vehicle", P, s, zs, "netns",
                         result=tmp_path / "vehicle.npz", secret_file=tmp_path / "secret")]
     env = {k: v for k, v in os.environ.items() if k != "RAILCOSIM_COSIM_SECRET"}
-    procs = [subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, "-m", "cosim.participant", str(spec)],
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd(), env=env)
-             for ns, spec in zip(NS, specs)]
-    outs = [p.communicate(timeout=90)[0] for p in procs]
-    iout = intruder.communicate(timeout=60)[0]
+
+    def start(ns, spec):
+        return subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, "-m", "cosim.participant", str(spec)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd(), env=env)
+
+    # the track first, then the intruder (connected before the run starts: it sees the whole run), then the car
+    procs = [start(NS[0], specs[0])]
+    intruder = subprocess.Popen(["ip", "netns", "exec", NS[1], sys.executable, "-c", intruder_py],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=Path.cwd())
+    first = intruder.stdout.readline().strip()
+    procs.append(start(NS[1], specs[1]))
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    iout = first + "\n" + intruder.communicate(timeout=90)[0]
+    assert first == "connected", iout
     assert [p.returncode for p in procs] == [0, 0], outs
     got = np.load(tmp_path / "vehicle.npz")
     v, t = ToyVehicle(P), ToyTrack(P)
