@@ -1,5 +1,6 @@
-"""MCAP logs: bit-exact round trip of every logged signal of a coupled toy run, schemas, metadata, a SIGKILLed
-writer leaves a readable file missing at most the last flush interval, malformed files fail naming the offset."""
+"""MCAP logs: bit-exact round trip of every logged signal of a coupled toy run (records in float32: their exact
+roundings), schemas, metadata, a SIGKILLed writer leaves a readable file missing at most the last flush interval,
+malformed files fail naming the offset."""
 
 import json
 import signal
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import LogFormatError
-from cosim.log import TOPICS, CosimRecorder, LogWriter
+from cosim.log import EXACT_KEYS, TOPICS, CosimRecorder, LogWriter
 from cosim.logread import loads_history, rail_history, read_log, topic_arrays
 from cosim.runner import run_inprocess
 from cosim.schemes import CouplingSettings
@@ -58,13 +59,37 @@ def test_every_topic_round_trips_bit_for_bit(coupled_log):
     for a, b in zip(rail_history(log), tap.rails, strict=True):
         assert a.t == b.t
         for name, arr in b.arrays().items():
-            assert getattr(a, name).tobytes() == arr.tobytes(), name
+            # rail states are a record: float32 (the stations' arc lengths and the sides exactly)
+            want = arr.astype(np.float32).astype(float) if name not in EXACT_KEYS and arr.dtype == float else arr
+            assert getattr(a, name).tobytes() == want.tobytes(), name
+        assert a.u_W.tobytes() != b.u_W.tobytes()  # single precision indeed (the toy's states are not float32)
     assert topic_arrays(log, "/cosim/coupling", "iterations").tolist() == res.iterations
     assert [m["residuals"][-1] for m in log.topic("/cosim/coupling")] == res.residuals
     assert set(log.topic("/cosim/timing")[0]) >= {"vehicle", "track", "exchange", "logging"}
     assert "z1" in log.topic("/vehicle/state")[0] and "z2" in log.topic("/track/observation")[0]
     assert log.scenario == scen
     assert "numpy" in log.metadata["software"] and "mcap" in log.metadata["software"]
+
+
+def test_coupled_loads_are_logged_in_float32_except_positions(tmp_path):
+    """``CosimRecorder(exact_loads=False)`` (the coupled run): forces, dampers and reference velocities are their
+    float32 roundings, times, arc lengths and contact points exact; the default keeps every load value exact."""
+    n = 4
+    rng = np.random.default_rng(3)
+    loads = ContactLoads(np.array([0.1, 0.2]), np.array([0, 1, 0, 1]), np.arange(n), 100 + rng.random((2, n)),
+                         rng.random((2, n, 3)) * 300, rng.normal(size=(2, n, 3)) * 6e4, np.ones((2, n), bool),
+                         c_W=rng.random((2, n, 3, 3)) * 5e5, v_ref_W=rng.normal(size=(2, n, 3)) * 1e-2)
+    for exact in (True, False):
+        path = tmp_path / f"{exact}.mcap"
+        with LogWriter(path, {}) as w:
+            CosimRecorder(w, exact_loads=exact).record_loads(loads)
+        got = loads_history(read_log(path, strict=True))
+        for name, arr in loads.arrays().items():
+            want = arr
+            if not exact and name in ("f_W", "c_W", "v_ref_W"):
+                want = arr.astype(np.float32).astype(float)
+                assert np.abs(want - arr).max() <= 6e-8 * np.abs(arr).max() and want.tobytes() != arr.tobytes()
+            assert getattr(got, name).tobytes() == want.tobytes(), (exact, name)
 
 
 def test_schemas_describe_the_messages(coupled_log):
@@ -217,3 +242,40 @@ def test_process_writer_round_trip(tmp_path):
     m = log.topic("/cosim/timing")[0]
     assert np.array(m["x"]).tobytes() == data["x"].tobytes() and m["k"] == [0, 1, 2]
     assert log.scenario == {"a": 1}
+
+
+def test_a_log_linked_to_another_logs_loads_reads_them_and_checks_the_link(tmp_path):
+    """``cosim.logread.LOADS_LINK``: a track log that names the extract log holding its loads reads them from there
+    bit for bit; the link is refused when that file is missing, changed, or outside the log's folder."""
+    from cosim.errors import LogFormatError
+    from cosim.logread import LOADS_LINK, loads_link
+
+    n = 4
+    rng = np.random.default_rng(5)
+    loads = ContactLoads(np.array([0.1, 0.2, 0.3]), np.array([0, 1, 0, 1]), np.arange(n),
+                         100 + rng.random((3, n)), rng.random((3, n, 3)), rng.normal(size=(3, n, 3)) * 6e4,
+                         np.ones((3, n), bool))
+    src = tmp_path / "extract" / "loads.mcap"
+    with LogWriter(src, {}) as w:
+        CosimRecorder(w).record_loads(loads)
+    track = tmp_path / "realistic.mcap"
+    with LogWriter(track, {}, extra_metadata={LOADS_LINK: loads_link(track, src)}) as w:
+        CosimRecorder(w).record_obs("/track/observation", 0.1, {"s": np.array([5.0]), "vertical": np.ones((1, 2))})
+    log = read_log(track, strict=True)
+    assert log.metadata[LOADS_LINK]["log"] == "extract/loads.mcap" and log.linked_loads == src
+    got = loads_history(log)
+    for name, arr in loads.arrays().items():
+        assert getattr(got, name).tobytes() == arr.tobytes(), name
+    assert read_log(track, topics={"/track/observation"}).linked_loads is None  # loads not asked for: not read
+    data = bytearray(src.read_bytes())
+    src.write_bytes(bytes(data[:-1]) + bytes([data[-1] ^ 1]))
+    with pytest.raises(LogFormatError, match="changed since"):
+        read_log(track)
+    src.unlink()
+    with pytest.raises(LogFormatError, match="cannot be read"):
+        read_log(track)
+    bad = tmp_path / "bad.mcap"
+    with LogWriter(bad, {}, extra_metadata={LOADS_LINK: {"log": "../elsewhere.mcap", "sha256": "0"}}):
+        pass
+    with pytest.raises(LogFormatError, match="not a path below its folder"):
+        read_log(bad)
