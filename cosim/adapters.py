@@ -114,6 +114,10 @@ class FieldProvider:
     def __init__(self):
         self.field: RailStateField | None = None
 
+    def is_undeformed(self) -> bool:
+        """No field (the rigid-track extraction, the first settling round): every rail state is None."""
+        return self.field is None
+
     def rail_state(self, side: int, s_rail: float, t: float):
         if self.field is None:
             return None

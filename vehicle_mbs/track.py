@@ -19,6 +19,10 @@ The callable a :class:`FlexibleTrack` hands out is a :class:`RailStateQuery`: be
 contact model and the linearization use for all their points at once. A provider with a vectorized
 ``rail_states(side, s_rail (n,), t)`` (the co-simulation's) answers it without a Python object per point;
 otherwise ``many`` asks ``rail_state`` point by point. Both give the same numbers (tests/test_rail_state_queries.py).
+A provider may also say that the rails are undeformed everywhere right now (``is_undeformed()`` True: the
+co-simulation's provider before any field is set, i.e. the rigid-track extraction); the query is then ``None``, as
+for :class:`RigidTrack`, which gives the same contact and loads (zero displacements and rates add nothing) without
+asking for zeros at every contact point of every step.
 """
 
 from __future__ import annotations
@@ -83,7 +87,10 @@ class RailStateProvider(Protocol):
     """Supplies the rail displacement and velocity at any rail arc length and time (co-simulation side)."""
 
     def rail_state(self, side: int, s_rail: float, t: float) -> Any | None:
-        """State of rail ``side`` (0 left, 1 right) at ``s_rail`` (m), run time ``t`` (s); None if undeformed."""
+        """State of rail ``side`` (0 left, 1 right) at ``s_rail`` (m), run time ``t`` (s); None if undeformed.
+
+        Optional: ``is_undeformed() -> bool``, True when every rail state is None (or zero) at any s and t for
+        now; :meth:`FlexibleTrack.rail_state_at` then hands out None (the rigid track's query)."""
 
 
 class TrackMode(Protocol):
@@ -110,7 +117,10 @@ class FlexibleTrack:
     geometry: Any
     provider: RailStateProvider
 
-    def rail_state_at(self, t: float) -> RailStateQuery:
+    def rail_state_at(self, t: float) -> RailStateQuery | None:
+        undeformed = getattr(self.provider, "is_undeformed", None)
+        if undeformed is not None and undeformed():
+            return None  # rails undeformed everywhere now: the rigid track's query (module doc)
         return RailStateQuery(self.provider, t)
 
 
