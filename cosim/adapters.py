@@ -178,6 +178,12 @@ class VehicleAdapter:
         self.half_width, self.spacing = half_width, spacing
         self.sample_every = 1  # advance() returns one load sample per N vehicle steps (extract decimates)
         self._acc: list = []  # the open sampling interval: [t of its first step, per-step samples...]
+        #: without dampers and with numba the open interval's samples are running sums instead of a list of
+        #: per-step samples (vehicle_mbs.outputs.LoadSampleAccumulator: one compiled call per step, the rule of
+        #: mean_sample, bit for bit)
+        from vehicle_mbs.outputs import FAST_RECORDS, LoadSampleAccumulator
+
+        self._sums = LoadSampleAccumulator(N_SLOTS) if FAST_RECORDS else None
         #: send each contact point's rail-velocity damper (contact.rail_damping) and the rail point velocity the
         #: contact used with the loads, so that the track integrates the velocity-dependent forces implicitly
         self.dampers = False
@@ -307,13 +313,21 @@ class VehicleAdapter:
                 ts.append(t)
                 samples.append(self._sample(sim.last_batch, t))
                 return
+            sums = self._sums if not self.dampers else None
             if round(t / dt) % m == 0:
                 acc[:] = [t]
+                if sums is not None:
+                    sums.reset()
             if acc:
-                acc.append(self._sample(sim.last_batch, t))
-                if len(acc) == m + 1:
+                if sums is not None:
+                    sums.add(sim.last_batch)
+                    full = sums.n == m
+                else:
+                    acc.append(self._sample(sim.last_batch, t))
+                    full = len(acc) == m + 1
+                if full:
                     ts.append(acc[0])
-                    samples.append(mean_sample(acc[1:]))
+                    samples.append(sums.finish() if sums is not None else mean_sample(acc[1:]))
                     acc.clear()
 
         try:
@@ -331,11 +345,13 @@ class VehicleAdapter:
         return self._loads(ts, samples)
 
     def checkpoint(self):
-        return (self.sim.checkpoint(), list(self._acc))
+        return (self.sim.checkpoint(), list(self._acc), None if self._sums is None else self._sums.state())
 
     def restore(self, cp) -> None:
         self.sim.restore(cp[0])
         self._acc[:] = cp[1]
+        if self._sums is not None and cp[2] is not None:
+            self._sums.set_state(cp[2])
 
     def observe(self) -> dict[str, np.ndarray]:
         """The last vehicle record (interval means, vehicle_mbs.outputs): body states, wheel Q, Y, Y/Q and flange

@@ -36,10 +36,12 @@ import numpy as np
 from contact.slots import FLANGE_ANGLE, NPATCH, NSLOT, SLOT_PATCH, SLOT_SIDE
 from track_fe.interface import RailLoad
 
+from . import _records_nb
+
 __all__ = ["RailLoad", "StepOutput", "Recorder", "POINT_DTYPE", "WHEEL_DTYPE", "BODY_DTYPE", "FLANGE_ANGLE",
            "points_to_records", "interval_means", "wheel_loads", "rail_loads", "interval_points",
            "interval_wheel_loads",
-           "weighted_mean"]
+           "weighted_mean", "IntervalAccumulator", "LoadSampleAccumulator", "FAST_RECORDS"]
 
 
 POINT_DTYPE = np.dtype([
@@ -55,6 +57,10 @@ BODY_DTYPE = np.dtype([("p_W", "f8", 3), ("A_W", "f8", (3, 3)), ("v_W", "f8", 3)
                        ("s", "f8")])
 
 #: per-point quantities that are averaged with the force weights over the active steps (interval_points)
+#: the records' running sums are compiled (numba present and RAILCOSIM_NUMBA not 0): the simulation and the
+#: co-simulation's sampler use IntervalAccumulator / LoadSampleAccumulator, else the stacked numpy means
+FAST_RECORDS = _records_nb.AVAILABLE
+
 _STATE_FIELDS = ("s_rail", "p_wheel_W", "p_rail_W", "penetration", "a", "b", "nu_x", "nu_y", "phi", "u_wheel",
                  "u_rail", "contact_angle", "rolling_radius")
 _FORCE_FIELDS = ("f_normal_W", "f_tangent_W")
@@ -148,6 +154,131 @@ def interval_means(batches: list, frames: np.ndarray, s_rail_ws: np.ndarray) -> 
     F["active"] = np.array([b.active for b in batches], dtype=bool)
     rec = _mean_fields(F)
     return rec, interval_wheel_loads(F, frames, s_rail_ws, rec)
+
+
+class IntervalAccumulator:
+    """The record of an interval as running sums over its steps (the rule of :func:`interval_means`, compiled:
+    :mod:`vehicle_mbs._records_nb`): :meth:`add` one step's ContactBatch-like (m = 4 wheelsets) and track frames
+    at the wheelsets (4,3,3) (one compiled call, nothing allocated), :meth:`finish` gives (points (4, NSLOT)
+    POINT_DTYPE, wheels (8,) WHEEL_DTYPE) as :func:`interval_means` of the same steps does (state columns and
+    forces bit for bit, Q and Y to round-off) for intervals of 2 steps or more (a slot never active in the
+    interval gets zeros, where :func:`points_to_records` of a single step keeps what the batch holds there).
+    :meth:`state` / :meth:`set_state` copy the open interval (checkpoints)."""
+
+    def __init__(self, m: int = 4):
+        self._R = R = _records_nb
+        ns = R.NSTATE
+        self.n = 0
+        self.cnt = np.zeros((m, NSLOT), dtype=np.int64)
+        # the float sums in one buffer, zeroed by one call at every interval start
+        sizes = (m * NSLOT, m * NSLOT * ns, m * NSLOT * ns, m * NSLOT * 3, m * NSLOT * 3, m * 4)
+        self._buf = np.zeros(sum(sizes))
+        cut = np.cumsum((0,) + sizes)
+        v = [self._buf[cut[i]:cut[i + 1]] for i in range(len(sizes))]
+        self.W = v[0].reshape(m, NSLOT)
+        self.SWX, self.SX = v[1].reshape(m, NSLOT, ns), v[2].reshape(m, NSLOT, ns)
+        self.FN, self.FT = v[3].reshape(m, NSLOT, 3), v[4].reshape(m, NSLOT, 3)
+        self.QY = v[5].reshape(m, 2, 2)
+        self._X = np.empty((m, NSLOT, ns))
+        self._act = np.empty((m, NSLOT), dtype=np.bool_)
+        self._fn, self._ft = np.empty((m, NSLOT, 3)), np.empty((m, NSLOT, 3))
+        self._QYm = np.empty((m, 2, 2))
+        self._nact = np.empty((m, 2), dtype=np.int64)
+        self._fl = np.empty((m, 2), dtype=np.bool_)
+        self._srw = np.empty((m, 2))
+        self._any = np.empty((m, 2), dtype=np.bool_)
+
+    def reset(self) -> None:
+        self.n = 0
+        self.cnt[:] = 0
+        self._buf[:] = 0.0
+
+    def add(self, batch: Any, frames: np.ndarray) -> None:
+        f8 = np.float64
+        self._R.record_step(
+            np.asarray(batch.active, dtype=np.bool_), np.asarray(batch.f_normal_W, f8), np.asarray(batch.f_tangent_W, f8),
+            np.asarray(batch.s_rail, f8), np.asarray(batch.p_wheel_W, f8), np.asarray(batch.p_rail_W, f8),
+            np.asarray(batch.penetration, f8), np.asarray(batch.a, f8), np.asarray(batch.b, f8),
+            np.asarray(batch.nu_x, f8), np.asarray(batch.nu_y, f8), np.asarray(batch.phi, f8),
+            np.asarray(batch.u_wheel, f8), np.asarray(batch.u_rail, f8), np.asarray(batch.contact_angle, f8),
+            np.asarray(batch.rolling_radius, f8), np.asarray(frames, f8), self.cnt, self.W, self.SWX, self.SX,
+            self.FN, self.FT, self.QY)
+        self.n += 1
+
+    def finish(self, s_rail_ws) -> tuple[np.ndarray, np.ndarray]:
+        """(points, wheels) of the steps added since the last :meth:`reset`; ``s_rail_ws`` () -> (4, 2) m: the
+        rail arc lengths under the wheels from the geometry, called only if a wheel had no active patch."""
+        X, act = self._X, self._act
+        self._R.record_finish(self.n, self.cnt, self.W, self.SWX, self.SX, self.FN, self.FT, self.QY, X, act,
+                              self._fn, self._ft, self._QYm, self._nact, self._fl, self._srw, self._any)
+        rec = np.zeros(act.shape, dtype=POINT_DTYPE)
+        rec["active"] = act
+        rec["f_normal_W"] = self._fn
+        rec["f_tangent_W"] = self._ft
+        j = 0
+        for name, k in self._R.STATE_COLUMNS:
+            rec[name] = X[..., j] if k == 1 else X[..., j:j + k]
+            j += k
+        _finish(rec)
+        out = np.zeros(8, dtype=WHEEL_DTYPE)
+        _set_forces(out, self._QYm[..., 0], self._QYm[..., 1])
+        out["n_active"] = self._nact.ravel()
+        out["flange"] = self._fl.ravel()
+        out["s_rail"] = (self._srw if self._any.all() else np.where(self._any, self._srw, s_rail_ws())).ravel()
+        return rec, out
+
+    def state(self) -> tuple:
+        return (self.n, self.cnt.copy(), self._buf.copy())
+
+    def set_state(self, st: tuple) -> None:
+        self.n = st[0]
+        self.cnt[:] = st[1]
+        self._buf[:] = st[2]
+
+
+class LoadSampleAccumulator:
+    """The co-simulation's decimated load sample (``cosim.adapters.mean_sample``: per contact point the force ON
+    THE RAIL f_W = -(f_n + f_t) (N) summed over the active steps / N, s_rail and p_rail_W (m) weighted by |f_W| over
+    them, active at any step) as running sums over n = 4 NSLOT flattened slots: :meth:`add` one step's
+    ContactBatch-like (one compiled call, :func:`vehicle_mbs._records_nb.sample_step`), :meth:`finish` the sample
+    (s_rail (n,) m, p_rail_W (n,3) m, f_W (n,3) N, active (n,)) of the steps added since :meth:`reset`."""
+
+    def __init__(self, n: int):
+        self._R = _records_nb
+        self.n = 0
+        self.cnt = np.zeros(n, dtype=np.int64)
+        self._buf = np.zeros(n * 12)  # W (n), SWX (n,4), SX (n,4), F (n,3): one buffer, zeroed by one call
+        b = self._buf
+        self.W, self.SWX, self.SX, self.F = b[:n], b[n:5 * n].reshape(n, 4), b[5 * n:9 * n].reshape(n, 4), \
+            b[9 * n:].reshape(n, 3)
+
+    def reset(self) -> None:
+        self.n = 0
+        self.cnt[:] = 0
+        self._buf[:] = 0.0
+
+    def add(self, batch) -> None:
+        m = self.cnt.shape[0]
+        f8 = np.float64
+        self._R.sample_step(
+            np.asarray(batch.active, dtype=np.bool_).reshape(m), np.asarray(batch.f_normal_W, f8).reshape(m, 3),
+            np.asarray(batch.f_tangent_W, f8).reshape(m, 3), np.asarray(batch.s_rail, f8).reshape(m),
+            np.asarray(batch.p_rail_W, f8).reshape(m, 3), self.cnt, self.W, self.SWX, self.SX, self.F)
+        self.n += 1
+
+    def finish(self) -> tuple:
+        m = self.cnt.shape[0]
+        s, p, f, a = np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty(m, dtype=bool)
+        self._R.sample_finish(self.n, self.cnt, self.W, self.SWX, self.SX, self.F, s, p, f, a)
+        return s, p, f, a
+
+    def state(self) -> tuple:
+        return (self.n, self.cnt.copy(), self._buf.copy())
+
+    def set_state(self, st: tuple) -> None:
+        self.n = st[0]
+        self.cnt[:] = st[1]
+        self._buf[:] = st[2]
 
 
 def _wheel_forces(rec: np.ndarray, A_track_ws: np.ndarray):

@@ -57,7 +57,7 @@ from . import _prestep_nb
 from .config import VehicleConfig, validate_against_track
 from .linearization import Centreline, ContactLinearization, check_step_size
 from .model import GRAVITY, build_model, nominal_layout
-from .outputs import BODY_DTYPE, Recorder, StepOutput, interval_means, points_to_records, rail_loads
+from .outputs import BODY_DTYPE, IntervalAccumulator, Recorder, StepOutput, interval_means, points_to_records, rail_loads
 from .step_forces import StepForces, advance_pose
 from .track import RigidTrack
 from .wheelrail import Kinematics
@@ -88,7 +88,7 @@ class Checkpoint:
     step: int
     t_offset: float
     K_set: np.ndarray
-    pending: tuple = ()  # the open recording interval: (head, steps) of VehicleSimulation._rec_head/_rec_steps
+    pending: tuple = ()  # the open recording interval: (head, steps, running sums) of VehicleSimulation
 
 
 class VehicleSimulation:
@@ -139,6 +139,7 @@ class VehicleSimulation:
         # (contact batch, track frames at the wheelsets) seen so far (references: neither is modified later)
         self._rec_head: tuple | None = None
         self._rec_steps: list = []
+        self._rec_acc = IntervalAccumulator()  # the same interval as running sums (fast path)
         self._step_callback: Callable | None = None
         self.timing = {"contact": 0.0, "prestep": 0.0, "total": 0.0, "steps": 0}
         # the step of the phase: settling (quasi-static) may take a larger one than the run
@@ -348,12 +349,21 @@ class VehicleSimulation:
         if not settling:
             # the record of an interval of record_every steps is the mean over its steps (outputs.py)
             n_rec = self.config.solver.record_every
+            # one step per record: the batch as it is (points_to_records), not a mean
+            acc = self._rec_acc if self.fast_forces and n_rec > 1 else None
             if self.step % n_rec == 0:
                 self._rec_head = (t - self.t_offset, p, A, v, w, A_T[0], self.s.copy())
                 self._rec_steps = []
+                if acc is not None:
+                    acc.reset()
             if self._rec_head is not None:
-                self._rec_steps.append((batch, A_T[3:]))
-                if len(self._rec_steps) == n_rec:
+                if acc is not None:  # running sums, one compiled call (vehicle_mbs._records_nb)
+                    acc.add(batch, A_T[3:])
+                    done = acc.n == n_rec
+                else:
+                    self._rec_steps.append((batch, A_T[3:]))
+                    done = len(self._rec_steps) == n_rec
+                if done:
                     out = self._make_output()
                     self.last = out
                     self.recorder.add(out)
@@ -393,6 +403,11 @@ class VehicleSimulation:
         self._rec_head, self._rec_steps = None, []
         bodies = np.zeros(7, dtype=BODY_DTYPE)
         bodies["p_W"], bodies["A_W"], bodies["v_W"], bodies["omega_W"], bodies["s"] = p, A, v, w, s
+        speed = float(A_T0[:, 0] @ v[0])
+        if not steps:  # the running sums of the fast path (_records_nb), the same rule
+            rec, wheels = self._rec_acc.finish(
+                lambda: np.column_stack([self.s_rail(0, s[3:]), self.s_rail(1, s[3:])]))
+            return StepOutput(t, speed, bodies, wheels, rec, [])
         frames = np.stack([f for _, f in steps])
         batches = [b for b, _ in steps]
         act = np.asarray(batches[0].active, dtype=bool)
@@ -404,7 +419,6 @@ class VehicleSimulation:
             s_ws = s[3:]
             s_rail = np.column_stack([self.s_rail(0, s_ws), self.s_rail(1, s_ws)])
         rec, wheels = interval_means(batches, frames, s_rail)
-        speed = float(A_T0[:, 0] @ v[0])
         return StepOutput(t, speed, bodies, wheels, rec, [])
 
     @property
@@ -573,7 +587,7 @@ class VehicleSimulation:
         return Checkpoint(st, self.t_exu, self.mode, self.s.copy(), self.ctrl_integral,
                           self.wheel_rail.get_state(), self._timers.copy(), len(self.recorder), self.step,
                           self.t_offset,
-                          self.lin.state(), (self._rec_head, tuple(self._rec_steps)))
+                          self.lin.state(), (self._rec_head, tuple(self._rec_steps), self._rec_acc.state()))
 
     def restore(self, cp: Checkpoint) -> None:
         """Return exactly to ``cp`` (outputs recorded after it are dropped)."""
@@ -591,8 +605,10 @@ class VehicleSimulation:
         self._loads_set[:] = np.nan
         self.recorder.truncate(cp.n_records)
         # the open recording interval's entries are never modified, so sharing them with the checkpoint is safe
-        self._rec_head, steps = cp.pending if cp.pending else (None, ())
+        self._rec_head, steps, acc = cp.pending if cp.pending else (None, (), None)
         self._rec_steps = list(steps)
+        if acc is not None:
+            self._rec_acc.set_state(acc)
         self.step = cp.step
         self.t_offset = cp.t_offset
         self._h = self.dt if cp.mode == "run" else self._h_settle
