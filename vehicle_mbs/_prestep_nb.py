@@ -32,13 +32,15 @@ NPRM = 10
 
 
 @_njit
-def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, moment_W, ml2, lg, tab, bc, bb,
+def prestep_forces(p, A, v, w, act, pen, n_exp, fn, pw, vrail, a, b, rr, force_W, moment_W, ml2, lg, tab, bc, bb,
                    c_lin, c_rot, prm, K_set, upd, pts, d, om_rel, F, T):
     """One step's frozen loads and linearization parameters (module doc); all arguments float64 unless stated.
 
     In: body states p, v, w (7,3) (m, m/s, rad/s, W), A (7,3,3); contact batch in the patch slots of
     :mod:`contact.slots` (slot c of wheelset k: side c // NPATCH, patch c % NPATCH) act (4,NSLOT) bool, pen, a, b,
-    rr (4,NSLOT) m, fn, pw (4,NSLOT,3) N, m; vrail (4,NSLOT,3) m/s rail velocity at the points (used if
+    rr (4,NSLOT) m, n_exp (4,NSLOT) the patches' load exponents (the springs' stiffness uses the penetration
+    1.5 pen / n_exp where n_exp > 0 and != 1.5: vehicle_mbs.linearization.stiffness_penetration), fn, pw
+    (4,NSLOT,3) N, m; vrail (4,NSLOT,3) m/s rail velocity at the points (used if
     prm[P_RAILV] > 0);
     force_W, moment_W (4,3) N, N m; ml2 (2,3) m axle points of the springs; lg, tab the Kalker C11 table over
     log(a/b); bc, bb (2,3) m bump-stop points in the car body and bogie frames; c_lin (7,) N s/m, c_rot (7,3)
@@ -64,8 +66,12 @@ def prestep_forces(p, A, v, w, act, pen, fn, pw, vrail, a, b, rr, force_W, momen
                 f0, f1, f2 = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
                 N = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
                 kk = 0.0
-                if act[k, c] and pen[k, c] > 1e-9 and N > 0.0:
-                    kk = 1.5 * N / pen[k, c]
+                pe = pen[k, c]
+                ne = n_exp[k, c]
+                if not (ne == 1.5 or not ne > 0.0):  # stiffness_penetration: the same operations
+                    pe = pe * 1.5 / ne
+                if act[k, c] and pe > 1e-9 and N > 0.0:
+                    kk = 1.5 * N / pe
                 den = N if N > 0 else 1.0
                 for i in range(3):
                     nv[k, c, i] = fn[k, c, i] / den
@@ -295,3 +301,33 @@ def advance_pose(p, A, v, w, A_T, s, tau, p_out, A_out, s_out):
                 A_out[k, a, b] = R[a, 0] * A[k, 0, b] + R[a, 1] * A[k, 1, b] + R[a, 2] * A[k, 2, b]
         s_out[k] = s[k] + tau * (A_T[k, 0, 0] * v[k, 0] + A_T[k, 1, 0] * v[k, 1] + A_T[k, 2, 0] * v[k, 2])
 
+
+
+@_njit
+def step_state(q, qt, A_flat, ref_pos, i_pos, i_rot, s, lo, inv_ds, n_max, tr, tA, tdr, tdA, tau, p, A, v, w, r_T,
+               A_T, s_new, p_c, A_c, s_c):
+    """The state part of the pre-step in one call: the body states from exudyn's coordinate vectors (what
+    :meth:`vehicle_mbs.simulation.VehicleSimulation.read_states` computes: p = reference + q, v = q_t,
+    omega_W = A omega_local summed in the same order), the centreline update (:func:`centreline_update`) and, for
+    tau > 0, the mid-step poses (:func:`advance_pose`). In: q, qt (nq,) ODE2 coordinates and velocities, A_flat
+    (7*9,) the nodes' rotation matrices (row-major, exudyn's RotationMatrix outputs), ref_pos (7,3) m node
+    reference positions, i_pos, i_rot (7,3) int64 coordinate indices, s (7,) m, the centreline table (as
+    centreline_update), tau (s). Out: p, v, w (7,3), A (7,3,3), r_T (7,3), A_T (7,3,3), s_new (7,), p_c (7,3),
+    A_c (7,3,3), s_c (7,) (copies of p, A, s_new when tau = 0)."""
+    for k in range(7):
+        for a in range(3):
+            for b in range(3):
+                A[k, a, b] = A_flat[9 * k + 3 * a + b]
+    for k in range(7):
+        wl0, wl1, wl2 = qt[i_rot[k, 0]], qt[i_rot[k, 1]], qt[i_rot[k, 2]]
+        for a in range(3):
+            p[k, a] = ref_pos[k, a] + q[i_pos[k, a]]
+            v[k, a] = qt[i_pos[k, a]]
+            w[k, a] = A[k, a, 0] * wl0 + A[k, a, 1] * wl1 + A[k, a, 2] * wl2
+    centreline_update(s, p, lo, inv_ds, n_max, tr, tA, tdr, tdA, r_T, A_T, s_new)
+    if tau > 0.0:
+        advance_pose(p, A, v, w, A_T, s_new, tau, p_c, A_c, s_c)
+    else:
+        p_c[:, :] = p
+        A_c[:, :, :] = A
+        s_c[:] = s_new

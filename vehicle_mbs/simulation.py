@@ -283,6 +283,26 @@ class VehicleSimulation:
             w[i] = mbs.GetNodeOutput(n, W)
         return p, A, v, w
 
+    def _step_state(self, tau: float):
+        """:meth:`read_states`, :meth:`_update_s` and :func:`advance_pose` (for tau > 0 s) in one compiled call
+        (:func:`vehicle_mbs._prestep_nb.step_state`, the same arithmetic): returns p, A, v, w, A_T (the track
+        frames at the old s) and the poses p_c, A_c, s_c at which the loads are evaluated; updates :attr:`s`."""
+        mbs = self.m.mbs
+        sd = mbs.systemData
+        cur = self._exu.ConfigurationType.Current
+        q = sd.GetODE2Coordinates(cur)
+        qt = sd.GetODE2Coordinates_t(cur)
+        R = self._ov[1]
+        A_flat = np.concatenate([mbs.GetNodeOutput(n, R) for n in self.m.nodes])
+        e = np.empty
+        p, A, v, w, r_T, A_T = e((7, 3)), e((7, 3, 3)), e((7, 3)), e((7, 3)), e((7, 3)), e((7, 3, 3))
+        s_new, p_c, A_c, s_c = e(7), e((7, 3)), e((7, 3, 3)), e(7)
+        cl = self._cl
+        _prestep_nb.step_state(q, qt, A_flat, self._ref_pos, self._i_pos, self._i_rot, self.s, cl.lo, 1.0 / cl.ds,
+                               cl.n_max, cl.r, cl.A, cl.dr, cl.dA, tau, p, A, v, w, r_T, A_T, s_new, p_c, A_c, s_c)
+        self.s = s_new
+        return p, A, v, w, A_T, p_c, A_c, s_c
+
     def _update_s(self, p: np.ndarray):
         """One Newton step of the projection of the CGs on the centreline; returns r_c, A_T at the old s (the
         bodies move ~1 cm per step, the frames change by < 1e-4 rad over that)."""
@@ -310,18 +330,21 @@ class VehicleSimulation:
         t0 = time.perf_counter()
         # exudyn passes the time at the END of the step about to be taken; the state is the one at its start
         t = t_exudyn - self._h
-        p, A, v, w = self.read_states()
-        r_T, A_T = self._update_s(p)
         settling = self.mode == "settle"
-        # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
-        # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
-        # (the coupled start, settle_coupled)
         # the loads frozen over the step [t, t + h] are evaluated at the pose predicted for its middle (solver.
         # contact_sampling = "midpoint"): sampled at the step start they lag the motion by h / 2, which acts as
         # a negative damping of the stiff flange-contact geometry (module docstring)
         mid = self.midpoint and not settling
         tau = 0.5 * self._h if mid else 0.0
-        p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau, self.fast_forces) if mid else (p, A, self.s)
+        if self.fast_forces:  # states, centreline and mid-step poses in one compiled call
+            p, A, v, w, A_T, p_c, A_c, s_c = self._step_state(tau)
+        else:
+            p, A, v, w = self.read_states()
+            _, A_T = self._update_s(p)
+            p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau) if mid else (p, A, self.s)
+        # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
+        # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
+        # (the coupled start, settle_coupled)
         rs = self.track.rail_state_at(0.0 if settling else t - self.t_offset + tau)
         t1 = time.perf_counter()
         if self._wr_arrays:  # the contact package on stacked arrays (no per-wheelset objects)

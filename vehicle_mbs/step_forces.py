@@ -68,6 +68,7 @@ class StepForces:
         self._prm[_prestep_nb.P_BSK] = bs.stiffness
         self._prm[_prestep_nb.P_BSC] = bs.clearance
         self._no_rail_v = np.zeros((4, NSLOT, 3))
+        self._HERTZ_EXP = np.full((4, NSLOT), 1.5)  # a batch without n_exp: Hertz patches
 
     def terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None):
         """The frozen loads and linearization parameters of one step, without side effects.
@@ -100,9 +101,11 @@ class StepForces:
         d = np.empty(4)
         om_rel = np.empty(4)
         FT = np.empty((2, 7, 3))
+        ne = getattr(batch, "n_exp", None)  # the conformal patches' load exponents (stiffness_penetration)
         f8 = np.float64  # any PointBatch-like (lists, float32) -> what the kernel is compiled for; no copy if so
         _prestep_nb.prestep_forces(
-            p, A, v, w, act, stiffness_penetration(batch), np.asarray(batch.f_normal_W, f8),
+            p, A, v, w, act, np.asarray(batch.penetration, f8), self._HERTZ_EXP if ne is None else np.asarray(ne, f8),
+            np.asarray(batch.f_normal_W, f8),
             np.asarray(batch.p_wheel_W, f8), self._no_rail_v if v_rail is None else v_rail, np.asarray(batch.a, f8),
             np.asarray(batch.b, f8), np.asarray(batch.rolling_radius, f8), np.asarray(batch.force_W, f8),
             np.asarray(batch.moment_W, f8), lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie,
