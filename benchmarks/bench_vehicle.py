@@ -1,13 +1,22 @@
-"""Benchmark of the exudyn car alone on the rigid case-study track (issue 4 "Performance").
+"""Benchmark of the exudyn car alone on the rigid case-study track (issues 4 and 16 "Performance").
 
-Prints, for the Iberian-gauge Manchester car at 60 km/h on ``track_fe/data/geometry_suburban.toml``:
+Prints, for the Iberian-gauge Manchester car at 60 km/h on the case-study line of ``scenarios/suburban.toml``:
 
-1. wall time vs simulated time (real-time factor) for a representative stretch (default: 10 s from s = 30 m,
-   the first straight; ``--full`` runs the whole line, about 84 s), with the split between the contact evaluation
-   (``contact``),
-   the rest of the Python pre-step (reading states, linearization, loads, outputs) and exudyn (the remainder);
-2. a same-run baseline: the same exudyn model stepped with frozen constant loads (no contact, no Python
-   pre-step work), and the ratio of the full step to it;
+1. the real-time factor (wall time / simulated time) of the realistic loading's vehicle part, i.e. what
+   ``railcosim run scenarios/suburban.toml --only realistic`` reports as ``wall_vehicle``: the scenario's
+   extraction (``cosim.modes.extract``: the car settled on rigid rails, then driven with its contact loads
+   sampled every ``[cosim] extract_interval`` and written to MCAP) at dt = 0.25 ms (the shipped step) and 0.5 ms.
+   By default for a representative stretch (``--sim-time`` s from the scenario's start, default 4 s: the first
+   straight, the first transition and the start of the R = 300 m curve) and extrapolated to the whole line
+   (labelled as such); ``--full`` runs the whole line (85.8 s simulated). Per step the split: exudyn's
+   integration (the solver's wall time outside the pre-step function), the contact (``contact`` package), the
+   rest of the pre-step (states, kinematics, suspension and bump-stop loads, linearization springs, loads written
+   back, records, the extraction's load samples) and the rest of the extraction (MCAP logging); wall and CPU
+   time (the machine is shared: the CPU time is what the process itself used); settling per step and per
+   simulated second against the run; the peak resident memory (``resource.getrusage``);
+2. a same-run baseline: the same exudyn model stepped with frozen constant loads and no pre-step function, and
+   with an empty Python pre-step function (the cost of exudyn calling back into Python every step), and the
+   ratio of the full step to the baseline;
 3. the accuracy study justifying the step: wheel loads Q and lateral forces Y of the leading wheelset (a) through
    the first transition (s = 190 ... 223 m, 2 s) for dt = 2.5e-4, 5e-4, 1e-3 s against dt = 1.25e-4 s (RMS and
    peak differences of the time histories resampled on a common time base, relative to the static wheel load);
@@ -76,14 +85,15 @@ Tried on 2026-12-17 (evening) and not kept:
   below the h omega <= 2 that the contact springs' stiffness cap assumes: it would need a lower cap and a new
   accuracy study.
 
-Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 10] [--full] [--skip-accuracy]
-[--sampling midpoint|start]``.
+Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 6] [--s-start 170] [--full] [--skip-accuracy]
+[--sampling midpoint|start] [--normal-model conformal|hertz]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -104,32 +114,68 @@ def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midp
     return cfg, geo
 
 
-def speed_run(sim_time: float, full: bool, dt: float, sampling: str = "midpoint") -> dict:
-    from vehicle_mbs.simulation import Derailment, VehicleSimulation
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "suburban.toml"
 
-    cfg, geo = _setup(30.0, dt, sampling=sampling)
-    if full:
-        from vehicle_mbs.config import track_end_for_car
 
-        sim_time = (track_end_for_car(cfg, geo) - 30.0) / cfg.run.speed
-    sim = VehicleSimulation(cfg, geo)
-    sim.settle()
+def _case(dt: float, s_start: float | None, sampling: str = "midpoint"):
+    """The scenario's RealCase with the vehicle step dt (s) (records every 1 ms, load samples every max(dt, the
+    scenario's extract_interval)) and optionally another car start s_start (m)."""
+    import copy
+    import dataclasses
+
+    from cosim.adapters import case_from_scenario
+    from cosim.config import cosim_section_from_mapping
+
+    case = case_from_scenario(SCENARIO)
+    doc = copy.deepcopy(case.doc)
+    veh = doc.setdefault("vehicle", {})
+    veh.setdefault("solver", {}).update(dt=dt, record_every=max(1, round(1e-3 / dt)), contact_sampling=sampling)
+    veh.setdefault("contact", {})["normal_model"] = NORMAL_MODEL
+    if s_start is not None:
+        veh.setdefault("run", {})["s_start"] = s_start
+    iv = float(doc.get("cosim", {}).get("extract_interval", 0.0))
+    if iv > 0:
+        doc["cosim"]["extract_interval"] = dt * max(1, round(iv / dt))
+    return dataclasses.replace(case, doc=doc, cosim=cosim_section_from_mapping(doc.get("cosim", {})))
+
+
+def extraction_run(dt: float, sim_time: float | None, s_start: float | None, sampling: str = "midpoint") -> dict:
+    """The realistic loading's vehicle part (cosim.modes.extract, as scenarios.runner runs it) for sim_time s
+    (None: the whole line) from s_start (None: the scenario's); wall and CPU times (s) of the build + settling and
+    of the run, the run's split and the settling's per-step cost."""
+    import tempfile
+
+    from cosim.adapters import make_vehicle
+    from cosim.modes import extract, vehicle_duration
+
+    case = _case(dt, s_start, sampling)
+    w0, c0 = time.perf_counter(), time.process_time()
+    veh = make_vehicle(case)  # builds the car and settles it on rigid rails (the extraction's start)
+    w1, c1 = time.perf_counter(), time.process_time()
+    sim = veh.sim
+    settle = {"wall": w1 - w0, "cpu": c1 - c0, "steps": sim.timing["steps"], "prestep": sim.timing["prestep"],
+              "contact": sim.timing["contact"], "sim_time": sim.t_offset}
     for k in ("contact", "prestep", "steps"):
         sim.timing[k] = 0
-    t0 = time.perf_counter()
-    note = ""
-    try:
-        sim.advance(sim_time)
-    except Derailment as exc:
-        note = f" (stopped: {exc})"
-    wall = time.perf_counter() - t0
-    n = sim.timing["steps"]
-    return {"sim_time": sim.t, "wall": wall, "steps": n, "contact": sim.timing["contact"],
-            "prestep": sim.timing["prestep"], "note": note}
+    if sim_time is None:
+        from scenarios.runner import _vehicle_run_time
+        from scenarios.config import load_scenario
+
+        sim_time = _vehicle_run_time(load_scenario(SCENARIO)) if s_start is None else vehicle_duration(case, sim)
+    with tempfile.TemporaryDirectory() as tmp:
+        w2, c2 = time.perf_counter(), time.process_time()
+        ex = extract(case, Path(tmp) / "extract", duration=sim_time, progress=False, vehicle=veh)
+        w3, c3 = time.perf_counter(), time.process_time()
+    tm = sim.timing
+    return {"dt": dt, "sim_time": sim.t, "wall": w3 - w2, "cpu": c3 - c2, "steps": tm["steps"],
+            "contact": tm["contact"], "prestep": tm["prestep"], "advance": ex.wall["vehicle"],
+            "logging": ex.wall["logging"], "settle": settle, "note": f" (stopped: {ex.info['derailment']})"
+            if "derailment" in ex.info else ""}
 
 
-def baseline_exudyn(n_steps: int, dt: float) -> float:
-    """Wall time per step (s) of the same exudyn model with constant loads and no pre-step function."""
+def baseline_exudyn(n_steps: int, dt: float, empty_prestep: bool = False) -> float:
+    """Wall time per step (s) of the same exudyn model with constant loads and no pre-step function (or, with
+    ``empty_prestep``, a Python pre-step function that returns at once)."""
     from vehicle_mbs.simulation import VehicleSimulation
     from vehicle_mbs.testing import ArcGeometry, PlaceholderWheelRail
     from vehicle_mbs.wheelrail import PlaceholderAdapter
@@ -143,11 +189,34 @@ def baseline_exudyn(n_steps: int, dt: float) -> float:
         mbs.SetLoadParameter(sim.m.load_force[3 + k], "loadVector", [0.0, 0.0, W])
     for obj in sim.m.holds:
         mbs.SetObjectParameter(obj, "activeConnector", True)
-    mbs.SetPreStepUserFunction(0)
+    mbs.SetPreStepUserFunction((lambda mbs, t: True) if empty_prestep else 0)
     sim.mode = "run"
     t0 = time.perf_counter()
     sim._solve_steps(n_steps)
     return (time.perf_counter() - t0) / n_steps
+
+
+def print_extraction(r: dict, full_time: float, extrapolated: bool) -> None:
+    n = max(r["steps"], 1)
+    us = 1e6 / n
+    rtf = r["wall"] / max(r["sim_time"], 1e-9)
+    exu_t = r["advance"] - r["prestep"]
+    rest_ex = r["wall"] - r["advance"]
+    print(f" dt = {r['dt'] * 1e3:g} ms: simulated {r['sim_time']:.2f} s in {r['wall']:.2f} s wall ({r['cpu']:.2f} s "
+          f"CPU): real-time factor {rtf:.2f} (CPU {r['cpu'] / max(r['sim_time'], 1e-9):.2f}){r['note']}")
+    if extrapolated:
+        print(f"   whole line ({full_time:.1f} s simulated) EXTRAPOLATED from this stretch: {rtf * full_time:.0f} s wall")
+    print(f"   per step {us * r['wall']:.0f} us wall ({us * r['cpu']:.0f} us CPU): exudyn {us * exu_t:.0f} us "
+          f"({100 * exu_t / r['wall']:.0f} %), contact {us * r['contact']:.0f} us "
+          f"({100 * r['contact'] / r['wall']:.0f} %), rest of the pre-step {us * (r['prestep'] - r['contact']):.0f} "
+          f"us ({100 * (r['prestep'] - r['contact']) / r['wall']:.0f} %), logging and the rest of the extraction "
+          f"{us * rest_ex:.0f} us ({100 * rest_ex / r['wall']:.0f} %)")
+    st = r["settle"]
+    ns = max(st["steps"], 1)
+    print(f"   settling: {st['steps']} steps ({st['sim_time']:.2f} s simulated) in {st['wall']:.2f} s wall with the "
+          f"build ({st['cpu']:.2f} s CPU); its pre-step {1e6 * st['prestep'] / ns:.0f} us per step (contact "
+          f"{1e6 * st['contact'] / ns:.0f}), {st['prestep'] / max(st['sim_time'], 1e-9):.2f} s per simulated s "
+          f"against the run's {r['prestep'] / max(r['sim_time'], 1e-9):.2f}")
 
 
 def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: float = 190.0,
@@ -192,8 +261,12 @@ def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: flo
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--sim-time", type=float, default=10.0, help="simulated seconds of the speed run")
-    ap.add_argument("--full", action="store_true", help="the whole case-study line (~84 s simulated)")
+    ap.add_argument("--sim-time", type=float, default=6.0, help="simulated seconds of the representative stretch")
+    ap.add_argument("--s-start", type=float, default=170.0,
+                    help="car-body centre (m) where the stretch starts (default 170 m: 30 m of straight, the "
+                         "first transition, the start of the first R = 300 m curve)")
+    ap.add_argument("--full", action="store_true",
+                    help="the whole line from the scenario's start (85.8 s simulated) instead of the stretch")
     ap.add_argument("--skip-accuracy", action="store_true")
     ap.add_argument("--sampling", choices=("midpoint", "start"), default="midpoint",
                     help="solver.contact_sampling of the runs (default: midpoint, the shipped default)")
@@ -204,26 +277,29 @@ def main() -> None:
     NORMAL_MODEL = args.normal_model
     import os
 
-    print(f"Vehicle alone on the rigid case-study track (Manchester car, Iberian gauge, 60 km/h, {NORMAL_MODEL} "
-          "normal contact); load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    import resource
+
+    print(f"Vehicle alone on the rigid case-study track ({SCENARIO.name}: Manchester car, Iberian gauge, 60 km/h, "
+          f"{NORMAL_MODEL} normal contact); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    from scenarios.config import load_scenario
+    from scenarios.runner import _vehicle_run_time
+
+    full_time = _vehicle_run_time(load_scenario(SCENARIO))
     per_step = {}
-    for dt in (1e-4, 5e-4):
-        r = speed_run(args.sim_time, args.full, dt, args.sampling)
-        n = max(r["steps"], 1)
-        per_step[dt] = r["wall"] / n
-        exu_t = r["wall"] - r["prestep"]
-        print(f" dt = {dt:g} s: simulated {r['sim_time']:.2f} s in {r['wall']:.2f} s wall: real-time factor "
-              f"{r['wall'] / max(r['sim_time'], 1e-9):.2f}{r['note']}")
-        print(f"   per step {1e6 * r['wall'] / n:.0f} us: contact {1e6 * r['contact'] / n:.0f} us "
-              f"({100 * r['contact'] / r['wall']:.0f} %), other Python pre-step "
-              f"{1e6 * (r['prestep'] - r['contact']) / n:.0f} us "
-              f"({100 * (r['prestep'] - r['contact']) / r['wall']:.0f} %),"
-              f" exudyn {1e6 * exu_t / n:.0f} us ({100 * exu_t / r['wall']:.0f} %)")
-    base = baseline_exudyn(2000, dt)
-    print(f" baseline (same run): exudyn alone with frozen loads {1e6 * base:.0f} us/step; full step / baseline = "
-          + ", ".join(f"{per_step[h] / base:.1f}x (dt = {h:g} s)" for h in per_step)
-          + f"; load average now {os.getloadavg()[0]:.1f}")
+    for dt in (2.5e-4, 5e-4):
+        if args.full:
+            r = extraction_run(dt, None, None, args.sampling)
+        else:
+            r = extraction_run(dt, args.sim_time, args.s_start, args.sampling)
+        per_step[dt] = r["wall"] / max(r["steps"], 1)
+        print_extraction(r, full_time, not args.full)
+    for dt in per_step:
+        base = baseline_exudyn(2000, dt)
+        empty = baseline_exudyn(2000, dt, empty_prestep=True)
+        print(f" baseline (same run), dt = {dt * 1e3:g} ms: exudyn alone with frozen loads {1e6 * base:.0f} us/step, "
+              f"with an empty Python pre-step {1e6 * empty:.0f} us/step; full step / baseline = "
+              f"{per_step[dt] / base:.1f}x; load average now {os.getloadavg()[0]:.1f}")
+    print(f" peak resident memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if not args.skip_accuracy:
         accuracy(sampling=args.sampling)
         accuracy((5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3), 2.1, 300.0, "R = 300 m curve, flange contact", args.sampling)

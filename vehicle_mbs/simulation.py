@@ -465,6 +465,8 @@ class VehicleSimulation:
         self._timers[0] = np.where(lost, self._timers[0] + dtr, 0.0)
         over = wh["YQ"] > self.yq_limit
         self._timers[1] = np.where(over, self._timers[1] + dtr, 0.0)
+        if not ((self._timers[0] > der.max_contact_loss_time).any() or (self._timers[1] > der.yq_time).any()):
+            return True
         names = [f"wheelset {k + 1} {'left' if sd == 0 else 'right'}" for k in range(4) for sd in (0, 1)]
         for i in range(8):
             why = None
