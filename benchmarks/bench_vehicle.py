@@ -158,8 +158,8 @@ def extraction_run(dt: float, sim_time: float | None, s_start: float | None, sam
     for k in ("contact", "prestep", "steps"):
         sim.timing[k] = 0
     if sim_time is None:
-        from scenarios.runner import _vehicle_run_time
         from scenarios.config import load_scenario
+        from scenarios.runner import _vehicle_run_time
 
         sim_time = _vehicle_run_time(load_scenario(SCENARIO)) if s_start is None else vehicle_duration(case, sim)
     with tempfile.TemporaryDirectory() as tmp:
@@ -205,7 +205,8 @@ def print_extraction(r: dict, full_time: float, extrapolated: bool) -> None:
     print(f" dt = {r['dt'] * 1e3:g} ms: simulated {r['sim_time']:.2f} s in {r['wall']:.2f} s wall ({r['cpu']:.2f} s "
           f"CPU): real-time factor {rtf:.2f} (CPU {r['cpu'] / max(r['sim_time'], 1e-9):.2f}){r['note']}")
     if extrapolated:
-        print(f"   whole line ({full_time:.1f} s simulated) EXTRAPOLATED from this stretch: {rtf * full_time:.0f} s wall")
+        print(f"   whole line ({full_time:.1f} s simulated) EXTRAPOLATED from this stretch: "
+              f"{rtf * full_time:.0f} s wall")
     print(f"   per step {us * r['wall']:.0f} us wall ({us * r['cpu']:.0f} us CPU): exudyn {us * exu_t:.0f} us "
           f"({100 * exu_t / r['wall']:.0f} %), contact {us * r['contact']:.0f} us "
           f"({100 * r['contact'] / r['wall']:.0f} %), rest of the pre-step {us * (r['prestep'] - r['contact']):.0f} "
@@ -276,7 +277,6 @@ def main() -> None:
     global NORMAL_MODEL
     NORMAL_MODEL = args.normal_model
     import os
-
     import resource
 
     print(f"Vehicle alone on the rigid case-study track ({SCENARIO.name}: Manchester car, Iberian gauge, 60 km/h, "

@@ -3,8 +3,9 @@
 Body states from exudyn's coordinate vectors and rotation matrices, the centreline update and the mid-step poses
 in one compiled call = :meth:`VehicleSimulation.read_states`, :meth:`~VehicleSimulation._update_s` and
 :func:`vehicle_mbs.step_forces.advance_pose` (its kernel; its numpy composition to round-off), bit for bit, in a
-running car (R = 300 m curve) at the start of a step and for the mid-step sampling; and the same with the kernel's Python source (RAILCOSIM_NUMBA=0,
-subprocess). read_states itself equals exudyn's per-node outputs (test_vehicle_fastpath.py).
+running car (R = 300 m curve) at the start of a step and for the mid-step sampling; and the same with the
+kernel's Python source (RAILCOSIM_NUMBA=0, subprocess). read_states itself equals exudyn's per-node outputs
+(test_vehicle_fastpath.py).
 """
 
 import os

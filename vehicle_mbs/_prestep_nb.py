@@ -11,6 +11,9 @@ summation order inside a few 3x3 matrix-vector products (numpy may hand them to 
 i.e. round-off
 (tests/test_vehicle_fastpath.py compares both to 1e-12).
 
+:func:`step_state` is the state part of the pre-step in one call (body states from exudyn's coordinate vectors,
+:func:`centreline_update`, :func:`advance_pose`), bit for bit what the simulation computes without it.
+
 ``RAILCOSIM_NUMBA=0`` (read at import, as in :mod:`contact._kernels`) or a missing numba: ``AVAILABLE`` is
 False and the simulation uses the numpy composition; the function below then still runs (interpreted, slow),
 which is what the tests use to check the kernel's arithmetic without the compiler.

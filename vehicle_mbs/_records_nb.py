@@ -29,8 +29,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from contact.slots import FLANGE_ANGLE, NPATCH
 from railcore.numba_opt import AVAILABLE as AVAILABLE  # re-exported: callers read _records_nb.AVAILABLE
 from railcore.numba_opt import njit as _njit

@@ -20,6 +20,9 @@ in a 1 ms sample). A record labelled ``t`` covers the steps ``t, t + dt, ..., t 
 over ``[t, t + N dt)``, N = record_every); :func:`interval_points` and :func:`interval_wheel_loads` state the rule
 per quantity: forces and Q, Y the plain means (an inactive step counts as zero force), the point's position and
 the other per-point quantities the force-weighted means over its active steps. Body states are the sample at t.
+The simulation keeps the open interval as running sums (:class:`IntervalAccumulator`, one compiled call per step)
+and the co-simulation's decimated load samples likewise (:class:`LoadSampleAccumulator`); :func:`interval_means`
+and ``cosim.adapters.mean_sample`` on the stacked steps are the reference they are tested against.
 
 ``RailLoad`` (``track_fe.loads.RailLoad``, docs/interfaces.md): per active contact patch the force ON THE RAIL
 ``f_W = -(f_n + f_t)`` (N) at the rail surface point ``p_contact_W`` (m), on ``side`` at ``s_rail`` (m) - what
@@ -196,7 +199,8 @@ class IntervalAccumulator:
     def add(self, batch: Any, frames: np.ndarray) -> None:
         f8 = np.float64
         self._R.record_step(
-            np.asarray(batch.active, dtype=np.bool_), np.asarray(batch.f_normal_W, f8), np.asarray(batch.f_tangent_W, f8),
+            np.asarray(batch.active, dtype=np.bool_), np.asarray(batch.f_normal_W, f8),
+            np.asarray(batch.f_tangent_W, f8),
             np.asarray(batch.s_rail, f8), np.asarray(batch.p_wheel_W, f8), np.asarray(batch.p_rail_W, f8),
             np.asarray(batch.penetration, f8), np.asarray(batch.a, f8), np.asarray(batch.b, f8),
             np.asarray(batch.nu_x, f8), np.asarray(batch.nu_y, f8), np.asarray(batch.phi, f8),

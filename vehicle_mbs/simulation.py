@@ -21,12 +21,18 @@ justifies for flange contact (its figures: benchmarks/README.md).
 Speed: a PI controller pushes the car body along the track tangent at its arc length,
 F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (feed-forward for the grade).
 
-Per-step work in Python: the body states come from two coordinate-vector reads and seven
-rotation matrices (:meth:`VehicleSimulation.read_states`, bit for bit the per-node outputs), the contact package
-is called on stacked arrays, and every frozen load and linearization parameter comes from one compiled call
-(:mod:`vehicle_mbs._prestep_nb`; with ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition,
-which is bit for bit the arithmetic of the earlier per-op code; the kernel agrees with it to round-off); exudyn
-gets only the loads and damping values that changed. tests/test_vehicle_fastpath.py checks all of this.
+Per-step work in Python: exudyn's two coordinate vectors and seven rotation matrices are read (bit for bit the
+per-node outputs, :meth:`VehicleSimulation.read_states`), one compiled call turns them into the body states, the
+centreline arc lengths and the mid-step poses (:func:`vehicle_mbs._prestep_nb.step_state`), the contact package
+is called on stacked arrays, one compiled call gives every frozen load and linearization parameter
+(:func:`vehicle_mbs._prestep_nb.prestep_forces`), exudyn gets only the loads and damping values that changed, and
+one compiled call adds the step to the open record's running sums (:class:`vehicle_mbs.outputs.
+IntervalAccumulator`). With ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition runs instead
+(bit for bit the arithmetic of the earlier per-op code; the kernels agree with it to round-off, the states and
+records bit for bit). What is left per step besides exudyn's integration and the contact are those exudyn calls
+(~35 per step: 2 coordinate reads, 7 rotation matrices, 8 spring offsets, 4 + 4 spin-damper values, ~9 load
+vectors) and the Python glue between them; settling runs the same path (without the mid-step poses and records).
+tests/test_vehicle_fastpath.py, test_vehicle_step_state.py and test_vehicle_records_nb.py check all of this.
 
 Records (:attr:`VehicleSimulation.recorder`, :meth:`VehicleSimulation.results`): one per ``solver.record_every``
 steps, holding the MEAN of the contact points and wheel loads over those steps and the body states at the first
@@ -57,7 +63,15 @@ from . import _prestep_nb
 from .config import VehicleConfig, validate_against_track
 from .linearization import Centreline, ContactLinearization, check_step_size
 from .model import GRAVITY, build_model, nominal_layout
-from .outputs import BODY_DTYPE, IntervalAccumulator, Recorder, StepOutput, interval_means, points_to_records, rail_loads
+from .outputs import (
+    BODY_DTYPE,
+    IntervalAccumulator,
+    Recorder,
+    StepOutput,
+    interval_means,
+    points_to_records,
+    rail_loads,
+)
 from .step_forces import StepForces, advance_pose
 from .track import RigidTrack
 from .wheelrail import Kinematics
