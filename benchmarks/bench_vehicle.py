@@ -299,6 +299,22 @@ def main() -> None:
         print(f" baseline (same run), dt = {dt * 1e3:g} ms: exudyn alone with frozen loads {1e6 * base:.0f} us/step, "
               f"with an empty Python pre-step {1e6 * empty:.0f} us/step; full step / baseline = "
               f"{per_step[dt] / base:.1f}x; load average now {os.getloadavg()[0]:.1f}")
+    # exudyn's module without range checks (its documented switch EXUDYN_MODULE=fast, or sys.exudynFast = True
+    # before the first import): the same baseline in a fresh process
+    import subprocess
+    import sys
+
+    root = str(SCENARIO.parents[1])
+    code = (f"import sys; sys.path.insert(0, {root!r}); sys.argv = ['x']; from benchmarks.bench_vehicle import "
+            "baseline_exudyn; print(' '.join(str(baseline_exudyn(2000, dt)) for dt in (2.5e-4, 5e-4)))")
+    for mod in ("", "fast"):
+        r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, EXUDYN_MODULE=mod), capture_output=True,
+                           text=True)
+        vals = r.stdout.strip().splitlines()[-1].split() if r.returncode == 0 and r.stdout.strip() else []
+        name = "exudynCPPfast (EXUDYN_MODULE=fast)" if mod else "exudynCPP (the default)"
+        if len(vals) == 2:
+            print(f" baseline in a fresh process, exudyn module {name}: {1e6 * float(vals[0]):.0f} / "
+                  f"{1e6 * float(vals[1]):.0f} us per step at 0.25 / 0.5 ms")
     print(f" peak resident memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if not args.skip_accuracy:
         accuracy(sampling=args.sampling)
