@@ -286,6 +286,8 @@ def main() -> None:
 
     full_time = _vehicle_run_time(load_scenario(SCENARIO))
     per_step = {}
+    # warm-up: numba loads its cached kernels at their first call (~1 s), which would land in the first settling
+    extraction_run(5e-4, 0.01, args.s_start, args.sampling)
     for dt in (2.5e-4, 5e-4):
         if args.full:
             r = extraction_run(dt, None, None, args.sampling)
