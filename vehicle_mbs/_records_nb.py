@@ -40,6 +40,8 @@ STATE_COLUMNS = (("s_rail", 1), ("p_wheel_W", 3), ("p_rail_W", 3), ("penetration
                  ("rolling_radius", 1))
 NSTATE = 17
 C_ANGLE = 15  # column of the contact angle
+C_FN, C_FT = NSTATE, NSTATE + 3  # columns of the mean forces in the record's float fields
+NVALUE = NSTATE + 6
 
 
 @_njit
@@ -110,20 +112,21 @@ def _mean(cnt, W, SWX, SX, k, c, j):
 
 
 @_njit
-def record_finish(n_steps, cnt, W, SWX, SX, FN, FT, QY, X, act, fn, ft, QYm, n_act, flange, sr_wheel, any_act):
-    """The record of the interval from the sums of :func:`record_step` over its ``n_steps`` steps. Out: X
-    (m,NSLOT,NSTATE) state means, act (m,NSLOT) bool, fn, ft (m,NSLOT,3) N mean forces, QYm (m,2,2) N mean Q and
-    Y_eta, per wheel (m,2): n_act int64 active patches, flange bool, sr_wheel (m) the normal-load-weighted s_rail
-    of its active patches and any_act bool (False: no active patch, sr_wheel 0)."""
+def record_finish(n_steps, cnt, W, SWX, SX, FN, FT, QY, V, act, QYm, n_act, flange, sr_wheel, any_act):
+    """The record of the interval from the sums of :func:`record_step` over its ``n_steps`` steps. Out: V
+    (m,NSLOT,NVALUE) the point record's float fields in POINT_DTYPE's order (the NSTATE state means, then the mean
+    forces f_normal_W, f_tangent_W (N)), act (m,NSLOT) bool, QYm (m,2,2) N mean Q and Y_eta, per wheel (m,2): n_act
+    int64 active patches, flange bool, sr_wheel (m) the normal-load-weighted s_rail of its active patches and
+    any_act bool (False: no active patch, sr_wheel 0)."""
     m, ns = cnt.shape
     for k in range(m):
         for c in range(ns):
             act[k, c] = cnt[k, c] > 0
             for j in range(NSTATE):
-                X[k, c, j] = _mean(cnt, W, SWX, SX, k, c, j)
+                V[k, c, j] = _mean(cnt, W, SWX, SX, k, c, j)
             for i in range(3):
-                fn[k, c, i] = FN[k, c, i] / n_steps
-                ft[k, c, i] = FT[k, c, i] / n_steps
+                V[k, c, C_FN + i] = FN[k, c, i] / n_steps
+                V[k, c, C_FT + i] = FT[k, c, i] / n_steps
         for s in range(2):
             QYm[k, s, 0] = QY[k, s, 0] / n_steps
             QYm[k, s, 1] = QY[k, s, 1] / n_steps
@@ -136,12 +139,13 @@ def record_finish(n_steps, cnt, W, SWX, SX, FN, FT, QY, X, act, fn, ft, QYm, n_a
                 c = NPATCH * s + jp
                 if act[k, c]:
                     na += 1
-                    if X[k, c, C_ANGLE] > FLANGE_ANGLE:
+                    if V[k, c, C_ANGLE] > FLANGE_ANGLE:
                         fl = True
-                    N = math.sqrt(fn[k, c, 0] * fn[k, c, 0] + fn[k, c, 1] * fn[k, c, 1] + fn[k, c, 2] * fn[k, c, 2])
+                    f0, f1, f2 = V[k, c, C_FN], V[k, c, C_FN + 1], V[k, c, C_FN + 2]
+                    N = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
                     wsum += N
-                    wx += N * X[k, c, 0]
-                    x1 += X[k, c, 0]
+                    wx += N * V[k, c, 0]
+                    x1 += V[k, c, 0]
             n_act[k, s] = na
             flange[k, s] = fl
             any_act[k, s] = na > 0

@@ -69,6 +69,22 @@ _STATE_FIELDS = ("s_rail", "p_wheel_W", "p_rail_W", "penetration", "a", "b", "nu
 _FORCE_FIELDS = ("f_normal_W", "f_tangent_W")
 
 
+def _packed_floats() -> bool:
+    """POINT_DTYPE is four 1-byte flags followed by its float64 fields in the order of
+    vehicle_mbs._records_nb's record values (state columns, f_normal_W, f_tangent_W), with no padding."""
+    names = [n for n, _ in _records_nb.STATE_COLUMNS] + ["f_normal_W", "f_tangent_W"]
+    off = 4
+    for n in names:
+        dt, o = POINT_DTYPE.fields[n][:2]
+        if o != off or dt.base != np.float64:
+            return False
+        off += dt.itemsize
+    return off == POINT_DTYPE.itemsize and POINT_DTYPE.names[4:] == tuple(names)
+
+
+_PACKED_FLOATS = _packed_floats()
+
+
 def _finish(rec: np.ndarray) -> np.ndarray:
     """Fill the layout fields (patch, side) and the derived flange flag of point records (..., NSLOT)."""
     rec["patch"] = SLOT_PATCH
@@ -182,9 +198,8 @@ class IntervalAccumulator:
         self.SWX, self.SX = v[1].reshape(m, NSLOT, ns), v[2].reshape(m, NSLOT, ns)
         self.FN, self.FT = v[3].reshape(m, NSLOT, 3), v[4].reshape(m, NSLOT, 3)
         self.QY = v[5].reshape(m, 2, 2)
-        self._X = np.empty((m, NSLOT, ns))
+        self._V = np.empty((m, NSLOT, R.NVALUE))
         self._act = np.empty((m, NSLOT), dtype=np.bool_)
-        self._fn, self._ft = np.empty((m, NSLOT, 3)), np.empty((m, NSLOT, 3))
         self._QYm = np.empty((m, 2, 2))
         self._nact = np.empty((m, 2), dtype=np.int64)
         self._fl = np.empty((m, 2), dtype=np.bool_)
@@ -212,17 +227,19 @@ class IntervalAccumulator:
     def finish(self, s_rail_ws) -> tuple[np.ndarray, np.ndarray]:
         """(points, wheels) of the steps added since the last :meth:`reset`; ``s_rail_ws`` () -> (4, 2) m: the
         rail arc lengths under the wheels from the geometry, called only if a wheel had no active patch."""
-        X, act = self._X, self._act
-        self._R.record_finish(self.n, self.cnt, self.W, self.SWX, self.SX, self.FN, self.FT, self.QY, X, act,
-                              self._fn, self._ft, self._QYm, self._nact, self._fl, self._srw, self._any)
+        V, act = self._V, self._act
+        R = self._R
+        R.record_finish(self.n, self.cnt, self.W, self.SWX, self.SX, self.FN, self.FT, self.QY, V, act, self._QYm,
+                        self._nact, self._fl, self._srw, self._any)
         rec = np.zeros(act.shape, dtype=POINT_DTYPE)
+        if _PACKED_FLOATS:  # the float fields in one copy (their bytes follow the four 1-byte flags)
+            rec.view(np.uint8).reshape(act.shape + (POINT_DTYPE.itemsize,))[..., 4:].view(np.float64)[...] = V
+        else:
+            j = 0
+            for name, k in R.STATE_COLUMNS + (("f_normal_W", 3), ("f_tangent_W", 3)):
+                rec[name] = V[..., j] if k == 1 else V[..., j:j + k]
+                j += k
         rec["active"] = act
-        rec["f_normal_W"] = self._fn
-        rec["f_tangent_W"] = self._ft
-        j = 0
-        for name, k in self._R.STATE_COLUMNS:
-            rec[name] = X[..., j] if k == 1 else X[..., j:j + k]
-            j += k
         _finish(rec)
         out = np.zeros(8, dtype=WHEEL_DTYPE)
         _set_forces(out, self._QYm[..., 0], self._QYm[..., 1])
