@@ -44,11 +44,12 @@ _SLOT_PATCH = np.tile(SLOT_PATCH, 4)
 
 def mean_sample(samples: list[tuple]) -> tuple:
     """One load sample from the per-step samples ``(s_rail (n,), p_rail_W (n,3), f_W (n,3), active (n,)
-    [, c_W (n,3,3), v_ref_W (n,3)])`` of an interval (anti-aliasing of the decimated extraction).
+    [, c_W (n,3,3), v_ref_W (n,3) [, k_W (n,3,3), u_ref_W (n,3)]])`` of an interval (anti-aliasing of the decimated extraction).
 
     Rule, per contact point: ``active`` = active at any step; the force ``f_W`` and the damper ``c_W`` = their
-    means over all steps (an inactive step counts as zero, so the interval's impulse is kept); the position of the
-    moving point load (``s_rail``, ``p_rail_W``) and ``v_ref_W`` = the means over its active steps weighted by
+    means over all steps (an inactive step counts as zero, so the interval's impulse is kept; the stiffness
+    ``k_W`` likewise); the position of the
+    moving point load (``s_rail``, ``p_rail_W``), ``v_ref_W`` and ``u_ref_W`` = the means over its active steps weighted by
     |f_W| (:func:`vehicle_mbs.outputs.weighted_mean`: exact for one active step). One sample is returned as is."""
     if len(samples) == 1:
         return samples[0]
@@ -60,8 +61,9 @@ def mean_sample(samples: list[tuple]) -> tuple:
     f = np.where(act[..., None], cols[2], 0.0)
     wgt = np.sqrt((f * f).sum(axis=-1))
     out = [weighted_mean(cols[0], wgt, act), weighted_mean(cols[1], wgt, act), f.sum(axis=0) / n, act.any(axis=0)]
-    if len(cols) == 6:
-        out += [np.where(act[..., None, None], cols[4], 0.0).sum(axis=0) / n, weighted_mean(cols[5], wgt, act)]
+    for j in (4, 6):  # the dampers and the stiffness Jacobians (and their references), when present
+        if len(cols) > j:
+            out += [np.where(act[..., None, None], cols[j], 0.0).sum(axis=0) / n, weighted_mean(cols[j + 1], wgt, act)]
     return tuple(out)
 
 
@@ -187,6 +189,11 @@ class VehicleAdapter:
         #: send each contact point's rail-velocity damper (contact.rail_damping) and the rail point velocity the
         #: contact used with the loads, so that the track integrates the velocity-dependent forces implicitly
         self.dampers = False
+        #: also send each contact point's stiffness Jacobian k_W = -d f_rail / d u_rail (the patch's tangent
+        #: normal stiffness n_exp N / delta along its normal) and the rail point displacement u_ref_W the contact
+        #: used, so that the track integrates the stiff part of the contact implicitly ([cosim.coupling]
+        #: interface_jacobians; needs :attr:`dampers`)
+        self.jacobians = False
         self._centroids = None
         self.settle_info: dict = {}
         if not sim.settled:
@@ -217,7 +224,10 @@ class VehicleAdapter:
         of the batch."""
         if batch is None:
             out = (np.zeros(N_SLOTS), np.zeros((N_SLOTS, 3)), np.zeros((N_SLOTS, 3)), np.zeros(N_SLOTS, bool))
-            return out + ((np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))) if self.dampers else ())
+            extra = 2 if self.dampers else 0
+            extra += 2 if self.dampers and self.jacobians else 0
+            return out + tuple(np.zeros((N_SLOTS, 3, 3)) if i % 2 == 0 else np.zeros((N_SLOTS, 3))
+                               for i in range(extra))
         act = np.array(batch.active, dtype=bool).reshape(N_SLOTS)
         fn = np.asarray(batch.f_normal_W, dtype=float).reshape(N_SLOTS, 3)
         ft = np.asarray(batch.f_tangent_W, dtype=float).reshape(N_SLOTS, 3)
@@ -228,31 +238,53 @@ class VehicleAdapter:
             return s, p, f, act
         return (s, p, f, act) + self._dampers(batch, s, p, act, t)
 
-    def _dampers(self, batch, s, p, act, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def _dampers(self, batch, s, p, act, t: float) -> tuple[np.ndarray, ...]:
         """c_W (N_SLOTS,3,3) N s/m = -d f_rail / d v_rail of every active point (contact.rail_damping) and v_ref_W
         (N_SLOTS,3) m/s, the rail material point velocity the contact was evaluated with: v + omega x (p - r_c) of the
-        rail state field at (side, s_rail, t), r_c the displaced section centroid (equation 20's reference)."""
+        rail state field at (side, s_rail, t), r_c the displaced section centroid (equation 20's reference).
+
+        With :attr:`jacobians` also k_W (N_SLOTS,3,3) N/m = -d f_rail / d u_rail = k_n n n^T, the patch's tangent
+        normal stiffness ``k_n = n_exp N / delta`` (:func:`vehicle_mbs.linearization.stiffness_penetration`: Hertz
+        1.5, the conformal patch its own exponent) along its unit normal n (the direction of the normal force),
+        and u_ref_W (N_SLOTS,3) m = u + theta x (p - r_c), the rail material point displacement; then the field is
+        read at the time the contact read it (the step's middle with ``solver.contact_sampling = "midpoint"``)
+        for both references. Tangential terms (the creep forces' dependence on the rail position through N and
+        the contact geometry) are left out: the creep forces' stiff part is their velocity dependence, in c_W."""
         from contact.rail_damping import rail_damping_W
 
         c, v = np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))
+        jac = self.jacobians
+        k, u_ref = (np.zeros((N_SLOTS, 3, 3)), np.zeros((N_SLOTS, 3))) if jac else (None, None)
         idx = np.flatnonzero(act)
         if idx.size == 0:
-            return c, v
+            return (c, v, k, u_ref) if jac else (c, v)
         cfg = self.sim.wheel_rail.model.config
         fl = lambda x: np.asarray(x).reshape((N_SLOTS,) + np.shape(x)[2:])[idx]  # noqa: E731
         c[idx] = rail_damping_W(fl(batch.N), fl(batch.a), fl(batch.b), fl(batch.nu_x), fl(batch.nu_y),
                                 fl(batch.phi), fl(batch.A_contact_W), float(self.sim.speed_ref), cfg.polach,
                                 cfg.normal, v_min=cfg.v_min)
+        if jac:
+            from vehicle_mbs.linearization import stiffness_penetration
+
+            pen = stiffness_penetration(batch).reshape(N_SLOTS)[idx]
+            fn = fl(batch.f_normal_W)
+            N = np.sqrt((fn * fn).sum(axis=-1))
+            ok = (pen > 1e-9) & (N > 0.0)
+            kn = np.where(ok, 1.5 * N / np.where(ok, pen, 1.0), 0.0)  # = n_exp N / delta
+            nrm = fn / np.where(N > 0.0, N, 1.0)[:, None]
+            k[idx] = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
         field = self.provider.field
         if field is not None:
             side = _SLOT_SIDE[idx]
             s_i = np.asarray(s, dtype=float)[idx]
+            # the time the contact read the rail (VehicleSimulation._prestep: the step's middle when midpoint)
+            t_q = t + (0.5 * self.dt if jac and getattr(self.sim, "midpoint", False) else 0.0)
             st = np.empty((idx.size, 4, 3))  # per rail one query (RailStateField.at_side: bitwise at_one's values)
             for sd in (0, 1):
                 m = side == sd
                 if m.any():
-                    st[m] = field.at_side(sd, s_i[m], t).transpose(1, 0, 2)
-            u, du, dth = st[:, 0], st[:, 2], st[:, 3]
+                    st[m] = field.at_side(sd, s_i[m], t_q).transpose(1, 0, 2)
+            u, th, du, dth = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
             if self._centroids is None:
                 from track_fe.centroid_table import CentroidTable
 
@@ -261,11 +293,15 @@ class VehicleAdapter:
                 self._centroids = CentroidTable(g, rng)
             arm = p[idx] - (self._centroids(side, s[idx]) + u)
             v[idx] = du + np.cross(dth, arm)
-        return c, v
+            if jac:
+                u_ref[idx] = u + np.cross(th, arm)
+        return (c, v, k, u_ref) if jac else (c, v)
 
     def _loads(self, ts, samples) -> ContactLoads:
         arrs = [np.stack([x[i] for x in samples]) for i in range(len(samples[0]))]
-        damp = {"c_W": arrs[4], "v_ref_W": arrs[5]} if len(arrs) == 6 else {}
+        damp = {"c_W": arrs[4], "v_ref_W": arrs[5]} if len(arrs) >= 6 else {}
+        if len(arrs) == 8:
+            damp["k_W"], damp["u_ref_W"] = arrs[6], arrs[7]
         return ContactLoads(np.asarray(ts, float), _SLOT_SIDE, _SLOT_WHEEL, *arrs[:4], patch=_SLOT_PATCH, **damp)
 
     def initial_loads(self) -> ContactLoads:
@@ -408,7 +444,9 @@ class TrackAdapter:
                              "(cosim.track_dt, cosim.coupling.macro_step)") from None
         def at(t: float) -> RailLoads:
             damp = loads.dampers_at(t)
-            return RailLoads.trusted(side, *loads.arrays_at(t), *(damp if damp is not None else (None, None)))
+            stiff = loads.stiffness_at(t)
+            return RailLoads.trusted(side, *loads.arrays_at(t), *(damp if damp is not None else (None, None)),
+                                     *(stiff if stiff is not None else (None, None)))
 
         self.sim.step_to(t_end, at)
 
@@ -454,6 +492,7 @@ def make_vehicle(scenario: Any, coupled: bool = False) -> VehicleAdapter:
     static = build_track(case) if coupled else None
     veh = VehicleAdapter(sim, provider, case.cosim.station_half_width, case.cosim.station_spacing, static)
     veh.dampers = bool(coupled and case.cosim.coupling.contact_dampers)
+    veh.jacobians = bool(veh.dampers and case.cosim.coupling.interface_jacobians)
     return veh
 
 

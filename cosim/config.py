@@ -16,6 +16,7 @@
     scheme = "gauss-seidel"        # gauss-seidel | jacobi | implicit
     macro_step = 1.0e-3            # s, integer multiple of the vehicle step
     acceleration = "iqn-ils"       # implicit: none | constant | aitken | iqn-ils
+    interface_jacobians = false    # true: the track integrates the contact stiffness implicitly (cosim/README.md)
 
     [cosim.zenoh]                  # cosim.transport_zenoh.ZenohSettings (default: loopback peers)
 """
@@ -60,6 +61,9 @@ class CosimConfig:
         if self.station_spacing > self.station_half_width:
             raise ConfigError(f"station_spacing = {self.station_spacing} m must not exceed "
                               f"station_half_width = {self.station_half_width} m.")
+        if self.coupling.interface_jacobians and not self.coupling.contact_dampers:
+            raise ConfigError("cosim.coupling.interface_jacobians = true needs cosim.coupling.contact_dampers = "
+                              "true (the stiffness Jacobians travel with the dampers); set both or neither.")
 
 
 def cosim_section_from_mapping(data: Any, base_dir: Path | None = None) -> CosimConfig:

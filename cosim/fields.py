@@ -264,14 +264,28 @@ class LoadField:
         h = self.h
         if h.c_W is None:
             return None
+        return self._pair_at(t, h.c_W, h.v_ref_W)
+
+    def stiffness_at(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(k_W (n,3,3) N/m, u_ref_W (n,3) m) of the interface stiffness Jacobians at time t (s), by the rule of
+        :meth:`dampers_at`, or None when the history carries none."""
+        h = self.h
+        if h.k_W is None:
+            return None
+        return self._pair_at(t, h.k_W, h.u_ref_W)
+
+    def _pair_at(self, t: float, mat: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A linearization (m,n,3,3) blended like the force (zero where inactive) and its reference state
+        (m,n,3) blended like the position, at time t (s)."""
+        h = self.h
         i, w = self._locate(t)
         if w is None:
-            return h.c_W[i], h.v_ref_W[i]
+            return mat[i], ref[i]
         a, b = i - 1, i
         act_a, act_b = h.active[a], h.active[b]
-        ca, cb = h.c_W[a] * act_a[:, None, None], h.c_W[b] * act_b[:, None, None]
-        v_lin = h.v_ref_W[a] + w * (h.v_ref_W[b] - h.v_ref_W[a])
-        v = np.where((act_a & act_b)[:, None], v_lin, np.where(act_a[:, None], h.v_ref_W[a], h.v_ref_W[b]))
+        ca, cb = mat[a] * act_a[:, None, None], mat[b] * act_b[:, None, None]
+        v_lin = ref[a] + w * (ref[b] - ref[a])
+        v = np.where((act_a & act_b)[:, None], v_lin, np.where(act_a[:, None], ref[a], ref[b]))
         return ca + w * (cb - ca), v
 
     def at(self, t: float) -> ContactLoads:
@@ -279,5 +293,8 @@ class LoadField:
         s, p, f, act = self.arrays_at(t)
         d = self.dampers_at(t)
         damp = {} if d is None else {"c_W": d[0][None], "v_ref_W": d[1][None]}
+        k = self.stiffness_at(t)
+        if k is not None:
+            damp["k_W"], damp["u_ref_W"] = k[0][None], k[1][None]
         return ContactLoads(np.array([t]), self.h.side, self.h.wheel, s[None], p[None], f[None], act[None],
                             patch=self.h.patch, **damp)

@@ -8,10 +8,12 @@ Topics (log time = simulated time in ns, publish time = wall clock):
                         patch[] (patch index on the wheel, contact.slots), s_rail[] (m), p_contact_W[][3] (m),
                         f_W[][3] (N, on the rail), active[] (an extracted sample: the interval mean); written by
                         ``record_loads`` (a track's input) also c_W, v_ref_W when the loads have contact dampers
+                        and k_W, u_ref_W when they have the interface stiffness Jacobians
 ``/cosim/rail_state``   rail state at the stations every ``log_every`` macro steps: side[], s_rail[], u_W, theta_W,
                         du_W, dtheta_W (m, rad, m/s, rad/s)
 ``/cosim/dampers``      coupled runs with contact dampers, every ``log_every`` macro steps: t, step, c_W[][3][3]
-                        (N s/m), v_ref_W[][3] (m/s) of the last load sample (per point as in ``/cosim/loads``)
+                        (N s/m), v_ref_W[][3] (m/s) of the last load sample (per point as in ``/cosim/loads``);
+                        with the interface Jacobians also k_W[][3][3] (N/m) and u_ref_W[][3] (m)
 ``/cosim/coupling``     step, t, iterations, residuals[] (relative residual of each implicit iteration)
 ``/cosim/timing``       per macro step wall-clock seconds: vehicle, track, exchange, logging
 ``/vehicle/state``      the vehicle's ``observe()`` arrays (body states, wheel loads, per contact slot its side,
@@ -300,6 +302,8 @@ class CosimRecorder:
                "active": loads.active[i]}
         if dampers and getattr(loads, "c_W", None) is not None:  # the contact dampers of a coupled run
             msg["c_W"], msg["v_ref_W"] = loads.c_W[i], loads.v_ref_W[i]
+        if dampers and getattr(loads, "k_W", None) is not None:  # the interface stiffness Jacobians
+            msg["k_W"], msg["u_ref_W"] = loads.k_W[i], loads.u_ref_W[i]
         return msg if self.exact_loads else single_precision(msg)
 
     def record_loads(self, loads, step: int = 0, it: int = 0) -> None:
@@ -326,9 +330,10 @@ class CosimRecorder:
                  for i in range(loads.m)]
         heavy = step % self.every == 0
         if heavy and getattr(loads, "c_W", None) is not None:
-            items.append(("/cosim/dampers", float(loads.t[-1]),
-                          single_precision({"t": float(loads.t[-1]), "step": step, "c_W": loads.c_W[-1],
-                                            "v_ref_W": loads.v_ref_W[-1]})))
+            lin = {"t": float(loads.t[-1]), "step": step, "c_W": loads.c_W[-1], "v_ref_W": loads.v_ref_W[-1]}
+            if getattr(loads, "k_W", None) is not None:  # the interface stiffness Jacobians with the dampers
+                lin["k_W"], lin["u_ref_W"] = loads.k_W[-1], loads.u_ref_W[-1]
+            items.append(("/cosim/dampers", float(loads.t[-1]), single_precision(lin)))
         if heavy:
             items.append(("/cosim/rail_state", rail.t, {"t": rail.t, "step": step,
                                                         **single_precision(rail.arrays())}))

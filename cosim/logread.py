@@ -262,6 +262,9 @@ def loads_from_messages(msgs: list[dict]) -> ContactLoads:
     if all("c_W" in x and "v_ref_W" in x for x in msgs):  # the coupled run's contact dampers
         damp = {"c_W": np.array([x["c_W"] for x in msgs], dtype=float).reshape(m, n, 3, 3),
                 "v_ref_W": np.array([x["v_ref_W"] for x in msgs], dtype=float).reshape(m, n, 3)}
+    if all("k_W" in x and "u_ref_W" in x for x in msgs):  # the interface stiffness Jacobians
+        damp["k_W"] = np.array([x["k_W"] for x in msgs], dtype=float).reshape(m, n, 3, 3)
+        damp["u_ref_W"] = np.array([x["u_ref_W"] for x in msgs], dtype=float).reshape(m, n, 3)
     patch = first.get("patch")  # absent in version-2 logs: ContactLoads numbers the points of each wheel
     return ContactLoads(np.array([x["t"] for x in msgs]), first["side"], first["wheel"],
                         np.array([x["s_rail"] for x in msgs], dtype=float).reshape(m, n),

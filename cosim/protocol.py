@@ -330,7 +330,8 @@ def parse_loads(msg: Message) -> tuple[ContactLoads, Stations]:
     _need(msg, Kind.LOADS, ("t", "side", "wheel", "patch", "s_rail", "p_contact_W", "f_W", "active",
                             "station_side", "station_s"))
     a = msg.arrays
-    damp = {k: a[k] for k in ("c_W", "v_ref_W") if k in a}  # optional contact dampers (both or neither)
+    # optional contact dampers and interface stiffness (each pair both or neither, checked by ContactLoads)
+    damp = {k: a[k] for k in ("c_W", "v_ref_W", "k_W", "u_ref_W") if k in a}
     loads = ContactLoads(a["t"], a["side"], a["wheel"], a["s_rail"], a["p_contact_W"], a["f_W"], a["active"],
                          patch=a["patch"], **damp)
     if loads.t[-1] != msg.t:

@@ -70,6 +70,12 @@ class CouplingSettings:
                                   "hysteresis, contact.rail_damping) so that the track integrates the velocity-"
                                   "dependent part of the forces implicitly; false: zero-order-hold forces, which "
                                   "drive a ~3 kHz limit cycle of the creep forces on the light rail at 0.1 ms")
+    interface_jacobians: bool = param(False, "-", "also send each contact point's stiffness Jacobian (tangent "
+                                      "normal patch stiffness n_exp N / delta along its normal) and the rail "
+                                      "displacement it used, so that the track integrates the stiff contact "
+                                      "implicitly (the rail-on-contact mode leaves the exchange: macro steps of "
+                                      "0.5 ms and more without iterations, cosim/README.md); needs "
+                                      "contact_dampers")
 
     def setup(self) -> dict[str, Any]:
         """What both sides must agree on at the handshake."""

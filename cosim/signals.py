@@ -110,6 +110,11 @@ class ContactLoads:
     Optional, together (the implicit contact dampers of :mod:`track_fe.contact_damping`): ``c_W (m,n,3,3)``
     N s/m, ``-d f_W / d v_rail`` (:mod:`contact.rail_damping`), and ``v_ref_W (m,n,3)`` m/s, the rail material
     point velocity f_W was evaluated with; the track applies ``f_W + c_W (v_ref_W - v_rail)``.
+    Optional, together (the interface stiffness Jacobians, ``[cosim.coupling] interface_jacobians``):
+    ``k_W (m,n,3,3)`` N/m, ``-d f_W / d u_rail`` (the patch's tangent normal stiffness ``n_exp N / delta`` along
+    its normal, :func:`vehicle_mbs.linearization.stiffness_penetration`), and ``u_ref_W (m,n,3)`` m, the rail
+    material point displacement f_W was evaluated with; the track applies ``f_W + k_W (u_ref_W - u_rail)``
+    (implicitly, :mod:`track_fe.contact_damping`) besides the damper term.
     """
 
     t: np.ndarray
@@ -122,6 +127,8 @@ class ContactLoads:
     c_W: np.ndarray | None = None
     v_ref_W: np.ndarray | None = None
     patch: np.ndarray | None = None
+    k_W: np.ndarray | None = None
+    u_ref_W: np.ndarray | None = None
 
     def __post_init__(self):
         t = np.atleast_1d(np.ascontiguousarray(self.t, dtype=np.float64))
@@ -157,6 +164,19 @@ class ContactLoads:
         if self.c_W is not None:
             for name, shape in (("c_W", (m, n, 3, 3)), ("v_ref_W", (m, n, 3))):
                 object.__setattr__(self, name, _float_array("ContactLoads", name, getattr(self, name), shape))
+        if (self.k_W is None) != (self.u_ref_W is None):
+            raise ProtocolError("ContactLoads: k_W and u_ref_W (interface stiffness) come together or not at all")
+        if self.k_W is not None:
+            for name, shape in (("k_W", (m, n, 3, 3)), ("u_ref_W", (m, n, 3))):
+                object.__setattr__(self, name, _float_array("ContactLoads", name, getattr(self, name), shape))
+
+    def _optional(self, sl) -> dict:
+        """The optional arrays (dampers, stiffness) of the samples ``sl`` (a slice), as keyword arguments."""
+        out = {}
+        for a, b in (("c_W", "v_ref_W"), ("k_W", "u_ref_W")):
+            if getattr(self, a) is not None:
+                out[a], out[b] = getattr(self, a)[sl], getattr(self, b)[sl]
+        return out
 
     @property
     def m(self) -> int:
@@ -169,18 +189,18 @@ class ContactLoads:
     def sample(self, i: int) -> ContactLoads:
         """The i-th sample time alone (m = 1)."""
         sl = slice(i, i + 1) if i >= 0 else slice(self.m + i, self.m + i + 1)
-        damp = {} if self.c_W is None else {"c_W": self.c_W[sl], "v_ref_W": self.v_ref_W[sl]}
         return ContactLoads(self.t[sl], self.side, self.wheel, self.s_rail[sl], self.p_contact_W[sl],
-                            self.f_W[sl], self.active[sl], patch=self.patch, **damp)
+                            self.f_W[sl], self.active[sl], patch=self.patch, **self._optional(sl))
 
     @staticmethod
     def concat(parts: list[ContactLoads]) -> ContactLoads:
         """Join batches of the same contact points along time."""
         first = parts[0]
         damp = {}
-        if all(p.c_W is not None for p in parts):
-            damp = {"c_W": np.concatenate([p.c_W for p in parts]),
-                    "v_ref_W": np.concatenate([p.v_ref_W for p in parts])}
+        for a, b in (("c_W", "v_ref_W"), ("k_W", "u_ref_W")):
+            if all(getattr(p, a) is not None for p in parts):
+                damp[a] = np.concatenate([getattr(p, a) for p in parts])
+                damp[b] = np.concatenate([getattr(p, b) for p in parts])
         return ContactLoads(
             np.concatenate([p.t for p in parts]), first.side, first.wheel,
             np.concatenate([p.s_rail for p in parts]), np.concatenate([p.p_contact_W for p in parts]),
@@ -192,6 +212,8 @@ class ContactLoads:
         out = {k: getattr(self, k) for k in ("t", "side", "wheel", "patch", "s_rail", "p_contact_W", "f_W", "active")}
         if self.c_W is not None:
             out["c_W"], out["v_ref_W"] = self.c_W, self.v_ref_W
+        if self.k_W is not None:
+            out["k_W"], out["u_ref_W"] = self.k_W, self.u_ref_W
         return out
 
 

@@ -61,28 +61,44 @@ class ToyVehicle:
     t: float = 0.0
     z: float = 0.0
     v: float = 0.0
+    #: send the interface Jacobians with every load sample: k_W = k_c, c_W = c_c (N/m, N s/m, = -d f / d z2 and
+    #: -d f / d dz2 of the force on the rail) and the rail state u_ref_W, v_ref_W the force was evaluated with
+    jacobians: bool = False
 
     @property
     def dt(self) -> float:
         return self.p.dt_vehicle
 
-    def _force(self, t, z, v, rail: RailStateField | None) -> float:
+    @staticmethod
+    def _rail(t, rail: RailStateField | None) -> tuple[float, float]:
         if rail is None:
-            z2 = v2 = 0.0
-        else:
-            u, _, du, _ = rail.at([0], [0.0], t)
-            z2, v2 = u[0, 2], du[0, 2]
+            return 0.0, 0.0
+        u, _, du, _ = rail.at([0], [0.0], t)
+        return float(u[0, 2]), float(du[0, 2])
+
+    def _force(self, t, z, v, rail: RailStateField | None) -> float:
+        z2, v2 = self._rail(t, rail)
         r, dr = self.p.r(t)
         return self.p.k_c * (z2 + r - z) + self.p.c_c * (v2 + dr - v)
 
-    def _loads(self, ts, fs) -> ContactLoads:
+    def _loads(self, ts, fs, refs=None) -> ContactLoads:
+        """Loads (m,1) on the rail from the wheel forces ``fs``; with :attr:`jacobians` also the interface
+        Jacobians at the rail states ``refs`` [(z2, dz2)] the forces were evaluated with."""
         m = len(ts)
         f = np.zeros((m, 1, 3))
         f[:, 0, 2] = -np.asarray(fs)
-        return ContactLoads(np.asarray(ts), [0], [0], np.zeros((m, 1)), np.zeros((m, 1, 3)), f, np.ones((m, 1), bool))
+        jac = {}
+        if self.jacobians:
+            k, c, ur, vr = np.zeros((m, 1, 3, 3)), np.zeros((m, 1, 3, 3)), np.zeros((m, 1, 3)), np.zeros((m, 1, 3))
+            k[:, 0, 2, 2], c[:, 0, 2, 2] = self.p.k_c, self.p.c_c
+            ur[:, 0, 2] = [x[0] for x in refs]
+            vr[:, 0, 2] = [x[1] for x in refs]
+            jac = {"k_W": k, "u_ref_W": ur, "c_W": c, "v_ref_W": vr}
+        return ContactLoads(np.asarray(ts), [0], [0], np.zeros((m, 1)), np.zeros((m, 1, 3)), f, np.ones((m, 1), bool),
+                            **jac)
 
     def initial_loads(self) -> ContactLoads:
-        return self._loads([self.t], [self._force(self.t, self.z, self.v, None)])
+        return self._loads([self.t], [self._force(self.t, self.z, self.v, None)], [(0.0, 0.0)])
 
     def stations(self, horizon: float) -> Stations:
         return Stations([0], [0.0])
@@ -94,7 +110,7 @@ class ToyVehicle:
         n = round((t_end - t0) / p.dt_vehicle)
         h = (t_end - t0) / n
         acc = lambda t, z, v: (self._force(t, z, v, rail) - p.m1 * p.g) / p.m1  # noqa: E731
-        ts, fs = [], []
+        ts, fs, refs = [], [], []
         z, v = self.z, self.v
         for j in range(n):
             t = t0 + j * h
@@ -107,8 +123,10 @@ class ToyVehicle:
             tn = t_end if j == n - 1 else t0 + (j + 1) * h
             ts.append(tn)
             fs.append(self._force(tn, z, v, rail))
+            if self.jacobians:
+                refs.append(self._rail(tn, rail))
         self.t, self.z, self.v = t_end, z, v
-        return self._loads(ts, fs)
+        return self._loads(ts, fs, refs)
 
     def checkpoint(self):
         if self.events is not None:
@@ -147,6 +165,14 @@ class ToyTrack:
         h = (t_end - t0) / n
         f = lambda t: float(loads.arrays_at(t)[2][:, 2].sum())  # noqa: E731
         acc = lambda t, z, v: (-p.k2 * z - p.c2 * v + f(t)) / p.m2  # noqa: E731
+        if loads.h.k_W is not None:
+            # the interface Jacobians: the force on the rail f + k (u_ref - z2) + c (v_ref - dz2), its rail-state
+            # part integrated with the rail (here inside the RK4 stages; the FE track: in its Newmark step)
+            def acc(t, z, v):
+                k, ur = loads.stiffness_at(t)
+                c, vr = loads.dampers_at(t)
+                fz = f(t) + float((k[:, 2, 2] * (ur[:, 2] - z)).sum() + (c[:, 2, 2] * (vr[:, 2] - v)).sum())
+                return (-p.k2 * z - p.c2 * v + fz) / p.m2
         z, v = self.z, self.v
         for j in range(n):
             t = t0 + j * h

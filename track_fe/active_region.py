@@ -385,7 +385,8 @@ class ActiveRegionIntegrator:
 
         The load extent (or ``s_range = (s_min, s_max)``, m, centreline) decides whether the region moves first.
         ``damper``: :class:`track_fe.contact_damping.PointDampers` integrated implicitly (the applied load at
-        t + dt is then ``f_next - D_c v_{n+1}``, stored as the next step's f_n).
+        t + dt is then ``f_next - D_c v_{n+1}``, with the interface stiffness ``damper.K`` also ``- K_c u_{n+1}``,
+        stored as the next step's f_n).
         """
         s_min, s_max = s_range if s_range is not None else self._load_range(f_next)
         if not self.covers(s_min, s_max):
@@ -407,10 +408,18 @@ class ActiveRegionIntegrator:
             cache = r.info.get("influence")
             if cache is None:
                 cache = r.info["influence"] = InfluenceCache(lambda x, r=r: self._solve(r, x), r.hi - r.lo, r.lo)
-            du = woodbury_solve(b + damper_matvec(damper, cache, v), damper, cache, self.c1)
+            # with the stiffness: f_{n+1} = f - D_c v_{n+1} - K_c (u_n + du): (K_eff + c1 D_c + K_c) du = b + D_c v_n
+            # - K_c u_n
+            b = b + damper_matvec(damper, cache, v)
+            kd = damper.stiffness()
+            if kd is not None:
+                b = b - damper_matvec(kd, cache, u)
+            du = woodbury_solve(b, damper.implicit(self.c1), cache, self.c1)
         u1 = u + du
         v1 = self.c1 * du - v
         a1 = self.c0 * du - self.c2 * v - a
         if damper is not None and damper.c:
             f = f - damper_matvec(damper, cache, v1)
+            if kd is not None:
+                f = f - damper_matvec(kd, cache, u1)
         return ActiveState(state.t + self.dt, r.lo, r.hi, self.n, u1, v1, a1, f, f_next, state.buffers)

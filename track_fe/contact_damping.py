@@ -48,17 +48,34 @@ class PointDampers:
     ``key (c,)`` int: side * 2^32 + rail element index (identifies the element for the influence cache);
     ``dofs (c,12)`` int: global free-DOF indices of the element's two rail nodes (-1 = fixed);
     ``W (c,12,3)``: nodal loads (N, N m) of a unit force (N) at the point = the map of element DOF rates to the
-    point velocity (transposed); ``C (c,3,3)`` N s/m: the damper matrices in W.
+    point velocity (transposed); ``C (c,3,3)`` N s/m: the damper matrices in W. Optional ``K (c,3,3)`` N/m: the
+    interface stiffness Jacobians ``-d f / d u_p`` (``[cosim.coupling] interface_jacobians``), integrated
+    implicitly with the dampers: the step matrix becomes ``K_eff + c1 D_c + K_c``, the same low-rank update with
+    ``C + K / c1`` (:meth:`implicit`).
     """
 
     key: np.ndarray
     dofs: np.ndarray
     W: np.ndarray
     C: np.ndarray
+    K: np.ndarray | None = None
 
     @property
     def c(self) -> int:
         return int(self.key.shape[0])
+
+    def implicit(self, c1: float) -> PointDampers:
+        """The points with ``C + K / c1`` (N s/m): ``c1 D_c + K_c`` is then one low-rank term of the step matrix
+        ``K_eff + c1 (D_c + K_c / c1)`` (itself without stiffness)."""
+        if self.K is None:
+            return self
+        return PointDampers(self.key, self.dofs, self.W, self.C + self.K / c1)
+
+    def stiffness(self) -> PointDampers | None:
+        """The points with the stiffness K as their matrices (for :func:`damper_matvec`), or None."""
+        if self.K is None:
+            return None
+        return PointDampers(self.key, self.dofs, self.W, self.K)
 
     def point_velocity(self, x_at: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
         """Point velocities ``W^T q_dot (c,3)`` (m/s) with ``x_at(dofs) -> values`` of the DOF rates (0 at -1)."""
@@ -73,10 +90,11 @@ class PointDampers:
         return d[keep], vals[keep]
 
 
-def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None) -> PointDampers:
+def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None, K_W=None) -> PointDampers:
     """:class:`PointDampers` of points on rail ``side (c,)`` at rail arc lengths ``s_rail (c,)`` m with lever arms
-    ``arm_W = p - r_c (c,3)`` m (contact point minus the section centroid, equation 20) and dampers ``C_W (c,3,3)``
-    N s/m. Points off the meshed rail must be removed by the caller.
+    ``arm_W = p - r_c (c,3)`` m (contact point minus the section centroid, equation 20), dampers ``C_W (c,3,3)``
+    N s/m and optional stiffness Jacobians ``K_W (c,3,3)`` N/m. Points off the meshed rail must be removed by
+    the caller.
 
     ``fast``: both rails in one pass and W by the compiled equation-22 kernel :func:`track_fe._shape_nb.damper_W`
     (default when numba is available), or the numpy path (world shape matrices per rail); they agree to round-off
@@ -88,6 +106,7 @@ def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None) -> 
     s = np.atleast_1d(np.asarray(s_rail, float))
     a = np.asarray(arm_W, float).reshape(-1, 3)
     C = np.asarray(C_W, float).reshape(-1, 3, 3)
+    Kc = None if K_W is None else np.asarray(K_W, float).reshape(-1, 3, 3)
     c = s.shape[0]
     if fast is None:
         fast = _shape_nb.AVAILABLE
@@ -102,7 +121,7 @@ def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None) -> 
         Lt, At, Dt = _rail_tables(model)
         W = np.empty((c, 12, 3))
         _shape_nb.damper_W(fe, xi, Lt, At, np.ascontiguousarray(a), W)
-        return PointDampers(side * (1 << 32) + e, Dt[fe], W, C)
+        return PointDampers(side * (1 << 32) + e, Dt[fe], W, C, Kc)
     mesh = model.mesh
     W = np.zeros((c, 12, 3))
     dofs = np.full((c, 12), -1, np.int64)
@@ -121,7 +140,7 @@ def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None) -> 
         W[sel] = Nw[:, :3, :].transpose(0, 2, 1) + Nw[:, 3:, :].transpose(0, 2, 1) @ ax
         dofs[sel] = model.rail_dofs[sd, e]
         key[sel] = sd * (1 << 32) + e
-    return PointDampers(key, dofs, W, C)
+    return PointDampers(key, dofs, W, C, Kc)
 
 
 class InfluenceCache:

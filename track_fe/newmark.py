@@ -96,7 +96,9 @@ class Newmark:
 
         ``damper``: :class:`track_fe.contact_damping.PointDampers` integrated implicitly: the load at t + dt is
         ``f_next - D_c v_{n+1}`` with ``v_{n+1} = c1 (u_{n+1} - u_n) - v_n``, so
-        ``(K_eff + c1 D_c) u_{n+1} = rhs + D_c (c1 u_n + v_n)`` (Sherman-Morrison-Woodbury on the kept factor)."""
+        ``(K_eff + c1 D_c) u_{n+1} = rhs + D_c (c1 u_n + v_n)`` (Sherman-Morrison-Woodbury on the kept factor).
+        With the interface stiffness ``damper.K`` the load is ``f_next - D_c v_{n+1} - K_c u_{n+1}`` and the
+        matrix ``K_eff + c1 D_c + K_c`` (the same update, :meth:`PointDampers.implicit`)."""
         b = self.rhs(state, np.asarray(f_next, dtype=float))
         if damper is None or damper.c == 0:
             return self.finish(state, self.factor(b))
@@ -106,7 +108,7 @@ class Newmark:
         if cache is None:
             cache = self._influence = InfluenceCache(self.factor, self.n)
         b = b + damper_matvec(damper, cache, self.c1 * state.u + state.v)
-        return self.finish(state, woodbury_solve(b, damper, cache, self.c1))
+        return self.finish(state, woodbury_solve(b, damper.implicit(self.c1), cache, self.c1))
 
     def initial_state(self, f0: np.ndarray, u0: np.ndarray | None = None, v0: np.ndarray | None = None,
                       t0: float = 0.0, solver: str = "auto") -> NewmarkState:

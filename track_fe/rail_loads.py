@@ -24,6 +24,8 @@ class RailLoads:
     linearization ``-d f_W / d v_rail`` of the force on the rail w.r.t. the rail material point velocity, and
     ``v_ref_W (n,3)`` m/s, the rail point velocity ``f_W`` was evaluated with; the track then applies
     ``f_W + c_W (v_ref_W - v_p)`` with its own rail point velocity v_p at the step end (both None: f_W as given).
+    Optional interface stiffness Jacobians, likewise: ``k_W (n,3,3)`` N/m, ``-d f_W / d u_rail``, and
+    ``u_ref_W (n,3)`` m, the rail point displacement ``f_W`` was evaluated with: ``+ k_W (u_ref_W - u_p)``.
     """
 
     side: np.ndarray
@@ -33,6 +35,8 @@ class RailLoads:
     active: np.ndarray | None = None
     c_W: np.ndarray | None = None
     v_ref_W: np.ndarray | None = None
+    k_W: np.ndarray | None = None
+    u_ref_W: np.ndarray | None = None
 
     def __post_init__(self):
         side = np.ascontiguousarray(np.atleast_1d(self.side), dtype=np.int64)
@@ -53,12 +57,16 @@ class RailLoads:
             object.__setattr__(self, name, arr)
         if (self.c_W is None) != (self.v_ref_W is None):
             raise ValueError("RailLoads: give both c_W and v_ref_W (implicit contact dampers) or neither")
-        if self.c_W is not None:
-            c = np.ascontiguousarray(self.c_W, dtype=np.float64).reshape(-1, 3, 3) if n else np.zeros((0, 3, 3))
-            vr = np.ascontiguousarray(self.v_ref_W, dtype=np.float64).reshape(-1, 3) if n else np.zeros((0, 3))
+        if (self.k_W is None) != (self.u_ref_W is None):
+            raise ValueError("RailLoads: give both k_W and u_ref_W (interface stiffness) or neither")
+        for cn, vn in (("c_W", "v_ref_W"), ("k_W", "u_ref_W")):
+            if getattr(self, cn) is None:
+                continue
+            c = np.ascontiguousarray(getattr(self, cn), dtype=np.float64).reshape(-1, 3, 3) if n else np.zeros((0, 3, 3))
+            vr = np.ascontiguousarray(getattr(self, vn), dtype=np.float64).reshape(-1, 3) if n else np.zeros((0, 3))
             if c.shape != (n, 3, 3) or vr.shape != (n, 3):
-                raise ValueError(f"RailLoads: c_W {c.shape} / v_ref_W {vr.shape}, expected ({n},3,3) / ({n},3)")
-            for name, arr in (("c_W", c), ("v_ref_W", vr)):
+                raise ValueError(f"RailLoads: {cn} {c.shape} / {vn} {vr.shape}, expected ({n},3,3) / ({n},3)")
+            for name, arr in ((cn, c), (vn, vr)):
                 if not np.all(np.isfinite(arr)):
                     raise ValueError(f"RailLoads.{name} contains NaN or infinity")
                 object.__setattr__(self, name, arr)
@@ -68,12 +76,12 @@ class RailLoads:
         return int(self.side.shape[0])
 
     @staticmethod
-    def trusted(side, s_rail, p_contact_W, f_W, active, c_W=None, v_ref_W=None) -> RailLoads:
+    def trusted(side, s_rail, p_contact_W, f_W, active, c_W=None, v_ref_W=None, k_W=None, u_ref_W=None) -> RailLoads:
         """Construct without checks or copies from arrays already of the right dtype and shape (e.g. slices of a
         validated :class:`track_fe.recorded.LoadHistory`): the per-step fast path."""
         obj = object.__new__(RailLoads)
         for name, val in (("side", side), ("s_rail", s_rail), ("p_contact_W", p_contact_W), ("f_W", f_W),
-                          ("active", active), ("c_W", c_W), ("v_ref_W", v_ref_W)):
+                          ("active", active), ("c_W", c_W), ("v_ref_W", v_ref_W), ("k_W", k_W), ("u_ref_W", u_ref_W)):
             object.__setattr__(obj, name, val)
         return obj
 

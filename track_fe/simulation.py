@@ -237,13 +237,19 @@ class TrackSimulation:
         self._t0, self._n, self._state, self._loads = float(t0), 0, state, loads
 
     def _dampers(self, loads: RailLoads):
-        """(loads with the explicit part ``f_W + c_W v_ref_W``, PointDampers of the active points on the meshed
-        rail with a nonzero c_W) or (loads, None) without dampers (:mod:`track_fe.contact_damping`)."""
-        if loads.c_W is None:
+        """(loads with the explicit part ``f_W + c_W v_ref_W [+ k_W u_ref_W]``, PointDampers of the active points
+        on the meshed rail with a nonzero c_W or k_W) or (loads, None) without dampers and stiffness
+        (:mod:`track_fe.contact_damping`)."""
+        k_W = getattr(loads, "k_W", None)
+        if loads.c_W is None and k_W is None:
             return loads, None
         from track_fe.contact_damping import point_dampers
 
-        sel = loads.active & np.any(loads.c_W != 0.0, axis=(1, 2))
+        c_W = loads.c_W if loads.c_W is not None else np.zeros((loads.n, 3, 3))
+        nz = np.any(c_W != 0.0, axis=(1, 2))
+        if k_W is not None:
+            nz |= np.any(k_W != 0.0, axis=(1, 2))
+        sel = loads.active & nz
         for sd in (0, 1):
             m = sel & (loads.side == sd)
             if m.any():
@@ -251,11 +257,14 @@ class TrackSimulation:
         if not sel.any():
             return loads, None
         f = loads.f_W.copy()
-        f[sel] += np.einsum("cij,cj->ci", loads.c_W[sel], loads.v_ref_W[sel])
+        if loads.c_W is not None:
+            f[sel] += np.einsum("cij,cj->ci", c_W[sel], loads.v_ref_W[sel])
+        if k_W is not None:
+            f[sel] += np.einsum("cij,cj->ci", k_W[sel], loads.u_ref_W[sel])
         side, s = loads.side[sel], loads.s_rail[sel]
         arm = loads.p_contact_W[sel] - self.centroid(side, s)
         eff = RailLoads.trusted(loads.side, loads.s_rail, loads.p_contact_W, f, loads.active)
-        return eff, point_dampers(self.model, side, s, arm, loads.c_W[sel])
+        return eff, point_dampers(self.model, side, s, arm, c_W[sel], K_W=None if k_W is None else k_W[sel])
 
     def step(self, loads_next: RailLoads, nodal: SparseLoad | None = None) -> None:
         """One step of ``dt`` under ``loads_next`` at ``t + dt`` (with its implicit contact dampers, if any).
