@@ -148,7 +148,14 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
         loads = vehicle.initial_loads()
         stations = vehicle.stations(horizon)
         channel.send(loads_message(loads, stations, 0))
-        r_prev, r_last = None, parse_rail_state(channel.expect(Kind.RAIL_STATE, 0, 0))[0]
+        r_prev, obs0 = None, None
+        r_last, obs0 = parse_rail_state(channel.expect(Kind.RAIL_STATE, 0, 0))
+        # the vehicle side of the interface Jacobians (Gauss-Seidel: the track's reply answers the loads of the
+        # same step, so the rail's response to the vehicle's input beyond the extrapolated one is consistent)
+        take_g = settings.interface_jacobians and settings.scheme == "gauss-seidel" and \
+            hasattr(vehicle, "set_compliance")
+        if take_g and "compliance_W" in obs0:
+            vehicle.set_compliance(obs0["compliance_W"])
         res.wall["startup"] = time.perf_counter() - wall0  # handshake + the track's start (static solve)
         accel = make_accelerator(settings.acceleration, settings.omega0, settings.reuse) \
             if settings.scheme == "implicit" else None
@@ -170,6 +177,8 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
                 w["exchange"] += time.perf_counter() - c
                 r_new, obs = parse_rail_state(msg)
                 w["track"] += float(msg.meta.get("wall_track", 0.0))
+                if take_g and "compliance_W" in obs:
+                    vehicle.set_compliance(obs["compliance_W"])
                 iters = 1
             else:
                 cp = vehicle.checkpoint()
@@ -256,16 +265,23 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
         track.start(loads0)
         wall = time.perf_counter() - c
 
-        def reply(step: int, it: int, wall_s: float) -> None:
+        compliance = getattr(track, "compliance", None) if settings.interface_jacobians else None
+
+        def reply(step: int, it: int, wall_s: float, loads: ContactLoads | None = None) -> None:
             # the rail state at the stations (equation 10 with rates) and the observations are track work too:
             # counted in wall_track, so that the vehicle's "exchange" is the transport and codec only
             c = time.perf_counter()
             extra = track.observe() if observe else None
+            if compliance is not None and loads is not None:
+                G = compliance(loads)  # the condensed compliance at the contact points (interface Jacobians)
+                if G is not None:
+                    extra = dict(extra or {})
+                    extra["compliance_W"] = G
             rail = track.rail_state(stations)
             wall_s += time.perf_counter() - c
             channel.send(rail_state_message(rail, step, it, extra, {"wall_track": wall_s}))
 
-        reply(0, 0, wall)
+        reply(0, 0, wall, loads0)
         accepted_tail: ContactLoads = loads0.sample(-1)  # last load sample of the last accepted step
         prev_tail: ContactLoads | None = None
         step = 0
@@ -281,7 +297,7 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
                 c = time.perf_counter()
                 track.advance(t0 + (step + 1) * H, LoadField(hist, settings.extrapolation))
                 wall = time.perf_counter() - c
-                reply(step + 1, 0, wall)
+                reply(step + 1, 0, wall, accepted_tail)
                 msg = channel.recv()
                 if msg.kind == Kind.STOP:
                     channel.stop(msg.t)
@@ -318,7 +334,7 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
             c = time.perf_counter()
             hist = new if accepted_tail.t[-1] >= new.t[0] else ContactLoads.concat([accepted_tail, new])
             track.advance(t0 + step * H, LoadField(hist, "constant"))
-            reply(step, msg.iter, time.perf_counter() - c)
+            reply(step, msg.iter, time.perf_counter() - c, new)
     except BaseException as exc:
         channel.fail(exc)
         raise

@@ -64,6 +64,11 @@ class ToyVehicle:
     #: send the interface Jacobians with every load sample: k_W = k_c, c_W = c_c (N/m, N s/m, = -d f / d z2 and
     #: -d f / d dz2 of the force on the rail) and the rail state u_ref_W, v_ref_W the force was evaluated with
     jacobians: bool = False
+    #: the track's condensed compliance G (m/N) of the rail under the contact (with the contact stiffness),
+    #: set by the Gauss-Seidel scheme from the RAIL_STATE reply (None: not used); see :meth:`_rail_seen`
+    compliance: float | None = None
+    #: (t, g) at the macro-step ends: the track's input g = f_rail + k_W u_ref_W (N) of the last load sample
+    g_hist: list = field(default_factory=list)
 
     @property
     def dt(self) -> float:
@@ -76,8 +81,28 @@ class ToyVehicle:
         u, _, du, _ = rail.at([0], [0.0], t)
         return float(u[0, 2]), float(du[0, 2])
 
-    def _force(self, t, z, v, rail: RailStateField | None) -> float:
+    def _rail_seen(self, t, z, v, rail: RailStateField | None) -> tuple[float, float]:
+        """Rail state (z2 m, dz2 m/s) the contact uses at t with the wheel at z (m), dz1 = v (m/s).
+
+        Without :attr:`compliance`: the exchanged field. With it (the vehicle side of the interface Jacobians):
+        ``z2 = z2_field + G (g - g_pred(t))``, the rail's response to the track's input g = f_rail + k z2 +
+        c dz2 = -k_c (r - z1) - c_c (dr - dz1) (N; independent of the rail state for the linear contact law)
+        beyond the input the field was computed from, g_pred linear through the last two macro-step ends (the
+        field's own extrapolation rule)."""
         z2, v2 = self._rail(t, rail)
+        G, h = self.compliance, self.g_hist
+        if G is None or rail is None or not h:
+            return z2, v2
+        if len(h) >= 2:
+            (ta, ga), (tb, gb) = h[-2], h[-1]
+            g_pred = gb + (gb - ga) * (t - tb) / (tb - ta)
+        else:
+            g_pred = h[-1][1]
+        r, dr = self.p.r(t)
+        return z2 + G * (-self.p.k_c * (r - z) - self.p.c_c * (dr - v) - g_pred), v2
+
+    def _force(self, t, z, v, rail: RailStateField | None) -> float:
+        z2, v2 = self._rail_seen(t, z, v, rail)
         r, dr = self.p.r(t)
         return self.p.k_c * (z2 + r - z) + self.p.c_c * (v2 + dr - v)
 
@@ -124,19 +149,28 @@ class ToyVehicle:
             ts.append(tn)
             fs.append(self._force(tn, z, v, rail))
             if self.jacobians:
-                refs.append(self._rail(tn, rail))
+                refs.append(self._rail_seen(tn, z, v, rail))
         self.t, self.z, self.v = t_end, z, v
-        return self._loads(ts, fs, refs)
+        out = self._loads(ts, fs, refs)
+        if self.jacobians:
+            g = out.f_W[-1, 0, 2] + self.p.k_c * out.u_ref_W[-1, 0, 2] + self.p.c_c * out.v_ref_W[-1, 0, 2]
+            self.g_hist = self.g_hist[-1:] + [(ts[-1], float(g))]
+        return out
+
+    def set_compliance(self, compliance_W: np.ndarray) -> None:
+        """The track's condensed compliance at the contact point (1,3,3) m/N (its zz entry is used)."""
+        self.compliance = float(np.asarray(compliance_W).reshape(-1, 3, 3)[0, 2, 2])
 
     def checkpoint(self):
         if self.events is not None:
             self.events.add("vehicle", "checkpoint", self.t)
-        return (self.t, self.z, self.v)
+        return (self.t, self.z, self.v, list(self.g_hist))
 
     def restore(self, cp) -> None:
         if self.events is not None:
             self.events.add("vehicle", "restore", cp[0])
-        self.t, self.z, self.v = cp
+        self.t, self.z, self.v = cp[:3]
+        self.g_hist = list(cp[3])
 
     def observe(self) -> dict[str, np.ndarray]:
         return {"z1": np.array([self.z]), "dz1": np.array([self.v])}
@@ -183,6 +217,15 @@ class ToyTrack:
             z += h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z)
             v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
         self.t, self.z, self.v = t_end, z, v
+
+    def compliance(self, loads: ContactLoads) -> np.ndarray | None:
+        """Condensed compliance (1,3,3) m/N of the rail at the contact point with the contact stiffness of the
+        last load sample: the static ``1 / (k2 + k_W)`` vertically (None without stiffness Jacobians)."""
+        if loads.k_W is None:
+            return None
+        G = np.zeros((1, 3, 3))
+        G[0, 2, 2] = 1.0 / (self.p.k2 + float(loads.k_W[-1, 0, 2, 2]))
+        return G
 
     def rail_state(self, stations: Stations) -> RailStates:
         k = stations.side.shape[0]
