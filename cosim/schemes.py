@@ -23,6 +23,12 @@ conditionally stable: the explicit schemes diverge once H exceeds a fraction of 
 mode (wheel on rail-pad mode of the real system, a few kHz), Jacobi earlier than Gauss-Seidel. The implicit scheme
 is stable for any H and differs from the monolithic solution only by the linear-in-time interpolation inside the
 step (second order); its cost is the number of iterations (IQN-ILS: typically 2-4 at tol = 1e-6).
+
+Interface Jacobians (``interface_jacobians``, cosim/README.md): the loads carry the contact stiffness ``k_W`` and
+the rail displacement ``u_ref_W`` they were evaluated with, which the track integrates implicitly (the stiff
+rail-on-contact mode leaves the exchange); with Gauss-Seidel the track's reply also carries its condensed
+compliance at the contact (``obs.compliance_W``), handed to a vehicle that has ``set_compliance`` (the toy; not
+the real car yet). Both explicit schemes keep their order (second with linear extrapolation).
 """
 
 from __future__ import annotations
