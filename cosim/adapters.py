@@ -44,13 +44,14 @@ _SLOT_PATCH = np.tile(SLOT_PATCH, 4)
 
 def mean_sample(samples: list[tuple]) -> tuple:
     """One load sample from the per-step samples ``(s_rail (n,), p_rail_W (n,3), f_W (n,3), active (n,)
-    [, c_W (n,3,3), v_ref_W (n,3) [, k_W (n,3,3), u_ref_W (n,3)]])`` of an interval (anti-aliasing of the decimated extraction).
+    [, c_W (n,3,3), v_ref_W (n,3) [, k_W (n,3,3), u_ref_W (n,3)]])`` of an interval (anti-aliasing of the
+    decimated extraction).
 
     Rule, per contact point: ``active`` = active at any step; the force ``f_W`` and the damper ``c_W`` = their
     means over all steps (an inactive step counts as zero, so the interval's impulse is kept; the stiffness
-    ``k_W`` likewise); the position of the
-    moving point load (``s_rail``, ``p_rail_W``), ``v_ref_W`` and ``u_ref_W`` = the means over its active steps weighted by
-    |f_W| (:func:`vehicle_mbs.outputs.weighted_mean`: exact for one active step). One sample is returned as is."""
+    ``k_W`` likewise); the position of the moving point load (``s_rail``, ``p_rail_W``), ``v_ref_W`` and
+    ``u_ref_W`` = the means over its active steps weighted by |f_W| (:func:`vehicle_mbs.outputs.weighted_mean`:
+    exact for one active step). One sample is returned as is."""
     if len(samples) == 1:
         return samples[0]
     from vehicle_mbs.outputs import weighted_mean

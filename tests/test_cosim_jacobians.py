@@ -59,3 +59,62 @@ def test_jacobian_schemes_are_second_order_against_the_monolithic_solution(schem
 def test_gauss_seidel_with_jacobians_beats_the_explicit_exchange():
     """Same macro step: the compliance correction removes most of the extrapolation error (10x on the toy)."""
     assert _err("gauss-seidel", 4e-4, 0.0256) < 0.2 * _err("gauss-seidel", 4e-4, 0.0256, jac=False)
+
+
+def _stiff_loads(m=3, n=4, seed=3):
+    from cosim.signals import ContactLoads
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(1e-4, 2e-4, m))
+    nrm = rng.normal(size=(m, n, 3))
+    nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
+    K = 1.5e9 * nrm[..., :, None] * nrm[..., None, :]
+    return ContactLoads(t, [0, 0, 1, 1][:n], [0, 0, 1, 1][:n], rng.normal(size=(m, n)), rng.normal(size=(m, n, 3)),
+                        rng.normal(size=(m, n, 3)), np.ones((m, n), bool), k_W=K,
+                        u_ref_W=rng.normal(size=(m, n, 3)) * 1e-4)
+
+
+def test_stiffness_jacobians_round_trip_through_the_protocol_and_the_log(tmp_path):
+    from cosim.log import CosimRecorder, LogWriter
+    from cosim.logread import loads_history, read_log
+    from cosim.protocol import decode, encode, loads_message, parse_loads
+    from cosim.signals import Stations
+
+    L = _stiff_loads()
+    back, _ = parse_loads(decode(encode(loads_message(L, Stations(np.array([0]), np.array([1.0])), 3), 0)))
+    assert back.k_W.tobytes() == L.k_W.tobytes() and back.u_ref_W.tobytes() == L.u_ref_W.tobytes()
+    assert back.c_W is None
+    path = tmp_path / "k.mcap"
+    with LogWriter(path, {"name": "jacobians"}) as w:
+        CosimRecorder(w).record_loads(L)
+    back = loads_history(read_log(path))
+    assert back.k_W.tobytes() == L.k_W.tobytes() and back.u_ref_W.tobytes() == L.u_ref_W.tobytes()
+
+
+def test_malformed_stiffness_jacobians_are_refused():
+    from cosim.errors import ProtocolError
+    from cosim.signals import ContactLoads
+
+    L = _stiff_loads()
+    base = (L.t, L.side, L.wheel, L.s_rail, L.p_contact_W, L.f_W, L.active)
+    with pytest.raises(ProtocolError, match="together"):
+        ContactLoads(*base, k_W=L.k_W)
+    bad = L.u_ref_W.copy()
+    bad[0, 1, 2] = np.nan
+    with pytest.raises(ProtocolError, match="NaN"):
+        ContactLoads(*base, k_W=L.k_W, u_ref_W=bad)
+
+
+def test_load_field_blends_the_stiffness_like_the_force():
+    from cosim.fields import LoadField
+
+    L = _stiff_loads()
+    fld = LoadField(L, "linear")
+    k, u = fld.stiffness_at(float(L.t[1]))
+    assert k.tobytes() == L.k_W[1].tobytes() and u.tobytes() == L.u_ref_W[1].tobytes()
+    tq = 0.25 * L.t[1] + 0.75 * L.t[2]
+    w = (tq - L.t[1]) / (L.t[2] - L.t[1])
+    k, u = fld.stiffness_at(tq)
+    np.testing.assert_allclose(k, (1 - w) * L.k_W[1] + w * L.k_W[2], rtol=1e-12)
+    np.testing.assert_allclose(u, (1 - w) * L.u_ref_W[1] + w * L.u_ref_W[2], rtol=1e-12)
+    assert fld.at(tq).k_W.shape == (1, 4, 3, 3)

@@ -62,7 +62,8 @@ class RailLoads:
         for cn, vn in (("c_W", "v_ref_W"), ("k_W", "u_ref_W")):
             if getattr(self, cn) is None:
                 continue
-            c = np.ascontiguousarray(getattr(self, cn), dtype=np.float64).reshape(-1, 3, 3) if n else np.zeros((0, 3, 3))
+            c = (np.ascontiguousarray(getattr(self, cn), dtype=np.float64).reshape(-1, 3, 3) if n
+                 else np.zeros((0, 3, 3)))
             vr = np.ascontiguousarray(getattr(self, vn), dtype=np.float64).reshape(-1, 3) if n else np.zeros((0, 3))
             if c.shape != (n, 3, 3) or vr.shape != (n, 3):
                 raise ValueError(f"RailLoads: {cn} {c.shape} / {vn} {vr.shape}, expected ({n},3,3) / ({n},3)")
