@@ -16,7 +16,8 @@
     scheme = "gauss-seidel"        # gauss-seidel | jacobi | implicit
     macro_step = 1.0e-3            # s, integer multiple of the vehicle step
     acceleration = "iqn-ils"       # implicit: none | constant | aitken | iqn-ils
-    interface_jacobians = false    # true: the track integrates the contact stiffness implicitly (cosim/README.md)
+    interface_jacobians = false    # true: the track integrates the contact stiffness implicitly (cosim/README.md;
+                                   # with extrapolation = "constant" on the real car, Gauss-Seidel at 0.5 ms)
 
     [cosim.zenoh]                  # cosim.transport_zenoh.ZenohSettings (default: loopback peers)
 """

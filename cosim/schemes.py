@@ -79,9 +79,9 @@ class CouplingSettings:
     interface_jacobians: bool = param(False, "-", "also send each contact point's stiffness Jacobian (tangent "
                                       "normal patch stiffness n_exp N / delta along its normal) and the rail "
                                       "displacement it used, so that the track integrates the stiff contact "
-                                      "implicitly (the rail-on-contact mode leaves the exchange: macro steps of "
-                                      "0.5 ms and more without iterations, cosim/README.md); needs "
-                                      "contact_dampers")
+                                      "implicitly (the rail-on-contact mode leaves the exchange: Gauss-Seidel "
+                                      "at 0.5 ms without iterations, with extrapolation = \"constant\" on the "
+                                      "real car, cosim/README.md); needs contact_dampers")
 
     def setup(self) -> dict[str, Any]:
         """What both sides must agree on at the handshake."""

@@ -1,11 +1,12 @@
 """The interface Jacobians on the real car and FE track (suburban-short, every axle in the R = 300 m curve): at a
-macro step of 0.5 ms (explicit Gauss-Seidel diverges from 0.4 ms, cosim/README.md) the coupled run with the
-track-side stiffness Jacobians is stable without iterations, and its rail deflection and wheel loads stay within
-the stated tolerances of the explicit run at 0.1 ms, computed in the same test as the reference (itself within
-2.3 kN of the implicit scheme at 0.1 ms). The tolerances are what this scheme achieves today (the vehicle side's
-compliance is missing on the real car, cosim/README.md): wheel-load medians within 8 %, every sample within 35 %
-of the reference, the rail's vertical displacement at the stations within 20 % of its peak (measured
-2026-12-21: medians 3.5-6.5 % off, samples 28.5 %, rail 71 um of a 442 um peak, i.e. 16 %)."""
+macro step of 0.5 ms (explicit Gauss-Seidel with linear extrapolation diverges from 0.4 ms, cosim/README.md) the
+coupled run with the track-side stiffness Jacobians, the vehicle holding the last rail state over the macro step,
+is stable with one exchange per step, and its wheel loads and rail deflection stay within the stated tolerances of
+the explicit run at 0.1 ms, computed in the same test as the reference (itself within 2.3 kN of the implicit
+scheme at 0.1 ms). Tolerances: the 1/50/99 percentiles of every wheel's load within 3.5 %, every sample within
+10 %, the rail's vertical displacement at the stations within 7 % of its peak (measured 2026-12-21: 2.7/1.0/1.3 %,
+7.5 %, 23.5 um of a 442 um peak = 5.3 %; over 20 ms against the implicit reference the percentiles are within
+2 %, cosim/README.md)."""
 
 import numpy as np
 import pytest
@@ -25,7 +26,10 @@ def _run(tmp_path, H, jac):
     doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
     doc["cosim"]["observation_points"] = []
     doc["cosim"]["log_every"] = 1
-    doc["cosim"]["coupling"].update({"macro_step": H, "interface_jacobians": jac})
+    # with the Jacobians the vehicle holds the last rail state over the macro step (linear extrapolation of a rail
+    # whose ~1 kHz mode the 2 kHz exchange aliases drove a macro-step sawtooth of +-8 kN, cosim/README.md)
+    doc["cosim"]["coupling"].update({"macro_step": H, "interface_jacobians": jac,
+                                     "extrapolation": "constant" if jac else "linear"})
     case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
     out = tmp_path / f"H{H}_{int(jac)}"
     res = run_coupled(case, out, transport="inprocess", duration=DUR, progress=False, log_process=False)
@@ -46,7 +50,6 @@ def test_half_millisecond_macro_step_with_jacobians_against_the_tenth_millisecon
     assert L1.k_W is not None and L1.u_ref_W is not None  # the Jacobians went over the wire and into the log
     np.testing.assert_allclose(L0.t, L1.t, rtol=0, atol=1e-9)  # the same sample times
     assert res.info["result"].iterations == [1] * 20  # one exchange per macro step
-    med0, med1 = np.median(Q0, axis=0), np.median(Q1, axis=0)
     rel = np.abs(Q1 - Q0) / Q0
     # the rail's vertical displacement at the stations at the common exchange times (every 0.5 ms)
     common = sorted(set(R0) & set(R1))
@@ -57,8 +60,9 @@ def test_half_millisecond_macro_step_with_jacobians_against_the_tenth_millisecon
         assert np.allclose(a.s_rail, b.s_rail, atol=1e-3)  # the car is where the reference's car is
         du = max(du, float(np.abs(a.u_W[:, 2] - b.u_W[:, 2]).max()))
         peak = max(peak, float(np.abs(a.u_W[:, 2]).max()))
-    print(f"medians ref {np.round(med0 / 1e3, 1)} kN, jac {np.round(med1 / 1e3, 1)} kN; max |dQ|/Q {rel.max():.3f}; "
+    p0, p1 = (np.percentile(Q, [1, 50, 99], axis=0) for Q in (Q0, Q1))
+    print(f"percentiles 1/50/99 max rel diff {np.abs(p1 / p0 - 1).max(axis=1)}; max |dQ|/Q {rel.max():.3f}; "
           f"rail |du_z| {du * 1e6:.1f} um of peak {peak * 1e6:.1f} um")
-    assert np.all(np.abs(med1 / med0 - 1.0) < 0.08)
-    assert rel.max() < 0.35
-    assert du < 0.20 * peak
+    assert np.all(np.abs(p1 / p0 - 1.0) < 0.035)
+    assert rel.max() < 0.10
+    assert du < 0.07 * peak
