@@ -47,7 +47,8 @@ def _run(tmp_path, H, jac):
 def test_half_millisecond_macro_step_with_jacobians_against_the_tenth_millisecond_reference(tmp_path):
     L0, Q0, R0, _ = _run(tmp_path, 1e-4, False)
     L1, Q1, R1, res = _run(tmp_path, 5e-4, True)
-    assert L1.k_W is not None and L1.u_ref_W is not None  # the Jacobians went over the wire and into the log
+    lin = read_log(res.files["cosim_mcap"]).topic("/cosim/dampers")  # the linearization's record in the log
+    assert lin and all("k_W" in m and "u_ref_W" in m for m in lin)  # the Jacobians went over the wire
     np.testing.assert_allclose(L0.t, L1.t, rtol=0, atol=1e-9)  # the same sample times
     assert res.info["result"].iterations == [1] * 20  # one exchange per macro step
     rel = np.abs(Q1 - Q0) / Q0
