@@ -245,7 +245,7 @@ class VehicleAdapter:
         rail state field at (side, s_rail, t), r_c the displaced section centroid (equation 20's reference).
 
         With :attr:`jacobians` also k_W (N_SLOTS,3,3) N/m = -d f_rail / d u_rail = k_n n n^T, the patch's tangent
-        normal stiffness ``k_n = n_exp N / delta`` (:func:`vehicle_mbs.linearization.stiffness_penetration`: Hertz
+        normal stiffness ``k_n = n_exp N / delta`` (:func:`vehicle_mbs.outputs.patch_normal_stiffness`: Hertz
         1.5, the conformal patch its own exponent) along its unit normal n (the direction of the normal force),
         and u_ref_W (N_SLOTS,3) m = u + theta x (p - r_c), the rail material point displacement; then the field is
         read at the time the contact read it (the step's middle with ``solver.contact_sampling = "midpoint"``)
@@ -265,13 +265,11 @@ class VehicleAdapter:
                                 fl(batch.phi), fl(batch.A_contact_W), float(self.sim.speed_ref), cfg.polach,
                                 cfg.normal, v_min=cfg.v_min)
         if jac:
-            from vehicle_mbs.linearization import stiffness_penetration
+            from vehicle_mbs.outputs import patch_normal_stiffness
 
-            pen = stiffness_penetration(batch).reshape(N_SLOTS)[idx]
+            kn = patch_normal_stiffness(batch).reshape(N_SLOTS)[idx]  # n_exp N / delta
             fn = fl(batch.f_normal_W)
             N = np.sqrt((fn * fn).sum(axis=-1))
-            ok = (pen > 1e-9) & (N > 0.0)
-            kn = np.where(ok, 1.5 * N / np.where(ok, pen, 1.0), 0.0)  # = n_exp N / delta
             nrm = fn / np.where(N > 0.0, N, 1.0)[:, None]
             k[idx] = kn[:, None, None] * nrm[:, :, None] * nrm[:, None, :]
         field = self.provider.field

@@ -415,3 +415,17 @@ class Recorder:
                     "wheels": np.zeros((0, 8), WHEEL_DTYPE), "points": np.zeros((0, 4, NSLOT), POINT_DTYPE)}
         return {"t": np.array(self._t), "speed": np.array(self._v), "bodies": np.stack(self._b),
                 "wheels": np.stack(self._w), "points": np.stack(self._p)}
+
+
+def patch_normal_stiffness(batch) -> np.ndarray:
+    """Tangent normal stiffness ``k_n = n_exp N / delta`` (4,NSLOT) N/m of every contact patch of a batch (zero
+    where inactive, unloaded or not penetrating): the stiffness of the vehicle's own contact springs
+    (:func:`vehicle_mbs.linearization.stiffness_penetration`: Hertz 1.5 N / delta, the conformal patch its own
+    exponent), what the co-simulation's interface Jacobians hand to the track."""
+    from .linearization import stiffness_penetration
+
+    pen = stiffness_penetration(batch)
+    fn = np.asarray(batch.f_normal_W, dtype=float)
+    N = np.sqrt((fn * fn).sum(axis=-1))
+    ok = np.asarray(batch.active, dtype=bool) & (pen > 1e-9) & (N > 0.0)
+    return np.where(ok, 1.5 * N / np.where(ok, pen, 1.0), 0.0)
