@@ -52,6 +52,42 @@ def test_advance_pose_is_the_exact_constant_rate_motion(vals, seed, tau):
             np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-12)
 
 
+def test_mid_step_rates_predict_the_mean_position_and_the_mid_step_axle():
+    """Constant accelerations: the predicted position is the mean of p + v t + a t^2/2 over the step (exact), and
+    on a wheelset spinning at w_s about its axle while its frame yaws at Omega (A(t) = Rz(Omega t) A0 Ry(w_s t),
+    the steady curve) the predicted axle direction is the one at mid-step to O(h^3); the constant-rate prediction
+    misses it by Omega w_s h^2/8 (the spin x yaw term)."""
+    from vehicle_mbs.step_forces import mid_step_rates
+
+    h, Om, ws = 5e-4, 16.7 / 300.0, 16.7 / 0.43
+    rng = np.random.default_rng(1)
+    p0, a = rng.normal(size=(1, 3)), rng.normal(0, 3, (1, 3))
+    A0 = Rotation.random(random_state=2).as_matrix()
+
+    def pose(t):
+        return expm(_skew([0, 0, Om * t])) @ A0 @ expm(_skew([0, ws * t, 0]))
+
+    def omega(t):   # W: the yaw rate plus the spin about the current axle
+        return np.array([0, 0, Om]) + ws * pose(t)[:, 1]
+
+    v0 = rng.normal(0, 20, (1, 3))
+    w0, w_prev = omega(0.0)[None], omega(-h)[None]
+    v_prev = v0 - a * h
+    A_T, s = np.eye(3)[None], np.zeros(1)
+    v_e, w_e = mid_step_rates(v0, w0, (v_prev, w_prev))
+    p_c, A_c, _ = advance_pose(p0, A0[None], v_e, w_e, A_T, s, 0.5 * h)
+    tt = np.linspace(0.0, h, 20001)
+    p_mean = np.trapezoid(p0 + v0 * tt[:, None] + 0.5 * a * tt[:, None] ** 2, tt, axis=0) / h
+    np.testing.assert_allclose(p_c[0], p_mean, rtol=0, atol=1e-13)
+    axle_mid = pose(0.5 * h)[:, 1]
+    err = np.abs(A_c[0][:, 1] - axle_mid).max()
+    assert err < 1e-9, err      # O(h^3): 1e-10 here, against 7e-8 for the constant-rate prediction
+    _, A_c0, _ = advance_pose(p0, A0[None], v0, w0, A_T, s, 0.5 * h)    # constant rates
+    err0 = np.linalg.norm(A_c0[0][:, 1] - axle_mid)
+    assert err0 == pytest.approx(Om * ws * h**2 / 8, rel=0.03)
+    assert mid_step_rates(v0, w0, None) == (v0, w0)
+
+
 def _flange_run(dt: float, sampling: str, T: float = 1.2):
     from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config

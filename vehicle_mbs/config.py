@@ -186,7 +186,8 @@ class SolverParams:
                       gt=0.0, le=5.0e-3)
     contact_sampling: Literal["midpoint", "start"] = param(
         "midpoint", "-", "where the loads frozen over a step are evaluated: \"midpoint\" at the pose predicted "
-        "for the middle of the step (p + v h/2, rotation by omega h/2; no h/2 lag), \"start\" at the step start "
+        "for the middle of the step (the step's mean position p + v h/2 + a h^2/6 and the rotation by "
+        "omega h/2 + alpha h^2/8, with the last step's accelerations; no h/2 lag), \"start\" at the step start "
         "(the scheme before 2026-12-17; its lag drives a flange-contact roll oscillation, benchmarks/bench_vehicle.py)")
     integrator: Literal["RK44", "ExplicitMidpoint", "ExplicitEuler"] = param(
         "RK44", "-", "exudyn explicit Lie-group integrator for the bodies")

@@ -5,8 +5,12 @@ unstable and are linearized inside the step, where exudyn's explicit RK integrat
 
 * normal contact: per wheel a ground spring with the tangent Hertz stiffness K_c = sum 1.5 N / delta n n^T,
   reset to zero force at every step start, plus a frozen correction of its O(h) ground-damper bias (with mid-step
-  sampling, VehicleSimulation's default, the spring is centred at the predicted mid-step point instead and the
-  correction is left out: its mean over the step is then zero by construction);
+  sampling, VehicleSimulation's default, the spring is centred at the predicted mean position of the step instead
+  (:func:`vehicle_mbs.step_forces.mid_step_rates`) and the correction is left out: its mean over the step is then
+  ~zero, so the frozen loads the vehicle records are the forces applied; tests/test_vehicle_momentum.py). The
+  spring has no stiffness along the track (:func:`spring_normals`, and what exudyn gets is projected again as the
+  track turns, :meth:`ContactLinearization.apply_springs`): the rail is uniform along it, and a ground spring
+  stiff along the rolling direction turned the rolling speed into a spurious force;
 * spin creep: per wheelset a bogie -> wheelset torsional damper d = sum f11 r^2 / V about the axle, with a
   velocity offset equal to the spin rate at the step start.
 
@@ -26,7 +30,7 @@ from railcore.strict import ConfigError
 from .config import VehicleConfig
 
 __all__ = ["cross3", "Centreline", "F_CREEP_REF", "check_step_size", "creep_constants", "creep_tables",
-           "spring_terms", "spin_terms", "rail_velocities", "ContactLinearization"]
+           "spring_normals", "spring_terms", "spin_terms", "rail_velocities", "ContactLinearization"]
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -134,6 +138,25 @@ def stiffness_penetration(batch) -> np.ndarray:
     return np.where(hertz, pen, pen * 1.5 / np.where(hertz, 1.5, ne))
 
 
+def spring_normals(fn: np.ndarray, xi_W: np.ndarray | None) -> np.ndarray:
+    """The patches' normal forces fn (4,NSLOT,3) N without their components along the track tangents xi_W (4,3)
+    (unit, W) at the wheelsets: fn - (fn . xi) xi; fn itself if xi_W is None. What the linearization springs use.
+
+    The rail is uniform along the track (to O(x_lead / R) ~ 1e-4 in a curve), so a displacement of a wheelset
+    along it leaves every penetration unchanged: the true tangent stiffness k n n^T has no xi column. The strip
+    model's normal is the wheel's, in its axle plane: on a wheelset yawed by psi against the track it leans
+    -psi n_y along xi (~6 mrad on the leading flanging wheel in R = 300 m). A ground spring with that normal took
+    the rolling speed for a penetration rate V n_xi ~ 0.1 m/s: a +-K V n_xi h/2 force ramp over every step
+    (+-20 kN at 0.5 ms) whose response within the step left a mean force ~K^2 V n_xi h^3 / (24 m_ws) (~0.5 kN
+    per flanging wheel at 0.5 ms) that the frozen loads, and so the records, do not contain (issue 14: the
+    curving balance 4-6 % off at 0.5 ms; tests/test_vehicle_momentum.py). The stiffness lost is k n_xi^2 ~ 4e-5 k."""
+    fn = np.asarray(fn, dtype=float)
+    if xi_W is None:
+        return fn
+    xi = np.asarray(xi_W, dtype=float)[:, None, :]                   # (4, 1, 3)
+    return fn - (fn * xi).sum(axis=-1, keepdims=True) * xi
+
+
 def spring_terms(p, A, v, w, act, pen, fn, pw, v_rail, K_set, marker_local2, h, k_cap):
     """The numpy reference of the contact linearization springs (:meth:`ContactLinearization.update_springs`).
 
@@ -231,6 +254,7 @@ class ContactLinearization:
         self._K6 = np.zeros((6, 6))
         self._off8 = np.zeros((8, 6))  # the springs' 6-component offsets (translations set every step)
         self._K_set = np.zeros((8, 3, 3))  # stiffness last sent to each spring (updated on > 2 % change)
+        self._K_sent = np.zeros((8, 3, 3))  # what exudyn has: K_set, or P K_set P (apply_springs with xi_W)
         self._G, self._lg, self._c11_tab, self._v_min = creep_tables(config)
         lg, tab = self._lg, self._c11_tab
         self._c11 = lambda a, b: np.interp(np.log(a / b), lg, tab)
@@ -245,13 +269,18 @@ class ContactLinearization:
         self._d_cap = 1.5 * self._Iyy / dt  # well inside the RK4 real-axis limit 2.785
 
     def state(self) -> np.ndarray:
-        """Stiffnesses currently in the springs (8, 3, 3) N/m, for checkpoints."""
-        return self._K_set.copy()
+        """Stiffnesses of the springs (8, 3, 3) N/m, for checkpoints: the kept K_set and what exudyn has (2, 8, 3,
+        3)."""
+        return np.stack([self._K_set, self._K_sent])
 
-    def set_state(self, K_set: np.ndarray) -> None:
-        self._K_set = np.array(K_set, copy=True)
+    def set_state(self, K_state: np.ndarray) -> None:
+        K_state = np.asarray(K_state, dtype=float)
+        if K_state.ndim == 3:  # a K_set alone (exudyn has it as it is)
+            K_state = np.stack([K_state, K_state])
+        self._K_set = np.array(K_state[0], copy=True)
+        self._K_sent = np.array(K_state[1], copy=True)
         for w, obj in enumerate(self.springs):
-            self._K6[:3, :3] = self._K_set[w]
+            self._K6[:3, :3] = self._K_sent[w]
             self.mbs.SetObjectParameter(obj, "stiffness", self._K6)
 
     def update_springs(self, p, A, v, w, batch, rail_state):
@@ -271,15 +300,34 @@ class ContactLinearization:
         self.apply_springs(upd, K_new, pts)
         return Fc, Tc
 
-    def apply_springs(self, upd, K_new, pts) -> None:
+    def apply_springs(self, upd, K_new, pts, xi_W: np.ndarray | None = None) -> None:
         """Send new stiffnesses (rows ``upd`` of K_new (8,3,3) N/m) and the offsets pts (8,3) m to exudyn.
 
-        Only changed stiffnesses are sent (a 6x6 matrix costs ~8 us per call); the offsets move every step."""
+        Only changed stiffnesses are sent (a 6x6 matrix costs ~8 us per call); the offsets move every step.
+        ``xi_W`` (4,3) the track tangents at the wheelsets now: what exudyn gets is P K P, P = I - xi xi^T, sent
+        again whenever the track has turned under the stiffness last sent (every step in a curve, never on a
+        straight): a stiffness kept for a few steps (the 2 % rule above) would otherwise regain a xi column
+        ~K dtheta, which the rolling speed V turns into the spurious force ramp of :func:`spring_normals`."""
         mbs, springs, K6, off = self.mbs, self.springs, self._K6, self._off8
         if upd.any():
             for wh in np.flatnonzero(upd):
-                K6[:3, :3] = K_new[wh]
                 self._K_set[wh] = K_new[wh]
+                if xi_W is None:
+                    self._K_sent[wh] = K_new[wh]
+                    K6[:3, :3] = K_new[wh]
+                    mbs.SetObjectParameter(springs[wh], "stiffness", K6)
+        if xi_W is not None:
+            Ks, sent = self._K_set, self._K_sent
+            xi8 = np.repeat(np.asarray(xi_W, dtype=float), 2, axis=0)           # (8, 3) per wheel
+            col = np.abs(np.einsum("wij,wj->wi", sent, xi8)).max(axis=1)        # xi column left in exudyn
+            big = np.abs(sent.reshape(8, 9)).max(axis=1)
+            for wh in np.flatnonzero(upd | (col > 1e-7 * big)):
+                x = xi8[wh]
+                Kx = Ks[wh] @ x
+                # P K P = K - (K x) x^T - x (x^T K) + (x^T K x) x x^T  (K symmetric)
+                Kp = Ks[wh] - np.outer(Kx, x) - np.outer(x, Kx) + float(x @ Kx) * np.outer(x, x)
+                sent[wh] = Kp
+                K6[:3, :3] = Kp
                 mbs.SetObjectParameter(springs[wh], "stiffness", K6)
         off[:, :3] = pts  # rotations stay 0
         rows = off.tolist()  # exudyn converts lists faster than array rows (~1.1 against ~2.6 us per call)

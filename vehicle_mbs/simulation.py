@@ -5,11 +5,14 @@ Time stepping: exudyn explicit Lie-group Runge-Kutta (``solver.integrator``, def
 step in the pre-step user function and held constant over the step (zero-order hold); the stiff parts are
 linearized inside the step (:mod:`vehicle_mbs.linearization`). Where the loads are evaluated
 (``solver.contact_sampling``): by default ("midpoint") at the pose predicted for the middle of the step from the
-step-start velocities, p + v h/2 and the rotation by omega h/2 (:func:`vehicle_mbs.step_forces.advance_pose`;
-the loads themselves: :class:`vehicle_mbs.step_forces.StepForces`), with the linearization
-springs centred there; sampled at the step start ("start", the earlier scheme) the frozen loads lag the motion by
-h/2. Stability of that explicit coupling: the stiffest contact modes are the Hertz vertical mode of a wheelset
-(~180 Hz, h omega < 2 needs h < 1.7 ms) and the longitudinal creep relaxation of the wheel spin,
+step-start velocities and the last step's accelerations, the step's mean position p + v h/2 + a h^2/6 and the
+rotation by omega h/2 + alpha h^2/8 (:func:`vehicle_mbs.step_forces.mid_step_rates`,
+:func:`~vehicle_mbs.step_forces.advance_pose`; the loads themselves: :class:`vehicle_mbs.step_forces.StepForces`),
+with the linearization springs centred there, so that what they add over the step averages to ~zero and the
+recorded frozen loads are the applied forces (tests/test_vehicle_momentum.py); sampled at the step start
+("start", the earlier scheme) the frozen loads lag the motion by h/2. Stability of that explicit coupling: the
+stiffest contact modes are the Hertz vertical mode of a wheelset (~180 Hz, h omega < 2 needs h < 1.7 ms) and the
+longitudinal creep relaxation of the wheel spin,
 lambda = (2 f11 / V) (r0^2 / Iyy + 1 / m_ws) ~ 2500 1/s at 60 km/h (h lambda < 2 needs h < 0.8 ms). Accuracy is
 stricter where the flange is in contact: at the conformal S1002/UIC60 flange root the contact angle changes fast
 with the wheelset's motion, and an h/2 lag of the contact normal acts as a negative damping of order
@@ -72,7 +75,7 @@ from .outputs import (
     points_to_records,
     rail_loads,
 )
-from .step_forces import StepForces, advance_pose
+from .step_forces import StepForces, advance_pose, mid_step_rates
 from .track import RigidTrack
 from .wheelrail import Kinematics
 
@@ -103,6 +106,7 @@ class Checkpoint:
     t_offset: float
     K_set: np.ndarray
     pending: tuple = ()  # the open recording interval: (head, steps, running sums) of VehicleSimulation
+    vw_prev: tuple | None = None  # body velocities (v, w) at the last step's start (the mid-step prediction)
 
 
 class VehicleSimulation:
@@ -154,6 +158,7 @@ class VehicleSimulation:
         self._rec_head: tuple | None = None
         self._rec_steps: list = []
         self._rec_acc = IntervalAccumulator()  # the same interval as running sums (fast path)
+        self._vw_prev: tuple | None = None  # (v, w) (7,3) at the last step's start (mid-step prediction)
         self._step_callback: Callable | None = None
         self.timing = {"contact": 0.0, "prestep": 0.0, "total": 0.0, "steps": 0}
         # the step of the phase: settling (quasi-static) may take a larger one than the run
@@ -356,6 +361,13 @@ class VehicleSimulation:
             p, A, v, w = self.read_states()
             _, A_T = self._update_s(p)
             p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau) if mid else (p, A, self.s)
+        if mid:
+            # with the accelerations of the last step: the mean position and the mid-step orientation, where the
+            # linearization springs centred there add ~nothing to the frozen loads on average (mid_step_rates)
+            if self._vw_prev is not None:
+                v_e, w_e = mid_step_rates(v, w, self._vw_prev)
+                p_c, A_c, s_c = advance_pose(p, A, v_e, w_e, A_T, self.s, tau, self.fast_forces)
+            self._vw_prev = (v.copy(), w.copy())
         # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
         # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
         # (the coupled start, settle_coupled)
@@ -369,9 +381,9 @@ class VehicleSimulation:
         self.timing["contact"] += time.perf_counter() - t1
         self._last_batch = batch
         FT, upd, K_new, pts, d, om_rel = self._force_terms(p_c, A_c, v, w, batch, rs, settling, self.fast_forces,
-                                                           h_bias=0.0 if mid else None)
+                                                           h_bias=0.0 if mid else None, xi_W=A_T[3:, :, 0])
         F = FT[0]
-        self.lin.apply_springs(upd, K_new, pts)
+        self.lin.apply_springs(upd, K_new, pts, None if settling else A_T[3:, :, 0])
         self.lin.apply_spin_dampers(d, om_rel)
         if not settling:
             tc = A_T[0][:, 0]
@@ -413,10 +425,11 @@ class VehicleSimulation:
         self.timing["steps"] += 1
         return ok
 
-    def _force_terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None):
+    def _force_terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None,
+                     xi_W: np.ndarray | None = None):
         """:meth:`vehicle_mbs.step_forces.StepForces.terms` of this car (the frozen loads and linearization
         parameters of one step, without side effects)."""
-        return self.forces.terms(p, A, v, w, batch, rs, settling, fast, h_bias)
+        return self.forces.terms(p, A, v, w, batch, rs, settling, fast, h_bias, xi_W)
 
     def _set_loads(self, FT: np.ndarray) -> None:
         """Send the loads FT (2,7,3) (forces N, torques N m) that changed since the last step (as lists: exudyn
@@ -588,6 +601,7 @@ class VehicleSimulation:
         self.t_offset = self.t_exu
         self.ctrl_integral = 0.0
         self.step = 0
+        self._vw_prev = None
 
     def advance(self, t_end: float, on_step: Callable | None = None) -> StepOutput | None:
         """Integrate to run time ``t_end`` (s) (settling first if not done). Returns the last step's output.
@@ -626,7 +640,8 @@ class VehicleSimulation:
         return Checkpoint(st, self.t_exu, self.mode, self.s.copy(), self.ctrl_integral,
                           self.wheel_rail.get_state(), self._timers.copy(), len(self.recorder), self.step,
                           self.t_offset,
-                          self.lin.state(), (self._rec_head, tuple(self._rec_steps), self._rec_acc.state()))
+                          self.lin.state(), (self._rec_head, tuple(self._rec_steps), self._rec_acc.state()),
+                          None if self._vw_prev is None else tuple(x.copy() for x in self._vw_prev))
 
     def restore(self, cp: Checkpoint) -> None:
         """Return exactly to ``cp`` (outputs recorded after it are dropped)."""
@@ -648,6 +663,7 @@ class VehicleSimulation:
         self._rec_steps = list(steps)
         if acc is not None:
             self._rec_acc.set_state(acc)
+        self._vw_prev = None if cp.vw_prev is None else tuple(x.copy() for x in cp.vw_prev)
         self.step = cp.step
         self.t_offset = cp.t_offset
         self._h = self.dt if cp.mode == "run" else self._h_settle

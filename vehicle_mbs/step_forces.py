@@ -17,10 +17,10 @@ import numpy as np
 from contact.slots import NSLOT
 
 from . import _prestep_nb
-from .linearization import cross3, rail_velocities, spin_terms, spring_terms, stiffness_penetration
+from .linearization import cross3, rail_velocities, spin_terms, spring_normals, spring_terms, stiffness_penetration
 from .wheelrail import wheelset_resultants
 
-__all__ = ["StepForces", "advance_pose"]
+__all__ = ["StepForces", "advance_pose", "mid_step_rates"]
 
 
 def advance_pose(p, A, v, w, A_T, s, tau, fast: bool = False):
@@ -48,6 +48,21 @@ def advance_pose(p, A, v, w, A_T, s, tau, fast: bool = False):
     return p + tau * v, R @ A, s + tau * (A_T[:, :, 0] * v).sum(axis=1)
 
 
+def mid_step_rates(v, w, vw_prev):
+    """The rates (v_e, w_e) (n,3) m/s, rad/s for :func:`advance_pose` with tau = h/2 that predict, from the
+    step-start velocities v, w (n,3) (W) and those of the previous step's start ``vw_prev`` = (v, w) (None: no
+    previous step, the constant-rate prediction), the mean position over the step and the mid-step orientation:
+    with a = (v - v_prev) / h and alpha = (w - w_prev) / h, p + v h/2 + a h^2/6 (the mean of p + v t + a t^2/2
+    over [0, h]) = p + (h/2) (v + a h/3), and the rotation by w h/2 + alpha h^2/8 = (h/2) (w + alpha h/4) (to
+    second order the pose at t = h/2; on a wheelset spinning at w_s under a track yaw rate Omega the
+    constant-rate rotation leaves the axle's direction off by Omega w_s h^2/8, and alpha h^2/6 would leave
+    -Omega w_s h^2/24). The linearization springs are centred there: their mean force over the step, which the
+    recorded frozen loads lack, was h^2 (a h^2/6 ~ 40 nm at 0.5 ms in R = 300 m, times ~1e9 N/m)."""
+    if vw_prev is None:
+        return v, w
+    return v + (1.0 / 3.0) * (v - vw_prev[0]), w + 0.25 * (w - vw_prev[1])
+
+
 class StepForces:
     """The frozen-load evaluation of one car: ``vehicle`` (VehicleParams), ``lin`` its
     :class:`~vehicle_mbs.linearization.ContactLinearization` (read at every call: step, caps, springs last sent),
@@ -70,7 +85,8 @@ class StepForces:
         self._no_rail_v = np.zeros((4, NSLOT, 3))
         self._HERTZ_EXP = np.full((4, NSLOT), 1.5)  # a batch without n_exp: Hertz patches
 
-    def terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None):
+    def terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None,
+              xi_W: np.ndarray | None = None):
         """The frozen loads and linearization parameters of one step, without side effects.
 
         Returns FT (2,7,3): forces F = FT[0] N and torques T = FT[1] N m on the bodies (W, at the CGs: contact
@@ -79,10 +95,15 @@ class StepForces:
         pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s spin dampers. ``fast``: one call of the
         compiled kernel :func:`vehicle_mbs._prestep_nb.prestep_forces`; else the numpy composition
         (:meth:`numpy`), the reference it is tested against. ``h_bias`` (s): the step of the springs' bias
-        correction (default the integrator's; 0 with mid-step sampling, whose springs are centred mid-step)."""
+        correction (default the integrator's; 0 with mid-step sampling, whose springs are centred mid-step).
+        ``xi_W`` (4,3): the track tangents at the wheelsets, whose components the springs' normals lose
+        (:func:`~vehicle_mbs.linearization.spring_normals`; not while settling, where the normal forces also make
+        the resultants)."""
         hb = self.lin.dt if h_bias is None else h_bias
+        fn = np.asarray(batch.f_normal_W, np.float64)
+        fn_s = fn if settling else spring_normals(fn, xi_W)
         if not fast:
-            return self.numpy(p, A, v, w, batch, rs, settling, hb)
+            return self.numpy(p, A, v, w, batch, rs, settling, hb, fn_s)
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
         v_rail = rail_velocities(batch, rs)
@@ -105,15 +126,16 @@ class StepForces:
         f8 = np.float64  # any PointBatch-like (lists, float32) -> what the kernel is compiled for; no copy if so
         _prestep_nb.prestep_forces(
             p, A, v, w, act, np.asarray(batch.penetration, f8), self._HERTZ_EXP if ne is None else np.asarray(ne, f8),
-            np.asarray(batch.f_normal_W, f8),
+            fn_s,
             np.asarray(batch.p_wheel_W, f8), self._no_rail_v if v_rail is None else v_rail, np.asarray(batch.a, f8),
             np.asarray(batch.b, f8), np.asarray(batch.rolling_radius, f8), np.asarray(batch.force_W, f8),
             np.asarray(batch.moment_W, f8), lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie,
             self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
         return FT, upd, K_new, pts, d, om_rel
 
-    def numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float):
-        """:meth:`terms` as the composition of the numpy functions (the reference of the kernel)."""
+    def numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float, fn_spring: np.ndarray | None = None):
+        """:meth:`terms` as the composition of the numpy functions (the reference of the kernel); ``fn_spring``
+        (4,NSLOT,3) N the normal forces the springs use (default the batch's)."""
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
         FT = np.zeros((2, 7, 3))
@@ -122,7 +144,8 @@ class StepForces:
         F[3:] += Fw
         T[3:] += Mw
         K_new, upd, pts, Fc, Tc = spring_terms(
-            p, A, v, w, act, stiffness_penetration(batch), np.asarray(batch.f_normal_W, dtype=float),
+            p, A, v, w, act, stiffness_penetration(batch),
+            np.asarray(batch.f_normal_W, dtype=float) if fn_spring is None else fn_spring,
             np.asarray(batch.p_wheel_W, dtype=float), rail_velocities(batch, rs), lin._K_set, lin._marker_local2,
             h_bias, lin._k_cap)
         F[3:] += Fc
