@@ -20,10 +20,15 @@ Prints, for the Iberian-gauge Manchester car at 60 km/h on the case-study line o
 3. the accuracy study justifying the step: wheel loads Q and lateral forces Y of the leading wheelset (a) through
    the first transition (s = 190 ... 223 m, 2 s) for dt = 2.5e-4, 5e-4, 1e-3 s against dt = 1.25e-4 s (RMS and
    peak differences of the time histories resampled on a common time base, relative to the static wheel load);
-   (b) in the R = 300 m curve with sustained flange contact on the outer wheel (s = 300 ... 335 m) for
-   dt = 1e-4, 2.5e-4, 5e-4 s against 5e-5 s: the same differences and the 1 / 50 / 99 % percentiles of Q and Y of
-   the outer wheel. ``--sampling start`` runs it with the loads sampled at the step start (the scheme before
-   mid-step sampling, ``solver.contact_sampling``).
+   (b) :func:`curve_convergence`: in the steady R = 300 m curve with sustained flange contact on the leading outer
+   wheel (released at s = 300 m, window 3 ... 6 s, ``--curve-time``) for dt = 1e-4, 2.5e-4, 5e-4, 1e-3 s against
+   5e-5 s (``--curve-dts``, the first the reference): the 1 / 50 / 99 % percentiles of Q and Y of that wheel, their
+   largest relative difference from the reference, and the curving force balance (the car's net lateral wheel
+   force over M (V^2/R - g h/e)). ``--sampling start`` runs both with the loads sampled at the step start (the
+   scheme before mid-step sampling, ``solver.contact_sampling``); ``--skip-speed`` runs only the studies.
+
+The curve study's figures (conformal contact, the shipped step 0.5 ms) are in the README ("Known limitations") and
+benchmarks/README.md. What follows is the history of the rigid-point (Hertz) model.
 
 Accuracy, measured 2026-12-17 (afternoon), outer wheel of the leading wheelset in the R = 300 m curve, percentiles
 1 / 50 / 99 % after 0.6 s, kN (of records sampled every 1 ms; since the records are interval means the study
@@ -86,7 +91,8 @@ Tried on 2026-12-17 (evening) and not kept:
   accuracy study.
 
 Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 6] [--s-start 170] [--full] [--skip-accuracy]
-[--sampling midpoint|start] [--normal-model conformal|hertz]``.
+[--skip-speed] [--curve-time 6] [--curve-dts 5e-5 1e-4 ...] [--sampling midpoint|start]
+[--normal-model conformal|hertz]`` (the curve study's 0.05 ms run takes ~10 minutes on an idle core).
 """
 
 from __future__ import annotations
@@ -260,6 +266,71 @@ def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: flo
               f"{np.sqrt(np.mean(dY**2)):>8.4f} {np.abs(dY).max():>8.4f} {pq:>14} {py:>14}  {status}")
 
 
+#: the curve study's window (s after the release at s = 300 m): the car's lateral equilibrium settles in ~3 s
+CURVE_WINDOW_START = 3.0
+
+
+def curve_run(dt: float, t_end: float, s_start: float = 300.0, sampling: str = "midpoint") -> dict:
+    """One run of the car released at s_start (m) in the R = 300 m curve with step dt (s), 1 ms records (interval
+    means) to t_end (s): t (n,) s, the leading outer (left) wheel's Q, Y (n,) N, the sum of the lateral wheel
+    forces Y_eta (n,) N, speed (n,) m/s, the closed-form unbalanced centrifugal force's factor M (kg) and the
+    rail distance e = geometry.D (m), wall time (s), status."""
+    from vehicle_mbs.simulation import Derailment, VehicleSimulation
+
+    cfg, geo = _setup(s_start, dt, sampling=sampling)
+    sim = VehicleSimulation(cfg, geo)
+    sim.settle()
+    t0 = time.perf_counter()
+    status = "ok"
+    try:
+        sim.advance(t_end)
+    except Derailment as exc:
+        status = f"derailed at t = {exc.info['t']:.2f} s"
+    r = sim.results()
+    return {"t": r["t"], "Q": r["wheels"]["Q"][:, 0], "Y": r["wheels"]["Y"][:, 0],
+            "Y_eta": r["wheels"]["Y_eta"].sum(axis=1), "speed": r["speed"], "M": sim.vehicle.total_mass,
+            "e": geo.D, "wall": time.perf_counter() - t0, "status": status}
+
+
+def curve_statistics(run: dict, t0: float = CURVE_WINDOW_START, R: float = 300.0, cant: float = 0.100) -> dict:
+    """Percentiles 1/50/99 (N) of the leading outer wheel's Q and Y over t > t0 (s), and the curving balance:
+    |mean sum Y_eta| / (M (V^2 / R - g h / e)) (V the mean speed; R (m), cant h (m): the first curve of
+    geometry_suburban.toml)."""
+    late = run["t"] > t0
+    if not late.any():
+        return {}
+    V = float(np.mean(run["speed"][late]))
+    expected = run["M"] * (V**2 / R - 9.81 * cant / run["e"])
+    return {"Q": np.percentile(run["Q"][late], [1, 50, 99]), "Y": np.percentile(run["Y"][late], [1, 50, 99]),
+            "balance": abs(float(np.mean(run["Y_eta"][late]))) / expected}
+
+
+def curve_convergence(dts=(5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 6.0, sampling: str = "midpoint"
+                      ) -> None:
+    """The step study in the steady R = 300 m curve (flange contact on the leading outer wheel): per step the
+    percentiles 1/50/99 of its Q and Y over 3 s ... t_end, their largest relative difference from the first
+    (shortest) step's run, and the curving force balance."""
+    print(f"\nCurve study: released at s = 300 m in the R = 300 m curve, 60 km/h, window {CURVE_WINDOW_START:g}-"
+          f"{t_end:g} s; leading outer wheel, percentiles 1/50/99 (kN); dQ, dY: largest relative difference of the "
+          f"six percentiles from dt = {dts[0]:g} s; balance = |sum Y_eta| / M (V^2/R - g h/e)")
+    print(f"{'dt (s)':>10} {'wall (s)':>9} {'Q 1/50/99':>17} {'Y 1/50/99':>17} {'dQ %':>6} {'dY %':>6} "
+          f"{'balance':>8}  status")
+    ref = None
+    for dt in dts:
+        run = curve_run(dt, t_end, sampling=sampling)
+        st = curve_statistics(run)
+        if not st:
+            print(f"{dt:>10g} {run['wall']:>9.1f}  (too short)  {run['status']}")
+            continue
+        ref = st if ref is None else ref
+        dq = 100 * np.abs(st["Q"] / ref["Q"] - 1).max()
+        dy = 100 * np.abs(st["Y"] / ref["Y"] - 1).max()
+        pq = "/".join(f"{x / 1e3:.1f}" for x in st["Q"])
+        py = "/".join(f"{x / 1e3:.1f}" for x in st["Y"])
+        print(f"{dt:>10g} {run['wall']:>9.1f} {pq:>17} {py:>17} {dq:>6.2f} {dy:>6.2f} {st['balance']:>8.4f}  "
+              f"{run['status']}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sim-time", type=float, default=6.0, help="simulated seconds of the representative stretch")
@@ -269,6 +340,10 @@ def main() -> None:
     ap.add_argument("--full", action="store_true",
                     help="the whole line from the scenario's start (85.8 s simulated) instead of the stretch")
     ap.add_argument("--skip-accuracy", action="store_true")
+    ap.add_argument("--skip-speed", action="store_true", help="only the accuracy studies")
+    ap.add_argument("--curve-time", type=float, default=6.0, help="simulated seconds of each curve-study run")
+    ap.add_argument("--curve-dts", type=float, nargs="+", default=[5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3],
+                    help="steps of the curve study (s), the first the reference")
     ap.add_argument("--sampling", choices=("midpoint", "start"), default="midpoint",
                     help="solver.contact_sampling of the runs (default: midpoint, the shipped default)")
     ap.add_argument("--normal-model", choices=("conformal", "hertz"), default="conformal",
@@ -281,46 +356,47 @@ def main() -> None:
 
     print(f"Vehicle alone on the rigid case-study track ({SCENARIO.name}: Manchester car, Iberian gauge, 60 km/h, "
           f"{NORMAL_MODEL} normal contact); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    from scenarios.config import load_scenario
-    from scenarios.runner import _vehicle_run_time
+    if not args.skip_speed:
+        from scenarios.config import load_scenario
+        from scenarios.runner import _vehicle_run_time
 
-    full_time = _vehicle_run_time(load_scenario(SCENARIO))
-    per_step = {}
-    # warm-up: numba loads its cached kernels at their first call (~1 s), which would land in the first settling
-    extraction_run(5e-4, 0.01, args.s_start, args.sampling)
-    for dt in (2.5e-4, 5e-4):
-        if args.full:
-            r = extraction_run(dt, None, None, args.sampling)
-        else:
-            r = extraction_run(dt, args.sim_time, args.s_start, args.sampling)
-        per_step[dt] = r["wall"] / max(r["steps"], 1)
-        print_extraction(r, full_time, not args.full)
-    for dt in per_step:
-        base = baseline_exudyn(2000, dt)
-        empty = baseline_exudyn(2000, dt, empty_prestep=True)
-        print(f" baseline (same run), dt = {dt * 1e3:g} ms: exudyn alone with frozen loads {1e6 * base:.0f} us/step, "
-              f"with an empty Python pre-step {1e6 * empty:.0f} us/step; full step / baseline = "
-              f"{per_step[dt] / base:.1f}x; load average now {os.getloadavg()[0]:.1f}")
-    # exudyn's module without range checks (its documented switch EXUDYN_MODULE=fast, or sys.exudynFast = True
-    # before the first import): the same baseline in a fresh process
-    import subprocess
-    import sys
+        full_time = _vehicle_run_time(load_scenario(SCENARIO))
+        per_step = {}
+        # warm-up: numba loads its cached kernels at their first call (~1 s), which would land in the first settling
+        extraction_run(5e-4, 0.01, args.s_start, args.sampling)
+        for dt in (2.5e-4, 5e-4):
+            if args.full:
+                r = extraction_run(dt, None, None, args.sampling)
+            else:
+                r = extraction_run(dt, args.sim_time, args.s_start, args.sampling)
+            per_step[dt] = r["wall"] / max(r["steps"], 1)
+            print_extraction(r, full_time, not args.full)
+        for dt in per_step:
+            base = baseline_exudyn(2000, dt)
+            empty = baseline_exudyn(2000, dt, empty_prestep=True)
+            print(f" baseline (same run), dt = {dt * 1e3:g} ms: exudyn alone with frozen loads {1e6 * base:.0f} "
+                  f"us/step, with an empty Python pre-step {1e6 * empty:.0f} us/step; full step / baseline = "
+                  f"{per_step[dt] / base:.1f}x; load average now {os.getloadavg()[0]:.1f}")
+        # exudyn's module without range checks (its documented switch EXUDYN_MODULE=fast, or sys.exudynFast = True
+        # before the first import): the same baseline in a fresh process
+        import subprocess
+        import sys
 
-    root = str(SCENARIO.parents[1])
-    code = (f"import sys; sys.path.insert(0, {root!r}); sys.argv = ['x']; from benchmarks.bench_vehicle import "
-            "baseline_exudyn; print(' '.join(str(baseline_exudyn(2000, dt)) for dt in (2.5e-4, 5e-4)))")
-    for mod in ("", "fast"):
-        r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, EXUDYN_MODULE=mod), capture_output=True,
-                           text=True)
-        vals = r.stdout.strip().splitlines()[-1].split() if r.returncode == 0 and r.stdout.strip() else []
-        name = "exudynCPPfast (EXUDYN_MODULE=fast)" if mod else "exudynCPP (the default)"
-        if len(vals) == 2:
-            print(f" baseline in a fresh process, exudyn module {name}: {1e6 * float(vals[0]):.0f} / "
-                  f"{1e6 * float(vals[1]):.0f} us per step at 0.25 / 0.5 ms")
-    print(f" peak resident memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+        root = str(SCENARIO.parents[1])
+        code = (f"import sys; sys.path.insert(0, {root!r}); sys.argv = ['x']; from benchmarks.bench_vehicle import "
+                "baseline_exudyn; print(' '.join(str(baseline_exudyn(2000, dt)) for dt in (2.5e-4, 5e-4)))")
+        for mod in ("", "fast"):
+            r = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, EXUDYN_MODULE=mod),
+                               capture_output=True, text=True)
+            vals = r.stdout.strip().splitlines()[-1].split() if r.returncode == 0 and r.stdout.strip() else []
+            name = "exudynCPPfast (EXUDYN_MODULE=fast)" if mod else "exudynCPP (the default)"
+            if len(vals) == 2:
+                print(f" baseline in a fresh process, exudyn module {name}: {1e6 * float(vals[0]):.0f} / "
+                      f"{1e6 * float(vals[1]):.0f} us per step at 0.25 / 0.5 ms")
+        print(f" peak resident memory {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     if not args.skip_accuracy:
         accuracy(sampling=args.sampling)
-        accuracy((5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3), 2.1, 300.0, "R = 300 m curve, flange contact", args.sampling)
+        curve_convergence(tuple(args.curve_dts), args.curve_time, sampling=args.sampling)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ Oracles:
 * the curving force balance: the lateral wheel forces of the whole car balance the unbalanced centrifugal force
   m (V^2/R - g h / e) (m the car's mass, h the cant, e the distance of the rail axes; a wrong lever, sign or frame
   in the patch resultants breaks it); measured against the every-step mean;
-* the shipped vehicle step against a 4x shorter one: the percentiles 1/50/99 of Q and Y within 3 %.
+* the shipped vehicle step against a 4x shorter one: the percentiles 1/50/99 of Q and Y within 3 %, and the
+  balance above within 3 % at both (benchmarks/bench_vehicle.py has the study against 0.05 ms).
 """
 
 from __future__ import annotations
@@ -27,7 +28,9 @@ def _run(dt: float, t_end: float = 4.5):
 
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
     cfg = load_vehicle_config("manchester_passenger_iberian", {
-        "run": {"s_start": 300.0}, "solver": {"dt": dt, "settle_time": 1.0},
+        # 1 ms records (interval means) at every step: records of N steps are N-step means, so comparing steps
+        # needs the same record interval
+        "run": {"s_start": 300.0}, "solver": {"dt": dt, "settle_time": 1.0, "record_every": max(1, round(1e-3 / dt))},
         "contact": {"normal_model": "conformal"}})
     sim = VehicleSimulation(cfg, geo)
     sim.settle()
@@ -52,7 +55,7 @@ def _pct(x):
     return np.percentile(x, [1, 50, 99])
 
 
-pytestmark = pytest.mark.slow   # ~4.5 s simulated per run (18000 steps): minutes on the shared machine
+pytestmark = pytest.mark.slow   # ~4.5 s simulated per run (9000 and 36000 steps): minutes on the shared machine
 
 
 def test_outer_wheel_forces_are_steady(shipped):
@@ -75,10 +78,18 @@ def test_curving_force_balance(shipped):
     assert abs(abs(Y_net) / abs(expected) - 1.0) < 0.03, (Y_net, expected)
 
 
+def _balance(sim, geo, r):
+    late = r["t"] > T0
+    V = float(np.mean(r["speed"][late]))
+    expected = sim.vehicle.total_mass * (V**2 / 300.0 - G * 0.100 / geo.D)
+    return abs(r["wheels"]["Y_eta"][late].sum(axis=1).mean()) / expected
+
+
 def test_shipped_step_is_converged(shipped):
     dt, (_, _, r) = shipped
-    _, _, ref = _run(dt / 4)
+    sim4, geo4, ref = _run(dt / 4)
     for name in ("Q", "Y"):
         a = _pct(r["wheels"][name][r["t"] > T0, 0])
         b = _pct(ref["wheels"][name][ref["t"] > T0, 0])
         np.testing.assert_allclose(a, b, rtol=0.03, err_msg=name)
+    assert abs(_balance(sim4, geo4, ref) - 1.0) < 0.03

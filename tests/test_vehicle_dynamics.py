@@ -102,11 +102,12 @@ def steady_curve():
                     {"kind": "transition", "start": 20.0, "length": 30.0},
                     {"kind": "curve", "start": 50.0, "length": 600.0, "radius": R, "direction": "left",
                      "cant": h}])
-    # dt = 0.25 ms (tread contact only, R = 1200 m): the frozen per-step loads leave an O(h^3) bias in the net
-    # lateral force (a small difference of the wheels' large ones). With the default mid-step sampling it is
-    # 0.3 % at 0.25 ms and 9 % at 0.5 ms here; sampled at the step start 1 % at 0.5 ms, 12 % at 1 ms
+    # dt = 0.5 ms (the shipped step). The net lateral force is a small difference of the wheels' large ones: the
+    # linearization springs' mean force over a step, which the records lacked, biased it by O(h^3) (+1.9 % at
+    # 0.25 ms, +15 % at 0.5 ms with the conformal contact) until the springs lost their stiffness along the track
+    # and were centred at the step's predicted mean position (tests/test_vehicle_momentum.py): -0.9 % at 0.5 ms
     cfg = load_vehicle_config("manchester_passenger", {"run": {"s_start": 80.0, "speed": V},
-                                                       "solver": {"dt": 2.5e-4, "settle_time": 1.5}})
+                                                       "solver": {"dt": 5e-4, "settle_time": 1.5}})
     sim = VehicleSimulation(cfg, geo)
     sim.settle()
     sim.advance(5.0)
@@ -120,10 +121,8 @@ def test_steady_curve_lateral_force_balances_unbalanced_centrifugal_force(steady
     steady = r["t"] > 1.0
     Y_net = r["wheels"]["Y_eta"][steady].sum(axis=1).mean()
     expected = sim.vehicle.total_mass * (V**2 / R - G * h / geo.D)
-    # measured +0.27 % (2026-12-21; the step's bias above); 1 % catches a 10 % wrong mass or speed, the 5 % before
-    # did not see a step twice as long
-    # with the conformal contact (the default since the run measured above): +1.9 % at the same step; 3 % (the
-    # curving-balance goal of issue 14) still catches a 10 % wrong mass or speed (4.6 % / 40 % of Y_net)
+    # measured -0.9 % (conformal contact, 0.5 ms; the step's bias above); 3 % (the curving-balance goal of
+    # issue 14) catches a 10 % wrong mass or speed (4.6 % / 40 % of Y_net)
     assert Y_net == pytest.approx(expected, rel=0.03)
     assert np.all(np.abs(r["speed"] / V - 1) < 5e-3)
     assert r["wheels"]["Q"][steady].sum(axis=1).mean() == pytest.approx(

@@ -18,8 +18,9 @@ stricter where the flange is in contact: at the conformal S1002/UIC60 flange roo
 with the wheelset's motion, and an h/2 lag of the contact normal acts as a negative damping of order
 k_geo h / 2 there: with start sampling, steps of 0.25-0.5 ms drive a ~180 Hz roll oscillation of the leading
 wheelset in the R = 300 m curves and even 0.1 ms overshoots the wheel-load peaks; midpoint sampling removes the
-lag. The default dt = 0.1 ms is what the accuracy study of benchmarks/bench_vehicle.py (transition and curve)
-justifies for flange contact (its figures: benchmarks/README.md).
+lag. The default dt = 0.5 ms is what the accuracy study of benchmarks/bench_vehicle.py (transition and curve)
+justifies for flange contact with the conformal contact model (the rigid-point Hertz model needs 0.1 ms; the
+figures: README "Known limitations", benchmarks/README.md).
 
 Speed: a PI controller pushes the car body along the track tangent at its arc length,
 F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (feed-forward for the grade).
