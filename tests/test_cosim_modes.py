@@ -59,15 +59,18 @@ def test_extracted_loads_are_physical(extracted):
 
 def test_extract_interval_keeps_the_interval_means_of_the_same_run(extracted, tmp_path):
     """A decimated sample is the mean over the steps of its interval (anti-aliasing, issue 14), not one step."""
+    from vehicle_mbs.config import load_vehicle_config
+
     res, _ = extracted
-    dec = extract(_case(extract_interval=5e-4), tmp_path, duration=DURATION, progress=False)
+    interval = 2 * load_vehicle_config("manchester_passenger_iberian").solver.dt   # two vehicle steps per sample
+    dec = extract(_case(extract_interval=interval), tmp_path, duration=DURATION, progress=False)
     L, D = res.loads, dec.loads
-    assert D.m == round(DURATION / 5e-4)
+    assert D.m == round(DURATION / interval)
     idx = np.searchsorted(L.t, D.t - 1e-12)
     np.testing.assert_allclose(L.t[idx], D.t, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(np.diff(D.t), 5e-4, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(D.t), interval, rtol=1e-9)
     # the same deterministic run: every kept sample is the mean of the every-step samples from its label on
-    k = int(round(5e-4 / float(np.median(np.diff(L.t)))))
+    k = int(round(interval / float(np.median(np.diff(L.t)))))
     assert k >= 2
     assert idx[-1] + k <= L.m
     f = np.where(L.active[..., None], L.f_W, 0.0)
