@@ -57,16 +57,19 @@ def _residuals(sim, r, t0: float = 0.4):
 def test_records_are_the_applied_forces_laterally(curve_run):
     sim, r = curve_run
     (dP, J), _, _ = _residuals(sim, r)
-    # relative to the lateral momentum change (M V^2 / R ~ 40 kN); measured 1e-4 (2.5e-2 before the fix)
+    # relative to the lateral momentum change (M V^2 / R ~ 40 kN): measured 1.1e-4; 2.1e-2 with the springs stiff
+    # along the track, 2.4e-3 with them centred at the constant-rate mid-step pose (no mid_step_rates)
     err = abs((dP - J).sum()) / abs(dP.sum())
-    assert err < 5e-3, err
+    assert err < 1e-3, err
 
 
 def test_records_are_the_applied_forces_vertically(curve_run):
     sim, r = curve_run
     _, (dP, J), weight_impulse = _residuals(sim, r)
     err = abs((dP - J).sum()) / (weight_impulse * dP.size)
-    assert err < 5e-4, err    # measured 1.2e-5 (4.3e-3 before the fix)
+    # relative to the weight: measured 1.2e-5; 3.4e-3 with the springs stiff along the track, 1.4e-4 without
+    # mid_step_rates
+    assert err < 5e-5, err
 
 
 # --- the two pieces of the fix, as pure functions / against a recording stand-in for exudyn
