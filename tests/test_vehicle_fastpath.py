@@ -335,3 +335,32 @@ def test_numpy_path_is_the_plain_evaluation_bitwise(geo):
     for k in ("bodies", "wheels", "points"):
         for name in a[k].dtype.names:
             np.testing.assert_array_equal(a[k][name], b[k][name], err_msg=f"{k}.{name}")
+
+
+def test_springs_lose_their_stiffness_along_the_track_in_both_paths(sim):
+    """With the track tangents (the running pre-step), kernel and numpy composition agree and the new stiffnesses
+    have no column along the wheelsets' track tangents (vehicle_mbs.linearization.spring_normals); while settling
+    the tangents are ignored (the normal forces also make the resultants there)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(11)
+    p, A, v, w, batch, rs, settling, K_set = random_case(sim, rng)
+    xi = Rotation.random(4, random_state=4).as_matrix()[:, :, 0]
+    sim.lin._K_set = K_set.copy()
+    fast = sim._force_terms(p, A, v, w, batch, rs, False, True, xi_W=xi)
+    ref = sim._force_terms(p, A, v, w, batch, rs, False, False, xi_W=xi)
+    for x, y in zip(fast, ref):
+        _close(np.asarray(x, float), np.asarray(y, float), 1e-12)
+    K, upd = fast[2], fast[1]
+    assert upd.any()
+    for wh in np.flatnonzero(upd):
+        assert np.abs(K[wh] @ xi[wh // 2]).max() <= 1e-12 * np.abs(K[wh]).max()
+    plain = sim._force_terms(p, A, v, w, batch, rs, False, True)
+    assert max(np.abs(plain[2][wh] @ xi[wh // 2]).max() for wh in np.flatnonzero(upd)) > 1e-3 * np.abs(K).max()
+    # with mid-step springs (no bias correction) the frozen loads are the contact resultants either way
+    a = sim._force_terms(p, A, v, w, batch, rs, False, True, h_bias=0.0, xi_W=xi)[0]
+    np.testing.assert_array_equal(a, sim._force_terms(p, A, v, w, batch, rs, False, True, h_bias=0.0)[0])
+    set_fast = sim._force_terms(p, A, v, w, batch, rs, True, True, xi_W=xi)
+    set_plain = sim._force_terms(p, A, v, w, batch, rs, True, True)
+    for x, y in zip(set_fast, set_plain):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
