@@ -179,14 +179,15 @@ class DerailmentParams:
 class SolverParams:
     """Integrator and the settling phase."""
 
-    dt: float = param(2.5e-4, "s", "time step of the vehicle integrator (contact forces frozen over a step; with "
-                      "the conformal contact 2.5e-4 is converged in flange contact, 5e-4 keeps the wheel forces "
-                      "within 2 % but biases the net lateral force by ~5 %; the rigid-point Hertz model needs "
+    dt: float = param(5.0e-4, "s", "time step of the vehicle integrator (contact forces frozen over a step; with "
+                      "the conformal contact 5e-4 is converged in flange contact: wheel-force percentiles within "
+                      "0.2 % of a 5e-5 run, the curving balance within 1 %; the rigid-point Hertz model needs "
                       "1e-4; README 'Known limitations')",
                       gt=0.0, le=5.0e-3)
     contact_sampling: Literal["midpoint", "start"] = param(
         "midpoint", "-", "where the loads frozen over a step are evaluated: \"midpoint\" at the pose predicted "
-        "for the middle of the step (p + v h/2, rotation by omega h/2; no h/2 lag), \"start\" at the step start "
+        "for the middle of the step (the step's mean position p + v h/2 + a h^2/6 and the rotation by "
+        "omega h/2 + alpha h^2/8, with the last step's accelerations; no h/2 lag), \"start\" at the step start "
         "(the scheme before 2026-12-17; its lag drives a flange-contact roll oscillation, benchmarks/bench_vehicle.py)")
     integrator: Literal["RK44", "ExplicitMidpoint", "ExplicitEuler"] = param(
         "RK44", "-", "exudyn explicit Lie-group integrator for the bodies")
