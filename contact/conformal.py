@@ -38,11 +38,11 @@ crossings included, so every integral below is continuous in the pose. Per patch
   For an elliptic (Hertzian) gap ``h = A x^2 + B y^2`` this returns B exactly; for a flat, conformal gap of width
   W it gives ``16 delta / (9 W^2)``: a wide, soft-shaped patch instead of the near-singular Hertz constant of the
   local curvature (K ~ B^-1/2 at B -> 0);
-* normal load (equation 16's elastic part), ``load_law = "equivalent"`` (the default): Hertz's load of the
-  equivalent ellipse ``N_e = K_H(A_eff, B_eff) delta^1.5`` (unfloored, below), patches independent;
-* ``load_law = "punch"``: by the reciprocal theorem (Betti) between the patch's pressure and a rigid flat elliptic
-  punch on the patch ellipse Omega: ``N = int_Omega (delta - h) p_punch dA / delta_punch``. Omega
-  has the lateral extent [u_lo, u_hi] of the virtual interpenetration below (centre y_c, half-width b*) and the
+* normal load (equation 16's elastic part), ``load_law = "equivalent"``: Hertz's load of the equivalent ellipse
+  ``N_e = K_H(A_eff, B_eff) delta^1.5`` (unfloored, below), patches independent;
+* ``load_law = "punch"`` (the default): by the reciprocal theorem (Betti) between the patch's pressure and a
+  rigid flat elliptic punch on the patch ellipse Omega: ``N = int_Omega (delta - h) p_punch dA / delta_punch``.
+  Omega has the lateral extent [u_lo, u_hi] of the virtual interpenetration below (centre y_c, half-width b*) and the
   rolling semi-axis ``a = sqrt((1 - beta) delta / A_eff)`` of the unfloored equivalent Hertz ellipse; the punch
   pressure ~ (1 - x^2/a^2 - eta^2)^-1/2 (eta = (u - y_c)/b*) integrates across the rolling direction to the same
   value on every strip, so ``N_e = k_p mean_{|eta| < 1} [pen(eta) - A a^2 (1 - eta^2)/2]`` with the punch
@@ -147,11 +147,12 @@ class ConformalParams:
                                  gt=0.0, le=1e-3)
     match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
                                   "is nearer than this along the wheel profile", gt=0.0, le=0.05)
-    load_law: Literal["equivalent", "punch"] = param(
-        "equivalent", "-", "normal load of a patch: equivalent = Hertz's load of the equivalent ellipse (A_eff, "
-        "B_eff), independent patches; punch = weighted by a rigid flat punch on the patch ellipse (reciprocal "
-        "theorem) with the Boussinesq interaction of a wheel's patches: closer to the exact half-space load on the "
-        "root-flank arc and in two-point contact, but rougher at vehicle steps above 0.25 ms (README)")
+    load_law: Literal["punch", "equivalent"] = param(
+        "punch", "-", "normal load of a patch: punch = weighted by a rigid flat punch on the patch ellipse "
+        "(reciprocal theorem) with the Boussinesq interaction of a wheel's patches (within 1-7 % of the exact "
+        "half-space load on tread, root, flank, the root-flank arc and in two-point contact); equivalent = Hertz's "
+        "load of the equivalent ellipse (A_eff, B_eff), independent patches (17 % low on the arc, 21 % high in "
+        "two-point contact; tests/test_contact_conformal_reference.py)")
     tangential: Literal["strips", "patch"] = param(
         "strips", "-", "tangential law: strips = Polach per strip group with each group's own creepages, load and "
         "rolling length (reduces to Polach on an elliptic patch), patch = Polach on the patch's equivalent ellipse "

@@ -326,8 +326,8 @@ def test_patch_interaction_fixed_point():
         S[:, col] = s
     two = patch_summaries(_row(), S, p, E_STAR)
     assert len(two) == 2
-    # the default (equivalent) law keeps the patches independent
-    eq = ConformalParams(strip_spacing=h)
+    # the equivalent law keeps the patches independent
+    eq = ConformalParams(strip_spacing=h, load_law="equivalent")
     (lone_eq,) = patch_summaries(_row(), one, eq, E_STAR)
     indep = patch_summaries(_row(), S, eq, E_STAR)
     assert [q.N for q in indep] == pytest.approx([lone_eq.N, lone_eq.N], rel=1e-9)

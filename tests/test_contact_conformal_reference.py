@@ -7,8 +7,8 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
 ``delta = -min g`` is 30 or 80 um (wheel loads ~10-100 kN), the fast model's strips S
 (:func:`contact.conformal.wheel_strips`, default :class:`contact.conformal.ConformalParams`: 0.25 mm strips) give
 
-* the fast model: :func:`contact.conformal.patch_summaries`, with both load laws (``load_law = "equivalent"``,
-  the default: N = K_H(A_eff, B_eff) delta^1.5, independent patches; ``"punch"``: per patch the punch-weighted
+* the fast model: :func:`contact.conformal.patch_summaries`, with both load laws (``load_law = "equivalent"``:
+  N = K_H(A_eff, B_eff) delta^1.5, independent patches; ``"punch"``, the default: per patch the punch-weighted
   load N = r K_H(A_eff, B_eff) d^1.5 with the approach d reduced by the wheel's other patches), the unfloored
   Hertz ellipse a, b of A_eff, B_eff carrying N, p_max = 3N / (2 pi a b), area = pi a b, load centre u_centre
   and lateral extent [u_lo, u_hi] along the wheel profile arc u_w);
@@ -105,9 +105,10 @@ E_WHEEL, NU_WHEEL = 2.1e11, 0.28  # contact.normal.NormalContactParams defaults 
 E_STAR = float(contact_modulus(E_WHEEL, NU_WHEEL, E_WHEEL, NU_WHEEL))
 S0 = 10.0  # m, track position of the wheelset
 NX = 64  # reference cells along the rolling direction
-DEFAULT = ConformalParams()  # 0.25 mm strips, the equivalent-ellipse load (load_law = "equivalent")
-PUNCH = ConformalParams(load_law="punch")  # the punch-weighted load with the patches' interaction
-LAWS = {"equivalent": DEFAULT, "punch": PUNCH}
+DEFAULT = ConformalParams()  # 0.25 mm strips, the punch-weighted load with the patches' interaction
+PUNCH = ConformalParams(load_law="punch")
+EQUIVALENT = ConformalParams(load_law="equivalent")  # Hertz's load of the equivalent ellipse, independent patches
+LAWS = {"equivalent": EQUIVALENT, "punch": PUNCH}
 
 # (class, inclination, y (mm), rigid interpenetration (um))
 TREAD = [("tread", "1/40", 3.0, 30), ("tread", "1/40", 3.0, 80), ("tread", "1/20", 0.0, 30),
