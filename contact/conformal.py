@@ -384,7 +384,7 @@ class PatchSummary:
     """What the fast model says of one patch (for comparisons with an exact elastic solution): delta (m) rigid
     depth, A_eff, B_eff (1/m) equivalent curvatures, beta (-), N (N) elastic normal load (punch-weighted, with the
     interaction of the wheel's other patches: r K_H d^1.5), a, b (m) semi-axes of the unfloored Hertz ellipse of
-    A_eff, B_eff carrying N (a along the rolling direction), p_max = 3 N / (2 pi a b) (Pa),
+    A_eff, B_eff carrying N (a along the rolling direction), p_max = 3 N / (2 pi a b) (Pa; 0 if N = 0),
     area = pi a b (m^2), u_centre (m) the load centre along the wheel profile (u_w), u_lo, u_hi (m) the lateral
     extent of the patch (where the virtual interpenetration pen - (1 - beta) delta > 0), the strip index range."""
 
@@ -432,6 +432,8 @@ def patch_summaries(row: np.ndarray, S: np.ndarray, params: ConformalParams, E_s
             K._seg_weights(params.strip_spacing, pv[j], pv[j + 1], w2)
             w[j] += w2[0]
             w[j + 1] += w2[1]
-        out.append(PatchSummary(dl, Ae, Be, beta, N, a, b, 1.5 * N / (np.pi * a * b), float(np.pi * a * b),
+        # a patch the others' interaction unloads entirely (punch law) has N = 0: no ellipse, p_max 0
+        p_max = 1.5 * N / (np.pi * a * b) if N > 0.0 else 0.0
+        out.append(PatchSummary(dl, Ae, Be, beta, N, a, b, p_max, float(np.pi * a * b),
                                 float((w * uu).sum() / w.sum()), float(u_lo), float(u_hi), ja, jb))
     return out

@@ -336,3 +336,23 @@ def test_patch_interaction_fixed_point():
     for q in two:
         assert q.N == pytest.approx(N0 * (d / delta) ** 1.5, rel=1e-4)
     assert 0.8 * N0 < two[0].N < 0.98 * N0   # a real, not negligible effect
+
+
+def test_patch_unloaded_by_its_neighbour():
+    """A shallow patch (1 um) 6 mm from a deep one (80 um) is pressed out by the deep one's Boussinesq displacement
+    (~25 um there): with the punch law it carries no load (N = 0, no NaN anywhere), the deep one keeps its lone
+    load, and the kernel pipeline's force law gets a zero approach for it."""
+    A, B, h, D = 1.09, 4.0, 0.1e-3, 6e-3
+    p = ConformalParams(strip_spacing=h, load_law="punch")
+    s = h * np.arange(int(-6e-3 / h), int((D + 6e-3) / h) + 1)
+    S = _parabola_strips(A, B, 8e-5, h)[:1].repeat(len(s), axis=0)
+    S[:, K.S_G] = np.minimum(B * s**2 - 8e-5, B * (s - D) ** 2 - 1e-6)
+    for col in (K.S_PW + 1, K.S_PR + 1, K.S_YW, K.S_U):
+        S[:, col] = s
+    summ = patch_summaries(_row(), S, p, E_STAR)
+    assert len(summ) == 2
+    deep, shallow = sorted(summ, key=lambda q: -q.delta)
+    assert shallow.N == 0.0 and shallow.p_max == 0.0
+    assert all(np.isfinite([q.N, q.a, q.b, q.p_max, q.u_centre]).all() for q in summ)
+    (lone,) = patch_summaries(_row(), _parabola_strips(A, B, 8e-5, h), p, E_STAR)
+    assert deep.N == pytest.approx(lone.N, rel=1e-3)
