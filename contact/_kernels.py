@@ -953,7 +953,16 @@ def _rail_u_at_y(B, CY, ir0, ir1, y):
 
 
 @_jit
-def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewton=6):
+def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewton=6, tol_p=0.0):
+    """:func:`_strip_core` without a wheel-segment hint and with Newton's step tolerance 1e-11 m (the entry of
+    callers outside the strip search, e.g. contact.geometry_table); returns (jr, ur, nW)."""
+    _, jr, ur, nW = _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, -1, jr, ur, nW, res, npass, nnewton, tol_p,
+                                1e-11)
+    return jr, ur, nW
+
+
+@_jit
+def _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jw, jr, ur, nW, res, npass, nnewton, tol_p, tol_u):
     """One lateral strip of the conformal model: the wheel circle at profile parameter uw (m) against the rail.
 
     Solves equation 14 with u_w fixed (the Pombo conditions d || n_r and n_r . t_ws = 0) for a rail that is
@@ -962,15 +971,23 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
     projection of n onto the circle's plane) is projected onto the rail profile (Newton on u_r), which gives the
     new n; two passes converge (the section coordinates of the extreme point depend on n only to second order).
     jr, ur, nW: rail segment, parameter and normal from the previous strip (warm start). Fills res (NSC,) and
-    returns (jr, ur, nW). npass, nnewton: passes and Newton iterations per pass (the coarse pass of
-    :func:`wheel_strips` needs only the gap to ~1 um)."""
+    returns (jw, jr, ur, nW); jw: wheel segment hint (-1: none). npass, nnewton: at most that many passes and
+    Newton iterations per pass (the coarse pass of :func:`wheel_strips` needs only the gap to ~1 um); Newton
+    stops after a step below tol_u (m): it converges quadratically (the next step would be ~tol_u^2 / rho_r,
+    below 1e-13 m for tol_u = 1e-9 m on the R 13 mm gauge corner) and the gap depends on the projection's u_r
+    only to second order (the projection is orthogonal).
+    tol_p (m): a further pass is skipped when it would move the circle's extreme point by less than this (the
+    default 0 always makes npass passes). The pass's result is stationary in that point: moving it by e along the
+    circle changes the gap by ~A e^2 (A ~ 1/m) and the section coordinates of the point by ~yaw e, so tol_p = 1 um
+    leaves the gap within 1e-12 m and the normal within ~1e-6 rad of the converged ones (the extreme point's own
+    longitudinal position within tol_p)."""
     pS = _vec(c, F_PS)
     ey = _vec(c, F_EY)
     ex = _vec(c, F_EX)
     ez = _vec(c, F_EZ)
     sigw = c[F_SIGW]
     sigr = c[F_SIGR]
-    jw = _find(B, iw0, iw1, uw)
+    jw = _walk(B, iw0, iw1, jw, uw)
     yw, _, _ = _pp(B, CY, jw, uw)
     zw, _, _ = _pp(B, CZ, jw, uw)
     rho = c[F_R0] + zw
@@ -988,14 +1005,20 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
     ds = 0.0
     y = 0.0
     er = (0.0, 0.0, -1.0)
-    for _ in range(npass):
+    for ipass in range(npass):
         en = _dot(nW, ey)
         m = _axpy(nW, -en, ey)
-        mm = math.sqrt(_dot(m, m))
-        if mm < 1e-9:
+        mm2 = math.sqrt(_dot(m, m))
+        if mm2 < 1e-9:
             ok = False
             break
-        er = _mul(m, -1.0 / mm)
+        er2 = _mul(m, -1.0 / mm2)
+        if ipass > 0:
+            d = _sub(er2, er)
+            if rho * math.sqrt(_dot(d, d)) < tol_p:
+                break
+        mm = mm2
+        er = er2
         P = _axpy(cw, rho, er)
         ds = _dot(_sub(P, R0), R1) / rate2
         h2 = 0.5 * ds * ds
@@ -1025,7 +1048,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
             elif du < -5e-3:
                 du = -5e-3
             un = min(max(ur + du, ulo), uhi)
-            if abs(un - ur) < 1e-11:
+            if abs(un - ur) < tol_u:
                 ur = un
                 break
             ur = un
@@ -1041,6 +1064,11 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
         Pr = _axpy(_axpy(R, sigr * y, a1), z, a2)
         if ur <= ulo or ur >= uhi:
             ok = False
+    if ok:
+        # the longitudinal curvature from the final normal (the circle's radius projected on it: first order in
+        # n . e_y, which a pass skipped on tol_p does not bound)
+        m = _axpy(nW, -_dot(nW, ey), ey)
+        mm = math.sqrt(_dot(m, m))
     res[S_G] = g if ok else 1.0
     for i in range(3):
         res[S_PW + i] = P[i]
@@ -1056,7 +1084,7 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
     res[S_CS] = -_dot(er, ez)
     res[S_OK] = 1.0 if ok else 0.0
     res[S_U] = uw
-    return jr, ur, nW
+    return jw, jr, ur, nW
 
 
 #: per-wheel memory of :func:`wheel_strips` between calls: [0] valid flag, [1] unused, [2:8] the pose of the last
@@ -1064,6 +1092,14 @@ def _strip(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jr, ur, nW, res, npass=2, nnewt
 #: seed (fine index, u_r, n (3)); NSEED seeds at most
 NSEED = 8
 NMEM = 9 + 5 * NSEED
+#: a fine strip's further pass is skipped when it would move the circle's extreme point by less than this (m;
+#: :func:`_strip`'s tol_p: the gap stays within 1e-12 m, the normal within ~1e-6 rad of the converged ones)
+TOL_P = 1e-6
+#: at most this many passes per fine strip (two make the pass's error ~1e-9 m of gap from a neighbour's normal at
+#: the conformal gauge corner, which the third removes; with TOL_P most strips stop after one)
+FINE_PASSES = 4
+#: Newton's step tolerance (m) on the rail parameter of the strips (see :func:`_strip_core`)
+TOL_U = 1e-9
 
 
 @_jit
@@ -1085,7 +1121,10 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     hf = prm[PP_HF]
     gwin = prm[PP_GWIN]
     nf = int((uw_hi - uw_lo) / hf) + 1
-    F = np.empty((nf, NSC))
+    # the fine strips by grid index: in S itself when it is long enough (no per-call buffer of nf rows; the
+    # rows are compacted in place at the end, which only moves rows down)
+    inplace = nf <= S.shape[0]
+    F = S if inplace else np.empty((nf, NSC))
     done = np.zeros(nf, dtype=np.bool_)
     tmp = np.empty(NSC)
     xr, er_ = _scan_ref(c)
@@ -1109,11 +1148,13 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
         wur = np.empty(nc)
         wn = np.empty((nc, 3))
         jr = -1
+        jw = -1
         ur = np.nan
         nW = _col(c, F_A0, 2)
         for k in range(nc):
             uw = min(uw_lo + k * hc, uw_hi)
-            jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jr, ur, nW, tmp, 1, 3)
+            jw, jr, ur, nW = _strip_core(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw, jw, jr, ur, nW, tmp, 1, 3,
+                                         0.0, TOL_U)
             gc[k] = tmp[S_G] if tmp[S_OK] > 0.5 else 1.0
             wur[k] = ur
             for i in range(3):
@@ -1137,7 +1178,8 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
         ur = sur[k]
         jr = -1
         nW = (sn[k, 0], sn[k, 1], sn[k, 2])
-        jr, ur, nW = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, jr, ur, nW, F[i])
+        jw, jr, ur, nW = _strip_core(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + i * hf, -1, jr, ur, nW, F[i],
+                                     FINE_PASSES, 6, TOL_P, TOL_U)
         done[i] = True
         # downhill to the fine local minimum
         while True:
@@ -1146,7 +1188,8 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
                 ii = i + d
                 if 0 <= ii < nf:
                     if not done[ii]:
-                        _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jr, ur, nW, F[ii])
+                        _strip_core(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jw, jr, ur, nW, F[ii],
+                                    FINE_PASSES, 6, TOL_P, TOL_U)
                         done[ii] = True
                     if F[ii, S_OK] > 0.5 and F[ii, S_G] < F[best, S_G]:
                         best = ii
@@ -1164,22 +1207,27 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
         kept += 1
         if F[i, S_OK] < 0.5 or F[i, S_G] >= 0.0:
             continue
-        # outwards to the closing neighbours
+        # outwards to the closing neighbours; each strip starts from the linear extrapolation of the previous two
+        # (u_r and n are smooth in u_w: the start is off by ~h^2, so Newton takes 1-2 steps and one pass is
+        # mostly enough, see _strip's tol_p)
         for d in (-1, 1):
             ii = i
             jr2 = _walk(B, ir[0], ir[1], jr, F[i, S_UR])
-            ur2 = F[i, S_UR]
-            n2 = _vec(F[i], S_N)
+            jw2 = jw
             while 0 <= ii + d < nf:
                 ii += d
                 if not done[ii]:
-                    jr2, ur2, n2 = _strip(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jr2, ur2, n2,
-                                          F[ii])
+                    a = ii - d
+                    b = ii - 2 * d
+                    ur2 = F[a, S_UR]
+                    n2 = _vec(F[a], S_N)
+                    if 0 <= b < nf and done[b] and F[b, S_OK] > 0.5 and F[a, S_OK] > 0.5:
+                        ur2 = 2.0 * F[a, S_UR] - F[b, S_UR]
+                        n2 = (2.0 * F[a, S_N] - F[b, S_N], 2.0 * F[a, S_N + 1] - F[b, S_N + 1],
+                              2.0 * F[a, S_N + 2] - F[b, S_N + 2])
+                    jw2, jr2, _, _ = _strip_core(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jw2, jr2,
+                                                 ur2, n2, F[ii], FINE_PASSES, 6, TOL_P, TOL_U)
                     done[ii] = True
-                else:
-                    jr2 = _walk(B, ir[0], ir[1], jr2, F[ii, S_UR])
-                    ur2 = F[ii, S_UR]
-                    n2 = _vec(F[ii], S_N)
                 if F[ii, S_OK] < 0.5 or F[ii, S_G] >= 0.0:
                     break
     mem[8] = kept
@@ -1195,7 +1243,8 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
             n += 1
         if n >= MAX_STRIPS:
             break
-        S[n, :] = F[i, :]
+        if not (inplace and n == i):
+            S[n, :] = F[i, :]
         n += 1
         prev = i
     return n
