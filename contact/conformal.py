@@ -139,12 +139,14 @@ class ConformalParams:
                                  gt=1e-5, le=2e-3)
     coarse_spacing: float = param(2.0e-3, "m", "spacing of the coarse pass that finds where fine strips are needed",
                                   gt=1e-4, le=5e-3)
-    window_gap: float = param(1.0e-3, "m", "coarse-pass gap below which a coarse local minimum seeds the fine strips "
+    window_gap: float = param(1.2e-3, "m", "coarse-pass gap below which a coarse local minimum seeds the fine strips "
                               "(must exceed the largest dip of the gap between two coarse samples, ~0.5 mm on a "
                               "flank at 24 mrad of yaw, plus rescan_motion)", gt=0.0, le=5e-3)
-    rescan_motion: float = param(5.0e-5, "m", "the coarse pass is repeated once the wheel has moved this much "
-                                 "relative to the rail since the last one (its seeds are kept in between)",
-                                 gt=0.0, le=1e-3)
+    rescan_motion: float = param(2.0e-4, "m", "the coarse pass is repeated once the wheel has moved this much "
+                                 "relative to the rail since the last one (its seeds are kept in between; 0.2 mm: "
+                                 "the car's wheels in a curve oscillate within it, so that the coarse pass, ~40 % "
+                                 "of a call's cost, runs on ~1 % of the calls at 0.5 ms steps instead of ~35 % "
+                                 "at 0.05 mm, benchmarks/bench_contact.py)", gt=0.0, le=1e-3)
     match_distance: float = param(5.0e-3, "m", "a patch keeps the slot of the previous call's patch whose centre "
                                   "is nearer than this along the wheel profile", gt=0.0, le=0.05)
     load_law: Literal["punch", "equivalent"] = param(
