@@ -973,9 +973,9 @@ def _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jw, jr, ur, nW, res, npass
     jr, ur, nW: rail segment, parameter and normal from the previous strip (warm start). Fills res (NSC,) and
     returns (jw, jr, ur, nW); jw: wheel segment hint (-1: none). npass, nnewton: at most that many passes and
     Newton iterations per pass (the coarse pass of :func:`wheel_strips` needs only the gap to ~1 um); Newton
-    stops after a step below tol_u (m): it converges quadratically (the next step would be ~tol_u^2 / rho_r,
-    below 1e-13 m for tol_u = 1e-9 m on the R 13 mm gauge corner) and the gap depends on the projection's u_r
-    only to second order (the projection is orthogonal).
+    stops after a full (not safeguarded) step below tol_u (m): it converges quadratically (the remaining error is
+    ~tol_u^2 / rho_r, below 1e-12 m for tol_u = 1e-7 m on the R 13 mm gauge corner) and the gap depends on the
+    projection's u_r only to second order (the projection is orthogonal).
     tol_p (m): a further pass is skipped when it would move the circle's extreme point by less than this (the
     default 0 always makes npass passes). The pass's result is stationary in that point: moving it by e along the
     circle changes the gap by ~A e^2 (A ~ 1/m) and the section coordinates of the point by ~yaw e, so tol_p = 1 um
@@ -1040,15 +1040,17 @@ def _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jw, jr, ur, nW, res, npass
             z, z1, z2 = _pp(B, CZ, jr, ur)
             f = (y - ys) * y1 + (z - zs) * z1
             fp = y1 * y1 + z1 * z1 + (y - ys) * y2 + (z - zs) * z2
+            tol = tol_u
             if fp < 0.1 * (y1 * y1 + z1 * z1):
                 fp = y1 * y1 + z1 * z1
+                tol = 1e-11     # a safeguarded step is no sign of convergence
             du = -f / fp
             if du > 5e-3:
                 du = 5e-3
             elif du < -5e-3:
                 du = -5e-3
             un = min(max(ur + du, ulo), uhi)
-            if abs(un - ur) < tol_u:
+            if abs(un - ur) < tol:
                 ur = un
                 break
             ur = un
@@ -1098,8 +1100,9 @@ TOL_P = 1e-6
 #: at most this many passes per fine strip (two make the pass's error ~1e-9 m of gap from a neighbour's normal at
 #: the conformal gauge corner, which the third removes; with TOL_P most strips stop after one)
 FINE_PASSES = 4
-#: Newton's step tolerance (m) on the rail parameter of the strips (see :func:`_strip_core`)
-TOL_U = 1e-9
+#: Newton's step tolerance (m) on the rail parameter of the strips (see :func:`_strip_core`): after a full Newton
+#: step of 1e-7 m the error is ~1e-14 / rho_r < 1e-12 m (quadratic convergence), the gap's error its square
+TOL_U = 1e-7
 
 
 @_jit
@@ -1225,6 +1228,10 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
                         ur2 = 2.0 * F[a, S_UR] - F[b, S_UR]
                         n2 = (2.0 * F[a, S_N] - F[b, S_N], 2.0 * F[a, S_N + 1] - F[b, S_N + 1],
                               2.0 * F[a, S_N + 2] - F[b, S_N + 2])
+                        b2 = b - d
+                        if 0 <= b2 < nf and done[b2] and F[b2, S_OK] > 0.5:
+                            # quadratic in u_r: the start is then off by ~h^3 (one Newton step)
+                            ur2 = 3.0 * (F[a, S_UR] - F[b, S_UR]) + F[b2, S_UR]
                     jw2, jr2, _, _ = _strip_core(c, B, CY, CZ, iw[0], iw[1], ir[0], ir[1], uw_lo + ii * hf, jw2, jr2,
                                                  ur2, n2, F[ii], FINE_PASSES, 6, TOL_P, TOL_U)
                     done[ii] = True
