@@ -311,14 +311,16 @@ def main() -> int:
     cfg, geo, states = curving_motion()
     print(f"conformal model (contact.conformal) on the car's own motion in the R = 300 m curve "
           f"({len(states[0])} records of {REC_DT * 1e3:g} ms, recorded in {time.perf_counter() - t0:.0f} s; "
-          f"best of 3 / 5, CPU time; target <= 30 us/wheel):")
+          f"best of 5 interleaved / 7, CPU time; target <= 30 us/wheel):")
     conf = build_contact_model(cfg.vehicle, {"normal_model": "conformal"})
     hertz = build_contact_model(cfg.vehicle, {"normal_model": "hertz"})
     for dt in (1e-4, 2.5e-4, 5e-4):
         calls = resample(states, dt)
-        t_c = time_calls(conf, geo, calls)
-        t_h = time_calls(hertz, geo, calls)
-        t_k, scans, fine = time_conformal_kernel(conf, geo, calls)
+        t_c = t_h = float("inf")
+        for _ in range(5):  # interleaved, so that a burst of load on the shared machine hits both alike
+            t_c = min(t_c, time_calls(conf, geo, calls, reps=1))
+            t_h = min(t_h, time_calls(hertz, geo, calls, reps=1))
+        t_k, scans, fine = time_conformal_kernel(conf, geo, calls, reps=7)
         print(f"  dt = {dt * 1e3:4.2f} ms: {t_c * 1e6:6.2f} us/wheel full call ({t_c / t_h:4.2f} x the Hertz "
               f"pipeline's {t_h * 1e6:5.2f} us/pair in this run), compiled part {t_k * 1e6:6.2f} us/wheel; "
               f"{scans:.3f} coarse passes and {fine:.1f} fine strips per wheel-call")

@@ -1090,8 +1090,8 @@ def _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jw, jr, ur, nW, res, npass
 
 
 #: per-wheel memory of :func:`wheel_strips` between calls: [0] valid flag, [1] unused, [2:8] the pose of the last
-#: coarse pass (tape-circle centre and axle direction in the rail frame, as _moved), [8] number of seeds, then per
-#: seed (fine index, u_r, n (3)); NSEED seeds at most
+#: coarse pass (tape-circle centre and axle direction in the rail frame at the wheel, _local_ref), [8] number of
+#: seeds, then per seed (fine index, u_r, n (3)); NSEED seeds at most
 NSEED = 8
 NMEM = 9 + 5 * NSEED
 #: a fine strip's further pass is skipped when it would move the circle's extreme point by less than this (m;
@@ -1103,6 +1103,26 @@ FINE_PASSES = 4
 #: Newton's step tolerance (m) on the rail parameter of the strips (see :func:`_strip_core`): after a full Newton
 #: step of 1e-7 m the error is ~1e-14 / rho_r < 1e-12 m (quadratic convergence), the gap's error its square
 TOL_U = 1e-7
+
+
+@_jit
+def _local_ref(c):
+    """Tape-circle centre (3, m) and axle direction (3) of the candidate's wheel in the rail frame at the wheel's
+    own section (the expansion evaluated at its offset ds): unlike :func:`_scan_ref` (the frame at s0) independent
+    of where the expansion is centred, so that neither its renewal nor the curvature of the track between s0 and
+    the wheel (the axle turns by ds / R relative to the frame at s0) counts as motion of the wheel."""
+    pS = _vec(c, F_PS)
+    ey = _vec(c, F_EY)
+    cw = _axpy(pS, c[F_SIGW] * c[F_L], ey)
+    R0 = _vec(c, F_R0V)
+    R1 = _vec(c, F_R1V)
+    ds = _dot(_sub(cw, R0), R1) / _dot(R1, R1)
+    h2 = 0.5 * ds * ds
+    dp = _sub(cw, _axpy(_axpy(R0, ds, R1), h2, _vec(c, F_R2V)))
+    a0 = _axpy(_axpy(_col(c, F_A0, 0), ds, _col(c, F_A1, 0)), h2, _col(c, F_A2, 0))
+    a1 = _axpy(_axpy(_col(c, F_A0, 1), ds, _col(c, F_A1, 1)), h2, _col(c, F_A2, 1))
+    a2 = _axpy(_axpy(_col(c, F_A0, 2), ds, _col(c, F_A1, 2)), h2, _col(c, F_A2, 2))
+    return (_dot(a0, dp), _dot(a1, dp), _dot(a2, dp)), (_dot(a0, ey), _dot(a1, ey), _dot(a2, ey))
 
 
 @_jit
@@ -1130,14 +1150,13 @@ def wheel_strips(c, B, CY, CZ, iw, ir, uw_lo, uw_hi, prm, S, mem):
     F = S if inplace else np.empty((nf, NSC))
     done = np.zeros(nf, dtype=np.bool_)
     tmp = np.empty(NSC)
-    xr, er_ = _scan_ref(c)
+    xr, er_ = _local_ref(c)
     nseed = 0
     si = np.empty(NSEED, dtype=np.int64)
     sur = np.empty(NSEED)
     sn = np.empty((NSEED, 3))
-    # the pose is compared in the current section's rail frame: lateral and vertical offsets from the rail are
-    # frame-independent for a rail that is straight over the few centimetres between sections; the longitudinal
-    # offset (which changes by the section spacing when the expansion is renewed) hardly matters (klong 1e-4)
+    # the pose is compared in the rail frame at the wheel's own section (_local_ref); the longitudinal offset
+    # hardly matters (klong 1e-4)
     if mem[0] == 1.0 and _moved(c, xr, er_, mem, 1e-4) < prm[PP_RESCAN]:
         nseed = int(mem[8])
         for k in range(nseed):

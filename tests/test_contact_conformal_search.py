@@ -7,10 +7,11 @@ the fine grid over the whole wheel profile (tread and flange), each from a cold 
 generous number of passes (8) and Newton steps (40), no tolerance; the patches of both strip sets are formed by
 the same contact._kernels.strip_patches. Along a motion from the tread over the flange root to the flank (warm
 search memory carried from pose to pose, as in a run) the fast search must give the reference's total elastic
-load within 2e-4 (relative), its load centre (wheel profile coordinate) within 1 um and the resultant's direction
-within 5e-5 rad. Measured: see the assertions' messages; the same comparison over 0.3 s of the car's own motion in
-the R = 300 m curve of the suburban line (benchmarks/bench_contact.py --accuracy) gave 1.0e-4, 0.42 um and
-2.3e-5 rad (the search before, fixed 2 passes x 6 Newton steps per strip: 1.5e-3, 35 um, 6.7e-5 rad).
+load within 1e-5 (relative), its load centre (wheel profile coordinate) within 0.1 um and the resultant's direction
+within 5e-6 rad (measured 2.2e-7, 4e-11 m, 5e-7 rad; the search before gave 2.5e-4 / 0.28 um / 6.7e-5 rad on the
+car's motion below, which this test would not let pass; on the car's own motion in the
+R = 300 m curve, benchmarks/bench_contact.py --accuracy, 0.5 ms steps: 5.8e-8, < 0.01 um and 1.5e-7 rad, where the
+search before, 2 passes x 6 Newton steps per strip from the neighbour's start, gave 2.5e-4, 0.28 um, 6.7e-5 rad).
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ def test_search_matches_the_exhaustive_strips_along_a_flanging_motion(straight):
             Nf, uf, nf = _resultant(row, fast, p)
             Nr, ur, nr = _resultant(row, ref, p)
             if Nr < 1e3:
-                assert Nf < 1e3 + 2e-4 * 1e5
+                assert abs(Nf - Nr) < 1.0   # no load the reference does not have (N)
                 continue
             n_loaded += 1
             err = (abs(Nf / Nr - 1.0), abs(uf - ur), math.acos(min(1.0, float(nf @ nr))))
@@ -123,9 +124,9 @@ def test_search_matches_the_exhaustive_strips_along_a_flanging_motion(straight):
         dz += 0.8 * 0.5 * (lift[0] + lift[1])
         roll += 0.8 * (lift[0] - lift[1]) / 1.5
     assert n_loaded > 100
-    assert worst[0] < 2e-4, f"load: {worst[0]:.2e}"
-    assert worst[1] < 1e-6, f"centre: {worst[1]:.2e} m"
-    assert worst[2] < 5e-5, f"direction: {worst[2]:.2e} rad"
+    assert worst[0] < 1e-5, f"load: {worst[0]:.2e}"
+    assert worst[1] < 1e-7, f"centre: {worst[1]:.2e} m"
+    assert worst[2] < 5e-6, f"direction: {worst[2]:.2e} rad"
 
 
 @pytest.mark.parametrize("y,yaw", [(0.0, 0.0), (0.004, 0.004), (0.0066, 0.0), (0.0072, -0.006), (0.007, 0.006)])
