@@ -176,17 +176,22 @@ def time_calls(model, geo, calls, reps: int = 3) -> float:
 
 def time_conformal_kernel(model, geo, calls, reps: int = 5) -> tuple[float, float, float]:
     """The compiled part of the conformal call alone along the calls: best-of-reps CPU time per wheel (s) of
-    pipeline_patches + the fused force laws with the rail expansions prepared beforehand; coarse passes and fine
-    strips per wheel-call (from the kernel's search memory and strip rows)."""
+    pipeline_patches + the fused force laws (as contact.conformal.evaluate calls them) with the rail expansions
+    prepared beforehand; coarse passes and fine strips per wheel-call (from the kernel's search memory and strip
+    rows)."""
     from contact import _kernels as K
+    from contact import _polach_numba
     from contact import conformal as C
-    from contact.wheelset import _forces, _prepare_expansions, evaluate_arrays
+    from contact.forces import _packed
+    from contact.wheelset import _prepare_expansions, evaluate_arrays
 
     m = len(calls[0][0])
     n = 2 * K.NPATCH * m
     pk = model.pack
-    prm = C.packed_params(model.config.conformal)
-    tabs = (C.hertz_extent_table(), C.hertz_floor_table(), C.hertz_dk_table())
+    cfg = model.config
+    prm = C.packed_params(cfg.conformal)
+    fprm = _packed(cfg.normal, cfg.polach, cfg.v_min)
+    tabs = (C.hertz_extent_table(), C.hertz_floor_table())
     geo_f = np.array([model.L, model.r0])
     warm = None
     rows = []
@@ -201,13 +206,15 @@ def time_conformal_kernel(model, geo, calls, reps: int = 5) -> tuple[float, floa
         out, qd = np.empty((n, K.NO)), np.empty((n, 4))
         f1 = [np.empty(n) for _ in range(4)]
         vrel, wrel, Vv, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
+        tgs, ntgs = np.empty((n, K.NTG, K.NTC)), np.zeros(n, dtype=np.int64)
+        fo = np.empty((10, n))
         t, scans = 0.0, 0
         for kin, e in rows:
             pose = smem[:, 2:8].copy() if count else None
             t0 = time.process_time()
             K.pipeline_patches(*kin, geo_f, pk.tread, pk.flange, pk.ranges, *e, pk.B, pk.CY, pk.CZ, prm, *tabs,
-                               prev_act, prev_v, prev_u, smem, out, qd, *f1, vrel, wrel, Vv, v_imp)
-            _forces(model.config, f1[0], f1[2], f1[3], vrel, wrel, Vv, f1[1], v_imp)
+                               prev_act, prev_v, prev_u, smem, out, qd, *f1, vrel, wrel, Vv, v_imp, tgs, ntgs)
+            _polach_numba.fused_strips(f1[0], f1[1], f1[2], f1[3], vrel, wrel, Vv, v_imp, fprm, fo, tgs, ntgs)
             t += time.process_time() - t0
             prev_act = out[:, K.O_ACT] > 0.5
             prev_v = v_imp.copy()

@@ -969,7 +969,7 @@ def _strip_core(c, B, CY, CZ, iw0, iw1, ir0, ir1, uw, jw, jr, ur, nW, res, npass
     prismatic over the strip's lead (its section frame is taken from the second-order expansion at the strip's
     own offset ds): the circle's point extreme in the direction -n (closed form: centre - rho m/|m|, m the
     projection of n onto the circle's plane) is projected onto the rail profile (Newton on u_r), which gives the
-    new n; two passes converge (the section coordinates of the extreme point depend on n only to second order).
+    new n; the passes converge (the section coordinates of the extreme point depend on n only to second order).
     jr, ur, nW: rail segment, parameter and normal from the previous strip (warm start). Fills res (NSC,) and
     returns (jw, jr, ur, nW); jw: wheel segment hint (-1: none). npass, nnewton: at most that many passes and
     Newton iterations per pass (the coarse pass of :func:`wheel_strips` needs only the gap to ~1 um); Newton
