@@ -270,11 +270,6 @@ def _section(geometry, p_S: np.ndarray, s_hint: np.ndarray) -> np.ndarray:
 
 #: a cached rigid rail expansion is reused while the wheelset stays within this distance (m) of its centre
 REUSE_DIST = 0.05
-#: a renewed expansion is centred this far (m) ahead of the wheelsets (in the direction they left the old one):
-#: it then serves from -LOOKAHEAD to +REUSE_DIST, 1.8 times the travel of one centred on them, with the same bound
-#: on the offset (the renewal, a few hundred microseconds of track_fe's per-point rail evaluation, was ~1/4 of a
-#: conformal call's cost at 0.5 ms steps, benchmarks/bench_contact.py)
-LOOKAHEAD = 0.8 * REUSE_DIST
 
 
 def _prepare_expansions(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, warm):
@@ -292,12 +287,9 @@ def _prepare(model: WheelsetContactModel, geometry, p_S, s_hint, rail_state, war
     if rigid is not None:
         # distance of each wheelset centre from the cached section, along the mean rail tangent
         if K.section_offset(p_S, rigid[0].R, rigid[1].R, dist) > REUSE_DIST:
-            s_now = rigid[0].s0 + dist
-            # ahead in the direction of the largest offset (the wheelsets of a car move together)
-            ahead = LOOKAHEAD if dist[np.argmax(np.abs(dist))] > 0.0 else -LOOKAHEAD
-            s0 = np.clip(s_now + ahead, geometry.s_begin, geometry.s_end)
+            s0 = rigid[0].s0 + dist
             rigid = None
-            dist = s_now - s0
+            dist[:] = 0.0
     else:
         s0 = _section(geometry, p_S, s_hint)
     if rigid is None:
