@@ -246,6 +246,7 @@ def accuracy(model, geo, calls, every: int = 10) -> tuple[float, float, float]:
     ``every``-th call, per wheel with more than 1 kN: (relative elastic load, load centre along the profile (m),
     resultant direction (rad))."""
     import math
+    from dataclasses import replace
 
     from contact import _kernels as K
     from contact import conformal as C
@@ -264,9 +265,11 @@ def accuracy(model, geo, calls, every: int = 10) -> tuple[float, float, float]:
     warm = None
     worst = np.zeros(3)
 
+    pe = replace(p, load_law="equivalent")   # independent patches: the comparison is of strip sets
+
     def resultant(row, S):
-        summ = C.patch_summaries(row, S, p, E_STAR)
-        _, prow = C.strip_patches(row, S, p)
+        summ = C.patch_summaries(row, S, pe, E_STAR)
+        _, prow = C.strip_patches(row, S, pe)
         N = np.array([q.N for q in summ])
         if N.sum() < 1e3:
             return 0.0, 0.0, np.zeros(3)

@@ -17,6 +17,7 @@ own motion in the R = 300 m curve, benchmarks/bench_contact.py --accuracy, 0.5 m
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -70,7 +71,9 @@ def exhaustive_strips(row, pack, side, h):
 
 
 def _resultant(row, S, params):
-    """Total elastic load (N), its centre along the wheel profile (m) and the unit direction of sum N n."""
+    """Total elastic load (N), its centre along the wheel profile (m) and the unit direction of sum N n, with the
+    equivalent load law (independent patches: this compares strip sets, not load laws)."""
+    params = replace(params, load_law="equivalent")
     summ = patch_summaries(row, S, params, E_STAR)
     _, prow = strip_patches(row, S, params)
     N = np.array([s.N for s in summ])
