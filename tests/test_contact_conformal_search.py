@@ -21,23 +21,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import test_contact_conformal
 
 from contact import _kernels as K
 from contact.conformal import ConformalParams, packed_params, patch_summaries, strip_patches, wheel_strips
-from contact.geometry_table import straight_track
 from contact.search import pack_candidates
-from contact.wheelset import ContactConfig, WheelsetContactModel, _prepare
+from contact.wheelset import _prepare
 
 E, NU = 2.1e11, 0.28
 E_STAR = E / (2 * (1 - NU**2))
 
 
-@pytest.fixture(scope="module")
-def straight():
-    model = WheelsetContactModel.from_config(ContactConfig())
-    geo = straight_track(model, 1.435, "1/40", length=60.0)
-    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
-    return model, geo, zc
+straight = test_contact_conformal.straight   # the straight-track fixture
 
 
 def _rows(straight, x, y, dz, yaw, roll=0.0):

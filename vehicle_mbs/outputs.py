@@ -175,7 +175,29 @@ def interval_means(batches: list, frames: np.ndarray, s_rail_ws: np.ndarray) -> 
     return rec, interval_wheel_loads(F, frames, s_rail_ws, rec)
 
 
-class IntervalAccumulator:
+class _RunningSums:
+    """Running sums of steps: the step count n, per-slot counts cnt and one float buffer _buf holding every sum
+    (reset, checkpoint state and its restore shared by the accumulators below)."""
+
+    n: int
+    cnt: np.ndarray
+    _buf: np.ndarray
+
+    def reset(self) -> None:
+        self.n = 0
+        self.cnt[:] = 0
+        self._buf[:] = 0.0
+
+    def state(self) -> tuple:
+        return (self.n, self.cnt.copy(), self._buf.copy())
+
+    def set_state(self, st: tuple) -> None:
+        self.n = st[0]
+        self.cnt[:] = st[1]
+        self._buf[:] = st[2]
+
+
+class IntervalAccumulator(_RunningSums):
     """The record of an interval as running sums over its steps (the rule of :func:`interval_means`, compiled:
     :mod:`vehicle_mbs._records_nb`): :meth:`add` one step's ContactBatch-like (m = 4 wheelsets) and track frames
     at the wheelsets (4,3,3) (one compiled call, nothing allocated), :meth:`finish` gives (points (4, NSLOT)
@@ -205,11 +227,6 @@ class IntervalAccumulator:
         self._fl = np.empty((m, 2), dtype=np.bool_)
         self._srw = np.empty((m, 2))
         self._any = np.empty((m, 2), dtype=np.bool_)
-
-    def reset(self) -> None:
-        self.n = 0
-        self.cnt[:] = 0
-        self._buf[:] = 0.0
 
     def add(self, batch: Any, frames: np.ndarray) -> None:
         f8 = np.float64
@@ -248,16 +265,8 @@ class IntervalAccumulator:
         out["s_rail"] = (self._srw if self._any.all() else np.where(self._any, self._srw, s_rail_ws())).ravel()
         return rec, out
 
-    def state(self) -> tuple:
-        return (self.n, self.cnt.copy(), self._buf.copy())
 
-    def set_state(self, st: tuple) -> None:
-        self.n = st[0]
-        self.cnt[:] = st[1]
-        self._buf[:] = st[2]
-
-
-class LoadSampleAccumulator:
+class LoadSampleAccumulator(_RunningSums):
     """The co-simulation's decimated load sample (``cosim.adapters.mean_sample``: per contact point the force ON
     THE RAIL f_W = -(f_n + f_t) (N) summed over the active steps / N, s_rail and p_rail_W (m) weighted by |f_W| over
     them, active at any step) as running sums over n = 4 NSLOT flattened slots: :meth:`add` one step's
@@ -273,11 +282,6 @@ class LoadSampleAccumulator:
         self.W, self.SWX, self.SX, self.F = b[:n], b[n:5 * n].reshape(n, 4), b[5 * n:9 * n].reshape(n, 4), \
             b[9 * n:].reshape(n, 3)
 
-    def reset(self) -> None:
-        self.n = 0
-        self.cnt[:] = 0
-        self._buf[:] = 0.0
-
     def add(self, batch) -> None:
         m = self.cnt.shape[0]
         f8 = np.float64
@@ -292,14 +296,6 @@ class LoadSampleAccumulator:
         s, p, f, a = np.empty(m), np.empty((m, 3)), np.empty((m, 3)), np.empty(m, dtype=bool)
         self._R.sample_finish(self.n, self.cnt, self.W, self.SWX, self.SX, self.F, s, p, f, a)
         return s, p, f, a
-
-    def state(self) -> tuple:
-        return (self.n, self.cnt.copy(), self._buf.copy())
-
-    def set_state(self, st: tuple) -> None:
-        self.n = st[0]
-        self.cnt[:] = st[1]
-        self._buf[:] = st[2]
 
 
 def _wheel_forces(rec: np.ndarray, A_track_ws: np.ndarray):
