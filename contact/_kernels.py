@@ -854,6 +854,33 @@ def section_offset(p_S, R_l, R_r, dist):
 
 
 @_jit
+def _no_law_inputs(j, delta, ddot, Ac, Bc, vrel, wrel):
+    """Force-law inputs of an inactive slot j: no approach, unit curvatures, no motion."""
+    delta[j] = 0.0
+    ddot[j] = 0.0
+    Ac[j] = 1.0
+    Bc[j] = 1.0
+    for k in range(3):
+        vrel[j, k] = 0.0
+    wrel[j] = 0.0
+
+
+@_jit
+def _law_inputs(o, j, d, was, prev_v, delta, ddot, Ac, Bc, vrel, wrel, v_imp):
+    """Force-law inputs of slot j from its output row o with the approach d (m) handed to the law; eq 16's impact
+    velocity kept from the previous call if the slot was active (was)."""
+    delta[j] = d
+    ddot[j] = o[O_PENDOT]
+    Ac[j] = o[O_A]
+    Bc[j] = o[O_B]
+    for k in range(3):
+        vrel[j, k] = o[O_VREL + k]
+    wrel[j] = o[O_OMN]
+    approach = max(ddot[j], 0.0)
+    v_imp[j] = max(prev_v[j], approach) if was else approach
+
+
+@_jit
 def pipeline_geometry(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, Cl, VUl, WTl, Rr, Ar, Cr, VUr,
                       WTr, B, CY, CZ, RV, q, warm, sref, prev_act, prev_v, nsamp, out, delta, ddot, Ac, Bc, vrel,
                       wrel, V, v_imp):
@@ -873,24 +900,10 @@ def pipeline_geometry(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, 
             for k in range(NO):
                 if k != O_OK and k != O_IT and k != O_FB:
                     out[j, k] = 0.0
-            delta[j] = 0.0
-            ddot[j] = 0.0
-            Ac[j] = 1.0
-            Bc[j] = 1.0
-            for k in range(3):
-                vrel[j, k] = 0.0
-            wrel[j] = 0.0
+            _no_law_inputs(j, delta, ddot, Ac, Bc, vrel, wrel)
             v_imp[j] = 0.0
             continue
-        delta[j] = out[j, O_PEN]
-        ddot[j] = out[j, O_PENDOT]
-        Ac[j] = out[j, O_A]
-        Bc[j] = out[j, O_B]
-        for k in range(3):
-            vrel[j, k] = out[j, O_VREL + k]
-        wrel[j] = out[j, O_OMN]
-        approach = max(ddot[j], 0.0)
-        v_imp[j] = max(prev_v[j], approach) if prev_act[j] else approach
+        _law_inputs(out[j], j, out[j, O_PEN], prev_act[j], prev_v, delta, ddot, Ac, Bc, vrel, wrel, v_imp)
 
 
 
@@ -1793,13 +1806,7 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                 out[j, :] = 0.0
                 for kk in range(4):
                     qd[j, kk] = 0.0
-                delta[j] = 0.0
-                ddot[j] = 0.0
-                Ac[j] = 1.0
-                Bc[j] = 1.0
-                for kk in range(3):
-                    vrel[j, kk] = 0.0
-                wrel[j] = 0.0
+                _no_law_inputs(j, delta, ddot, Ac, Bc, vrel, wrel)
                 V[j] = 0.0
                 ntgs[j] = 0
             for k in range(nk):
@@ -1812,15 +1819,8 @@ def pipeline_patches(p_S, A_S, v_S, w_S, geo_f, tread, flange, ranges, Rl, Al, C
                     tgs[j, g, :] = tg[kk0, g, :]
                 qd[j, 0] = rds[k]
                 V[j] = out[j, O_VREF]
-                delta[j] = out[j, O_PEN] * rfac[k] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)
-                ddot[j] = out[j, O_PENDOT]
-                Ac[j] = out[j, O_A]
-                Bc[j] = out[j, O_B]
-                for kk in range(3):
-                    vrel[j, kk] = out[j, O_VREL + kk]
-                wrel[j] = out[j, O_OMN]
-                approach = max(ddot[j], 0.0)
-                v_imp[j] = max(prev_v[j], approach) if was else approach
+                d = out[j, O_PEN] * rfac[k] * _beta(math.log(out[j, O_A] / out[j, O_B]), ftab)
+                _law_inputs(out[j], j, d, was, prev_v, delta, ddot, Ac, Bc, vrel, wrel, v_imp)
                 prev_u[j] = ru[k]
             for sl in range(NPATCH):
                 j = base + sl
