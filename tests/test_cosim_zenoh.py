@@ -189,12 +189,15 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
         "connected = bool(list(z.info.peers_zid()))\n"
         "print('connected' if connected else 'not connected', flush=True)\n"
         "sent, t_end = 0, time.monotonic() + 60.0\n"
-        f"while connected and time.monotonic() < t_end and not os.path.exists({str(tmp_path / 'vehicle.npz')!r}):\n"
+        f"result = {str(tmp_path / 'vehicle.npz')!r}\n"
+        "before = not os.path.exists(result)\n"
+        "while connected and time.monotonic() < t_end and not os.path.exists(result):\n"
         "    z.put('railcosim/netns/vehicle/msg', b'garbage' * 40)\n"
         "    sent += 1\n"
         "    time.sleep(0.01)\n"
+        "during_run = before and os.path.exists(result)\n"
         "theirs = [b for b in seen if b'garbage' not in b]\n"
-        "print(json.dumps({'connected': connected, 'sent': sent, 'seen': len(theirs)}))\n"
+        "print(json.dumps({'connected': connected, 'sent': sent, 'seen': len(theirs), 'during_run': during_run}))\n"
         "sub.undeclare(); z.close()\n")
     write_secret_file(tmp_path / "secret")  # one per run, copied to the other host (here: the same file)
     specs = [write_spec(tmp_path / "track.json", "track", "cosim.toy:make_track", P, s, zs, "netns",
@@ -227,7 +230,9 @@ def test_two_hosts_in_network_namespaces(netns_pair, tmp_path):
     # the access control it drops them by their MAC and says so: "dropped unauthenticated messages", as
     # tests/test_cosim_trust.py shows on loopback)
     rep = json.loads(iout.strip().splitlines()[-1])
-    assert intruder.returncode == 0 and rep["connected"] and rep["sent"] > 100, iout
+    # it published from before the car started until the car had written its result: every frame of the run
+    # was exchanged while garbage arrived (how many puts that is depends on the machine's speed: 79 on the CI's)
+    assert intruder.returncode == 0 and rep["connected"] and rep["sent"] >= 5 and rep["during_run"], iout
     assert rep["seen"] == 0, rep  # not one message of the run (its own puts aside)
     assert "dropped unauthenticated" not in outs[0], outs[0]
 
