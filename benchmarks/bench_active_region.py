@@ -1,4 +1,4 @@
-"""Benchmark: moving active region (track_fe.active_region) vs the full-length Newmark solution.
+"""Benchmark: moving active region (track_fe.dynamics.active_region) vs the full-length Newmark solution.
 
 1. Track step time (load assembly, step, rail state under the wheels, region moves amortized) against length (0.2, 0.5,
    1.5, 5 km windows of the case-study line repeated 4 times;
@@ -43,8 +43,8 @@ def _config(length_m: float | None):
 
 
 def _build(cfg):
-    from track_fe.assembly import build_model
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     geometry = cfg.build_geometry()
     return geometry, build_model(build_mesh(cfg.structure, geometry))
@@ -58,7 +58,7 @@ class Loads:
     """EN 1991-2 wheel loads of the project's car at 60 km/h as sparse equation-22 loads."""
 
     def __init__(self, geometry, model, car0: float, dt: float, n: int):
-        from track_fe.simplified import SimplifiedConfig, wheel_loads
+        from track_fe.analyses.simplified import SimplifiedConfig, wheel_loads
 
         sc = SimplifiedConfig()
         self.W = wheel_loads(geometry, sc, car0 + sc.speed * dt * np.arange(n + 1))
@@ -66,7 +66,7 @@ class Loads:
         self.sides = np.tile([0, 1], 4)
 
     def sparse(self, k):
-        from track_fe.active_region import sparse_rail_loads
+        from track_fe.dynamics.active_region import sparse_rail_loads
 
         return sparse_rail_loads(self.model, self.sides, self.W["s_rail"][k].ravel(), self.W["f_W"][k].reshape(8, 3),
                                  np.zeros((8, 3)))
@@ -82,7 +82,7 @@ class ActiveRunner:
     """Active-region stepping with per-step timings (load assembly, integrator step, rail state under the wheels)."""
 
     def __init__(self, geometry, model, dt, steps, car0, **kw):
-        from track_fe.active_region import ActiveRegionIntegrator
+        from track_fe.dynamics.active_region import ActiveRegionIntegrator
 
         self.model = model
         self.loads = Loads(geometry, model, car0, dt, steps)
@@ -92,7 +92,7 @@ class ActiveRunner:
         self.t = ([], [], [])
 
     def run(self, n: int) -> None:
-        from track_fe.active_region import rail_displacement
+        from track_fe.dynamics.active_region import rail_displacement
 
         for _ in range(n):
             self.k += 1
@@ -134,8 +134,8 @@ def time_move(ar, repeats: int = 3) -> float:
 
 
 def time_full(geometry, model, dt, steps, car0, solver="auto"):
-    from track_fe.loads import rail_section_state
-    from track_fe.newmark import Newmark, NewmarkState
+    from track_fe.dynamics.newmark import Newmark, NewmarkState
+    from track_fe.loads.transfer import rail_section_state
 
     loads = Loads(geometry, model, car0, dt, steps)
     t0 = time.perf_counter()
@@ -160,8 +160,8 @@ def accuracy_study(T: float = 0.3) -> None:
     """Multi-rate accuracy: active-region runs with track steps 1e-4 (reference) ... 2e-3 s under EN loads with a
     dynamic part (+-20 % at 40 Hz, +-10 % at 70 Hz per wheel); rail displacement under the wheels compared at
     common times (max over time and wheels of |du| / max |u|)."""
-    from track_fe.active_region import ActiveRegionIntegrator, rail_displacement, sparse_rail_loads
-    from track_fe.simplified import SimplifiedConfig, wheel_loads
+    from track_fe.analyses.simplified import SimplifiedConfig, wheel_loads
+    from track_fe.dynamics.active_region import ActiveRegionIntegrator, rail_displacement, sparse_rail_loads
 
     geometry, model = _build(_config(200.0))
     sc = SimplifiedConfig()
@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=600, help="timed steps per active-region case")
     ap.add_argument("--full-steps", type=int, default=40, help="timed steps of the full-length solution")
     ap.add_argument("--dt", type=float, default=1e-4, help="time step (s)")
-    from track_fe.integration import IntegrationConfig
+    from track_fe.dynamics.integration import IntegrationConfig
 
     ap.add_argument("--ahead", type=float, default=IntegrationConfig().ahead, help="m (default: the shipped one)")
     ap.add_argument("--behind", type=float, default=IntegrationConfig().behind, help="m (default: the shipped one)")
@@ -245,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     geometry, model = _build(_config(None))
     car0 = 675.3
     tl, ts, tr, ar = time_active(geometry, model, args.dt, args.steps, car0=car0, **kw)
-    from track_fe.solvers import available_backends
+    from track_fe.model.solvers import available_backends
 
     # the baseline is the fastest full-length backend of this run (fair to the full solution)
     fulls = [time_full(geometry, model, args.dt, args.full_steps, car0=car0, solver=b)
@@ -272,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"5 km model: {mem.get('n_dofs')} DOFs, M + C + K {mem.get('matrix_MB', 0):.0f} MB; "
           f"peak RSS of this run {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     accuracy_study()
-    from track_fe.active_region import multirate_report
+    from track_fe.dynamics.active_region import multirate_report
 
     print()
     print("trapezoidal frequency error (omega_num dt = 2 atan(omega dt / 2)), relative, vehicle dt = 1e-4 s:")

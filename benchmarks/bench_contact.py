@@ -115,7 +115,7 @@ REC_DT = 1e-4
 def curving_motion(duration: float = 0.3, skip: float = 0.1):
     """The car's wheelset states (p, A, v, omega, s_hint per call, arrays (T, 4, ...)) recorded every REC_DT s
     over ``duration`` s after ``skip`` s of run in the R = 300 m curve (module docstring), and the track geometry."""
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
 

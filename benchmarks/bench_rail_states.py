@@ -1,6 +1,6 @@
 """Cost of the coupled track reply's rail readers (equation 10), same run: the per-side, per-vector
 ``region_io.rail_displacement`` calls of the earlier ``TrackSimulation._by_side`` (baseline) against the one-pass
-``region_io.rail_states`` on its numpy path and its compiled kernel (track_fe/_shape_nb.py).
+``region_io.rail_states`` on its numpy path and its compiled kernel (track_fe/dynamics/_shape_nb.py).
 
 Workload per "reply": rail_state at 88 stations on both rails (u and v) and observe at 2 points per rail (u), on an
 ActiveState of the suburban-short model (R = 300 m curve, region with condensed buffers) with random values. Also
@@ -29,11 +29,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def setup():
-    from track_fe.active_region import ActiveRegionIntegrator
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
-    from track_fe.region_io import ActiveState, sparse_rail_loads
+    from track_fe.dynamics.active_region import ActiveRegionIntegrator
+    from track_fe.dynamics.region_io import ActiveState, sparse_rail_loads
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
@@ -54,7 +54,7 @@ def setup():
 
 def baseline(model, state, side, s, which):
     """The earlier TrackSimulation._by_side: one rail_displacement call per side and state vector."""
-    from track_fe.region_io import rail_displacement
+    from track_fe.dynamics.region_io import rail_displacement
 
     out = np.zeros((2 * len(which), s.size, 3))
     for k in (0, 1):
@@ -68,8 +68,8 @@ def baseline(model, state, side, s, which):
 
 
 def main() -> None:
-    from track_fe import _shape_nb
-    from track_fe.region_io import rail_states
+    from track_fe.dynamics import _shape_nb
+    from track_fe.dynamics.region_io import rail_states
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--blocks", type=int, default=12)
@@ -82,7 +82,7 @@ def main() -> None:
     if _shape_nb.AVAILABLE:
         variants["compiled"] = lambda: (rail_states(model, side, s, st, ("u", "v"), fast=True),
                                         rail_states(model, os_, oss, st, ("u",), fast=True))
-    from track_fe.contact_damping import point_dampers
+    from track_fe.dynamics.contact_damping import point_dampers
 
     rng = np.random.default_rng(1)
     dside, ds = np.repeat([0, 1], 4), np.tile(np.array([331.2, 333.7, 338.4, 340.9]), 2)  # 8 wheels

@@ -10,7 +10,7 @@ printed are the four active ms/step and their median, the full ms/step, the rati
 time (issue 6 goal >= 20 on the case-study line) with its range over the four, the same ratio in CPU time, and the
 active-region error at the observation point and under every wheel relative to the peak of the full solution
 (issue 6 goal < 1 %). ``--margins`` runs the margin study instead (STUDY_TRACKS x STUDY_MARGINS, moving and
-recorded-like loads; results in track_fe.integration's docstring).
+recorded-like loads; results in track_fe.dynamics.integration's docstring).
 
 Measured 2026-12-13 (load average ~5), whole line 146088 DOFs, dt 1 ms, 20 m of travel (1200 steps): active
 4.3 ms/step, full 28.9 ms/step, ratio 6.8; active error 2.9e-10 of the peak.
@@ -78,11 +78,11 @@ def margin_study(steps: int = 600, dt: float = 1e-3) -> None:
     +-10 % at 70 Hz per wheel, sampled at dt / 2 and interpolated), car at 60 km/h for ``steps`` steps."""
     from pathlib import Path
 
+    from track_fe.analyses.recorded import history_from_simplified, run_recorded
+    from track_fe.analyses.simplified import SimplifiedConfig
     from track_fe.config import load_track_config
-    from track_fe.integration import IntegrationConfig
-    from track_fe.recorded import history_from_simplified, run_recorded
-    from track_fe.simplified import SimplifiedConfig
-    from track_fe.simulation import TrackSimulation, replace_window
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import TrackSimulation, replace_window
 
     root = Path(__file__).resolve().parents[1]
     print("track | load | ahead/behind/condense/jump (m) | vertical err | lateral err | active ms/step | region DOFs")
@@ -134,11 +134,11 @@ def main() -> None:
         margin_study(dt=args.dt)
         return
 
+    from track_fe.analyses.recorded import history_from_simplified, run_recorded
+    from track_fe.analyses.simplified import SimplifiedConfig
     from track_fe.config import track_config_from_mapping
-    from track_fe.integration import IntegrationConfig
-    from track_fe.recorded import history_from_simplified, run_recorded
-    from track_fe.simplified import SimplifiedConfig
-    from track_fe.simulation import TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": args.s_start,
                                                     "s_end": args.s_end}})

@@ -36,10 +36,10 @@ def main() -> int:
     ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "suburban.toml"))
     args = ap.parse_args()
 
-    from track_fe.assembly import assemble, build_model, dof_numbering, element_matrices
     from track_fe.config import load_track_config
-    from track_fe.loads import LoadAssembler, rail_section_state
-    from track_fe.mesh import build_mesh
+    from track_fe.loads.transfer import LoadAssembler, rail_section_state
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import assemble, build_model, dof_numbering, element_matrices
 
     cfg = load_track_config(args.scenario)
     t_geo, geo = best_of(cfg.build_geometry, 1)

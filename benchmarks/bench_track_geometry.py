@@ -1,4 +1,4 @@
-"""Benchmark of the track geometry (track_fe.geometry) on the full case-study line (1460.8 m).
+"""Benchmark of the track geometry (track_fe.geometry.track_geometry) on the full case-study line (1460.8 m).
 
 Prints: the build time of TrackGeometry (1 m table), the cost of one rail evaluation through the three paths
 (``rail_point`` plain floats, ``rail`` with a few points, ``rail_vectorized``), the per-point cost of large
@@ -18,7 +18,7 @@ import timeit
 import numpy as np
 from scipy.integrate import quad
 
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
 
 def best(fn, number: int, repeat: int = 5) -> float:

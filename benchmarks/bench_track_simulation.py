@@ -22,11 +22,11 @@ def main() -> None:
     ap.add_argument("--method", default="active", choices=("active", "full"))
     args = ap.parse_args()
 
+    from track_fe.analyses.recorded import history_from_simplified, run_recorded
+    from track_fe.analyses.simplified import SimplifiedConfig
     from track_fe.config import track_config_from_mapping
-    from track_fe.integration import IntegrationConfig, make_integrator
-    from track_fe.recorded import history_from_simplified, run_recorded
-    from track_fe.simplified import SimplifiedConfig
-    from track_fe.simulation import TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig, make_integrator
+    from track_fe.loads.simulation import TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 100.0,
                                                     "s_end": 100.0 + args.length}})

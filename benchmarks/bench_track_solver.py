@@ -48,11 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backends", default="", help="comma list (default: all installed)")
     args = ap.parse_args(argv)
 
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
-    from track_fe.newmark import Newmark, NewmarkState
-    from track_fe.solvers import available_backends
+    from track_fe.dynamics.newmark import Newmark, NewmarkState
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
+    from track_fe.model.solvers import available_backends
 
     cfg = load_track_config(args.scenario)
     t0 = time.perf_counter()

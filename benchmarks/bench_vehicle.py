@@ -107,7 +107,7 @@ NORMAL_MODEL = "conformal"
 
 
 def _setup(s_start: float, dt: float, settle: float = 1.0, sampling: str = "midpoint"):
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
 
     geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))

@@ -56,8 +56,8 @@ __all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_coni
 
 
 def straight_track(model: WheelsetContactModel, gauge: float, inclination: str | float, length: float = 20.0):
-    """A straight ``track_fe.geometry.TrackGeometry`` with gauge ``gauge`` (m) measured as EN 13848-1 and the
-    Manchester benchmark do: 14 mm below the top of the laid (inclined) rails, horizontally in the track plane, the
+    """A straight ``track_fe.geometry.track_geometry.TrackGeometry`` with gauge ``gauge`` (m) measured as EN 13848-1 and
+    the Manchester benchmark do: 14 mm below the top of the laid (inclined) rails, horizontally in the track plane, the
     gauge point taken from the model's own rail profile at that inclination (:func:`gauge_point_offset`)."""
     from track_fe.interface import TrackGeometry, parse_inclination
 

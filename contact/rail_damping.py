@@ -18,7 +18,7 @@ reference velocity (exact in persistent rolling contact up to the factor 1 + hf 
 eigenvalues of the symmetric part (a falling friction law) are clipped and the skew part does no work, so the
 damper never feeds energy into the rail.
 
-The track integrates this damper implicitly (:mod:`track_fe.contact_damping`); the wheel side of the same creep
+The track integrates this damper implicitly (:mod:`track_fe.dynamics.contact_damping`); the wheel side of the same creep
 forces stays with the vehicle, whose wheelset mass makes the explicit treatment harmless there.
 """
 

@@ -11,7 +11,8 @@ back_offset) and swept about the axle by the angle ``s_w`` (rad, 0 = lowest poin
 angle only enters through the material velocity, and ``s_w`` stays near 0 from step to step (good warm starts).
 
 Rail (profile swept along the track): at centreline arc length ``s`` the rail pose of
-``track_fe.geometry.TrackGeometry.rail`` (head origin ``r_head_W``, frame ``A_rail_W`` including cant, inclination
+``track_fe.geometry.track_geometry.TrackGeometry.rail`` (head origin ``r_head_W``, frame ``A_rail_W`` including cant,
+inclination
 and irregularities) plus the caller's elastic section motion (docs/interfaces.md)::
 
     r_head = r_head + u + theta x (r_head - r_centroid),  A = (I + skew(theta)) A_rail
@@ -146,7 +147,7 @@ def rigid_expansion(geometry, side: int, s0: np.ndarray, h: float = STENCIL_H) -
 
 
 def apply_rail_state(e: RailExpansion, side: int, rail_state=None, s_rail_eval=None) -> RailExpansion:
-    """Add the section motion ``rail_state(side, s_rail) -> RailSectionState | None`` (``track_fe.loads``: u_W,
+    """Add the section motion ``rail_state(side, s_rail) -> RailSectionState | None`` (``track_fe.loads.transfer``: u_W,
     theta_W and the rates v_W, omega_W at the rail centroid; docs/interfaces.md), held constant over the expansion:
     ``r = r + u + theta x (r - r_centroid)``, ``A = (I + skew(theta)) A``, derivatives rotated alike.
     ``s_rail_eval`` (n,) m: rail arc lengths at which to ask for the state (default: the expansion sections; the

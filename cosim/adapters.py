@@ -10,7 +10,7 @@
   start, so the load samples of a macro step [t_k, t_k+1] sit at t_k, t_k + dt, ..., t_k+1 - dt. With
   ``sample_every`` = N > 1 (the extraction's ``[cosim] extract_interval``) a sample labelled t is the MEAN over
   the N steps t, t + dt, ..., t + (N-1) dt, not the sample of one step (anti-aliasing, :func:`mean_sample`).
-* :class:`TrackAdapter` wraps ``track_fe.simulation.TrackSimulation`` (equations 20 and 22 per contact point,
+* :class:`TrackAdapter` wraps ``track_fe.loads.simulation.TrackSimulation`` (equations 20 and 22 per contact point,
   trapezoidal steps of the track step, equation 10 at the stations).
 * :class:`RealCase` is the picklable scenario handed to both processes; :func:`make_vehicle` / :func:`make_track`
   are the factories for :func:`cosim.runner.run_two_process`.
@@ -285,7 +285,7 @@ class VehicleAdapter:
                     st[m] = field.at_side(sd, s_i[m], t_q).transpose(1, 0, 2)
             u, th, du, dth = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
             if self._centroids is None:
-                from track_fe.centroid_table import CentroidTable
+                from track_fe.geometry.centroid_table import CentroidTable
 
                 g = self.sim.geometry
                 rng = [(float(g.s_rail(sd, g.s_begin)[0]), float(g.s_rail(sd, g.s_end)[0])) for sd in (0, 1)]
@@ -409,7 +409,7 @@ class VehicleAdapter:
 
 
 class TrackAdapter:
-    """:class:`~cosim.participants.TrackParticipant` over ``track_fe.simulation.TrackSimulation`` (the mapping of
+    """:class:`~cosim.participants.TrackParticipant` over ``track_fe.loads.simulation.TrackSimulation`` (the mapping of
     docs/interfaces.md): equation 20 per contact point about its own section's centroid (irregularities
     included) and equation 22 into nodal loads, trapezoidal steps of ``sim.dt`` (every macro step must be a
     multiple of it), equation 10 with rates at the stations, bitwise checkpoint/restore (incl. the active region)."""
@@ -426,14 +426,14 @@ class TrackAdapter:
         return float(self.sim.t)
 
     def start(self, loads: ContactLoads) -> None:
-        from track_fe.simulation import RailLoads
+        from track_fe.loads.simulation import RailLoads
 
         self._side = loads.side
         self.sim.start(RailLoads(loads.side, loads.s_rail[-1], loads.p_contact_W[-1], loads.f_W[-1],
                                  loads.active[-1]), t0=float(loads.t[-1]))
 
     def advance(self, t_end: float, loads: LoadField) -> None:
-        from track_fe.simulation import RailLoads
+        from track_fe.loads.simulation import RailLoads
 
         side = self._side
         try:
@@ -470,10 +470,10 @@ class TrackAdapter:
 
 
 def build_track(case: RealCase, dt: float | None = None) -> TrackAdapter:
-    """``track_fe.simulation.TrackSimulation`` of the scenario's [track] table (track step ``dt``, else
+    """``track_fe.loads.simulation.TrackSimulation`` of the scenario's [track] table (track step ``dt``, else
     ``cosim.track_dt``, else ``[track.integration] dt``)."""
-    from track_fe.integration import IntegrationConfig
-    from track_fe.simulation import TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import TrackSimulation
 
     tcfg = _track_config(case)
     icfg = tcfg.integration if tcfg.integration is not None else IntegrationConfig()

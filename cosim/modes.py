@@ -3,8 +3,8 @@
 * :func:`extract`: the vehicle alone on the rigid track; the contact-load history of every vehicle step (or every
   ``[cosim] extract_interval``) to MCAP (the paper's section 3.2 realistic loading).
 * :func:`run_track`: the FE track alone under a load history (:func:`track_from_log`: recorded in an MCAP file;
-  :func:`track_simplified`: the EN 1991-2 loading of ``track_fe.simplified``, equations 12, 13 and 21, expressed as
-  contact loads applied at the rail centroid so that equation 20 gives n_e = 0); writes its own MCAP.
+  :func:`track_simplified`: the EN 1991-2 loading of ``track_fe.analyses.simplified``, equations 12, 13 and 21,
+  expressed as contact loads applied at the rail centroid so that equation 20 gives n_e = 0); writes its own MCAP.
 * :func:`run_coupled`: the co-simulation of a scenario (in-process or two processes over zenoh), one MCAP log.
 * :func:`replay`, :func:`inspect`, :func:`plot` live in :mod:`cosim.tools`.
 """
@@ -197,7 +197,7 @@ def simplified_loads(scenario, geometry, s_range: tuple[float, float], t_end: fl
     The car starts with its first axle 1 m inside ``s_range`` (the meshed track, m) unless
     ``simplified.s_vehicle_start`` is set; it runs to ``t_end`` (s) or to ``s_vehicle_end`` / the end of s_range."""
     from railcore.strict import from_mapping
-    from track_fe.simplified import SimplifiedConfig, wheel_loads
+    from track_fe.analyses.simplified import SimplifiedConfig, wheel_loads
 
     case = case_from_scenario(scenario)
     cfg = from_mapping(SimplifiedConfig, case.doc.get("simplified", {}), "simplified")

@@ -188,7 +188,7 @@ class SceneGeometry:
         """From a log's ``scenario`` metadata (``doc``, ``base_dir``; see the module docstring)."""
         from railcore.strict import ConfigError
         from track_fe.config import track_config_from_mapping
-        from track_fe.mesh import sleeper_stations
+        from track_fe.mesh.track_mesh import sleeper_stations
         from vehicle_mbs.config import load_vehicle_config
 
         doc = meta.get("doc") or {}

@@ -107,14 +107,14 @@ class ContactLoads:
     0, 1, ...; equations 20-22 treat every point alike, the index is for records and figures);
     ``s_rail (m,n)`` m rail arc length of the contact point; ``p_contact_W (m,n,3)`` m contact point on the rail
     surface; ``f_W (m,n,3)`` N force on the rail; ``active (m,n)`` bool (inactive points have zero force).
-    Optional, together (the implicit contact dampers of :mod:`track_fe.contact_damping`): ``c_W (m,n,3,3)``
+    Optional, together (the implicit contact dampers of :mod:`track_fe.dynamics.contact_damping`): ``c_W (m,n,3,3)``
     N s/m, ``-d f_W / d v_rail`` (:mod:`contact.rail_damping`), and ``v_ref_W (m,n,3)`` m/s, the rail material
     point velocity f_W was evaluated with; the track applies ``f_W + c_W (v_ref_W - v_rail)``.
     Optional, together (the interface stiffness Jacobians, ``[cosim.coupling] interface_jacobians``):
     ``k_W (m,n,3,3)`` N/m, ``-d f_W / d u_rail`` (the patch's tangent normal stiffness ``n_exp N / delta`` along
     its normal, :func:`vehicle_mbs.linearization.stiffness_penetration`), and ``u_ref_W (m,n,3)`` m, the rail
     material point displacement f_W was evaluated with; the track applies ``f_W + k_W (u_ref_W - u_rail)``
-    (implicitly, :mod:`track_fe.contact_damping`) besides the damper term.
+    (implicitly, :mod:`track_fe.dynamics.contact_damping`) besides the damper term.
     """
 
     t: np.ndarray

@@ -21,7 +21,7 @@ suffix    frame                                  axes
 
 No frame transformation helper is shared between packages today: the compiled kernels keep their own small
 cross products and rotations in the module numba compiles (its on-disk cache needs the callees there), and the
-track geometry (``track_fe.geometry.TrackGeometry``) hands out the orientation matrices themselves.
+track geometry (``track_fe.geometry.track_geometry.TrackGeometry``) hands out the orientation matrices themselves.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 | table          | owner                      | parsed by                                   |
 |----------------|----------------------------|---------------------------------------------|
 | ``[track]``    | track_fe                   | ``track_fe.config.track_config_from_mapping`` |
-| ``[simplified]`` | track_fe (EN 1991-2 loads) | ``track_fe.simplified.SimplifiedConfig``    |
+| ``[simplified]`` | track_fe (EN 1991-2 loads) | ``track_fe.analyses.simplified.SimplifiedConfig``    |
 | ``[vehicle]``  | vehicle_mbs                | ``vehicle_mbs.config``                      |
 | ``[cosim]``    | cosim                      | ``cosim.config``                            |
 | ``[run]``      | scenarios (this module)    | :class:`RunConfig`                          |
@@ -56,7 +56,7 @@ def _parse_track(data: Any, path: Path) -> Any:
 
 
 def _parse_simplified(data: Any, path: Path) -> Any:
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     return from_mapping(SimplifiedConfig, data, "simplified")
 

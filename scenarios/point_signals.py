@@ -5,9 +5,9 @@ Sources, per analysis folder of :func:`scenarios.runner.run_scenario` (or ``vehi
 * ``vehicle/wheel_signals.npz`` and ``realistic/extract/wheel_signals.npz``: Q, Y, Y/Q of the 8 wheels
   (:data:`vehicle_mbs.outputs.WHEEL_DTYPE`) and the wheelsets' arc lengths at every recorded vehicle step;
 * ``coupled/cosim.mcap``: the same from its ``/vehicle/state`` messages (every ``[cosim] log_every`` macro steps);
-* ``simplified|realistic/wheel_displacements.csv.gz`` and ``displacements.csv.gz`` (track_fe.recorded): the rail
-  displacements under the wheels and at the observation points; ``summary.json``: the peak pad and ballast
-  forces; ``coupled/cosim.mcap`` ``/track/observation``.
+* ``simplified|realistic/wheel_displacements.csv.gz`` and ``displacements.csv.gz`` (track_fe.analyses.recorded): the
+  rail displacements under the wheels and at the observation points; ``summary.json``: the peak pad and ballast forces;
+  ``coupled/cosim.mcap`` ``/track/observation``.
 """
 
 from __future__ import annotations

@@ -111,7 +111,7 @@ class RailDisplacementHistory:
     @classmethod
     def from_components(cls, t, s_obs, disp, label: str) -> RailDisplacementHistory:
         """From ``disp (n, k, 2, 2)`` m indexed (time, point, side, [vertical, lateral]) - the layout of
-        ``track_fe.simplified.run_simplified``'s internal array."""
+        ``track_fe.analyses.simplified.run_simplified``'s internal array."""
         disp = np.asarray(disp, dtype=float)
         return cls(t=t, s_obs=s_obs, vertical=disp[..., 0], lateral=disp[..., 1], label=label)
 
@@ -140,9 +140,10 @@ def _rail_tangents(geometry, side: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------------------- simplified
 def wheel_forces_from_simplified(geometry, cfg, t, s_car, label: str = "simplified") -> WheelForceHistory:
-    """EN 1991-2 loads (equations 12-13, ``track_fe.simplified.wheel_loads``) for the car centre at ``s_car (n,)``
-    m at times ``t (n,)`` s, as a :class:`WheelForceHistory` (``cfg``: ``track_fe.simplified.SimplifiedConfig``)."""
-    from track_fe.simplified import wheel_loads
+    """EN 1991-2 loads (equations 12-13, ``track_fe.analyses.simplified.wheel_loads``) for the car centre at ``s_car
+    (n,)`` m at times ``t (n,)`` s, as a :class:`WheelForceHistory` (``cfg``:
+    ``track_fe.analyses.simplified.SimplifiedConfig``)."""
+    from track_fe.analyses.simplified import wheel_loads
 
     t = np.asarray(t, dtype=float)
     W = wheel_loads(geometry, cfg, np.asarray(s_car, dtype=float))  # (n, 4 axles, 2 sides)
@@ -160,7 +161,7 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
 
 
 def rail_displacements_from_csv(path, label: str = "simplified") -> RailDisplacementHistory:
-    """Read a ``displacements.csv.gz`` (or ``.csv``) of ``track_fe.simplified.run_simplified`` (columns ``t``,
+    """Read a ``displacements.csv.gz`` (or ``.csv``) of ``track_fe.analyses.simplified.run_simplified`` (columns ``t``,
     ``s_car``, then ``{left,right}_{vertical,lateral}_{s}`` in m) into a :class:`RailDisplacementHistory`."""
     header, data = _read_csv(path)
     col = {name: i for i, name in enumerate(header)}
@@ -237,8 +238,8 @@ def _centreline_s(geometry, side: np.ndarray, s_rail: np.ndarray) -> np.ndarray:
 
 
 def wheel_forces_from_contact_loads(loads, geometry, label: str = "coupled") -> WheelForceHistory:
-    """From a ``cosim.signals.ContactLoads`` (or ``track_fe.recorded.LoadHistory``) history (``t (m,)``, per point
-    ``side``, ``wheel`` index, ``s_rail (m, p)``, ``f_W (m, p, 3)`` ON THE RAIL, ``active (m, p)``): per wheel the
+    """From a ``cosim.signals.ContactLoads`` (or ``track_fe.analyses.recorded.LoadHistory``) history (``t (m,)``, per
+    point ``side``, ``wheel`` index, ``s_rail (m, p)``, ``f_W (m, p, 3)`` ON THE RAIL, ``active (m, p)``): per wheel the
     sum over its active points.
 
     A wheel's arc length is that of its active point (patch) carrying the largest force (the tread patch in normal
@@ -246,7 +247,7 @@ def wheel_forces_from_contact_loads(loads, geometry, label: str = "coupled") -> 
     """
     t = np.asarray(loads.t, dtype=float)
     pside = np.asarray(loads.side, dtype=int)
-    if pside.ndim == 2:  # track_fe.recorded.LoadHistory: side (m, k), constant per slot
+    if pside.ndim == 2:  # track_fe.analyses.recorded.LoadHistory: side (m, k), constant per slot
         pside = pside[0]
     wheel = np.asarray(loads.wheel if loads.wheel is not None else np.arange(pside.size), dtype=int)
     act = np.asarray(loads.active, dtype=bool)
@@ -271,7 +272,7 @@ def wheel_forces_from_contact_loads(loads, geometry, label: str = "coupled") -> 
 
 
 def rail_displacements_from_recorded(result, label: str = "realistic") -> RailDisplacementHistory:
-    """From a ``track_fe.recorded.RecordedResult`` (``t``, ``observation_points``, ``obs_vertical``,
+    """From a ``track_fe.analyses.recorded.RecordedResult`` (``t``, ``observation_points``, ``obs_vertical``,
     ``obs_lateral`` (r, p, 2) m)."""
     return RailDisplacementHistory(t=result.t, s_obs=result.observation_points, vertical=result.obs_vertical,
                                    lateral=result.obs_lateral, label=label)
@@ -282,7 +283,7 @@ def rail_displacements_from_observations(messages, geometry=None, label: str = "
     """From a sequence of track ``observe()`` dicts, e.g. the ``/track/observation`` topic of a log, in either
     layout:
 
-    * ``track_fe.simulation.TrackSimulation.observe``: ``t`` s, ``s (p,)`` m, ``vertical``/``lateral (p, 2)`` m;
+    * ``track_fe.loads.simulation.TrackSimulation.observe``: ``t`` s, ``s (p,)`` m, ``vertical``/``lateral (p, 2)`` m;
     * ``cosim.adapters.TrackAdapter.observe`` (+ ``t`` from the recorder): ``s_obs (p,)`` m, ``u_W_left``,
       ``u_W_right (p, 3)`` m world displacements, projected here on world z and on ``z x xi_r`` of the design rail
       at ``s_obs`` (needs ``geometry``).

@@ -2,8 +2,8 @@
 
 Layout read (one sub-folder per analysis, as :func:`scenarios.runner.run_scenario` writes them)::
 
-    RUN_DIR/simplified/   displacements.csv.gz (track_fe.simplified)         [and/or *.mcap]
-    RUN_DIR/realistic/    *.mcap, or results.npz (vehicle_mbs.run) + displacements.csv.gz (track_fe.recorded)
+    RUN_DIR/simplified/   displacements.csv.gz (track_fe.analyses.simplified)         [and/or *.mcap]
+    RUN_DIR/realistic/    *.mcap, or results.npz (vehicle_mbs.run) + displacements.csv.gz (track_fe.analyses.recorded)
     RUN_DIR/coupled/      *.mcap (cosim.log)
 
 Per analysis: the wheel forces from the first ``*.mcap`` (topic ``/cosim/loads``), else from ``results.npz`` (the
@@ -155,7 +155,7 @@ def report_for_scenario(scenario_path, run_dir, out_dir=None, scenario_sha256: s
     geometry, irregularities included, and its ``[simplified]`` table, defaults if absent); ``scenario_sha256``
     (of the scenario file): only logs of that scenario that ended well enter the report."""
     from scenarios.config import load_scenario
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     scn = load_scenario(scenario_path)
     geometry = scn.section("track").build_geometry()

@@ -40,7 +40,7 @@ OUTPUT_INTERVAL = 2.0e-3
 
 
 def _observation_points(scn: Scenario) -> tuple[float, ...]:
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     return scn.sections.get("simplified", SimplifiedConfig()).observation_points
 
@@ -77,8 +77,8 @@ def _write_log(path: Path, scn: Scenario, mode: str, loads, result, log_meta: di
 
 def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | None, mode: str, log_meta: dict,
                loads_log: Path | None = None) -> dict:
-    from track_fe.recorded import run_recorded
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.recorded import run_recorded
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     track = scn.section("track")
     integration = track.integration if dt is None else dataclasses.replace(track.integration, dt=dt)
@@ -93,8 +93,8 @@ def _track_run(scn: Scenario, history, out: Path, progress: bool, dt: float | No
 
 def _run_simplified(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
     """EN 1991-2 loading (eqs 12-13, 21) as a load history on the FE track at the [simplified] time step."""
-    from track_fe.recorded import history_from_simplified
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.recorded import history_from_simplified
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     cfg = scn.sections.get("simplified", SimplifiedConfig())
     history = history_from_simplified(scn.section("track"), cfg)
@@ -118,7 +118,7 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> 
     from cosim.adapters import case_from_scenario, make_vehicle
     from cosim.modes import extract
     from scenarios.point_signals import save_wheel_signals, wheel_signals_from_results
-    from track_fe.recorded import LoadHistory
+    from track_fe.analyses.recorded import LoadHistory
 
     t0 = time.perf_counter()
     veh = make_vehicle(case_from_scenario(scn.path))  # the vehicle extract would build, kept for its records
@@ -321,7 +321,7 @@ def preflight(scn: Scenario, modes) -> None:
 
 def track_extent(track) -> tuple[float, float]:
     """Centreline arc-length range (m) of the scenario's meshed track (first and last sleeper)."""
-    from track_fe.mesh import sleeper_stations
+    from track_fe.mesh.track_mesh import sleeper_stations
 
     geometry = track.build_geometry()
     s0 = float(getattr(geometry, "s_begin", 0.0))

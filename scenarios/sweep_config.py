@@ -226,7 +226,7 @@ def set_dotted(doc: dict, key: str, value: Any, where: str) -> None:
 
 def _absolute_paths(doc: dict, base_dir: Path) -> list[Path]:
     """Make the file names of a scenario absolute (it is rewritten elsewhere) and return the files it names."""
-    from track_fe.geometry import DATA_DIR as TRACK_DATA
+    from track_fe.geometry.track_geometry import DATA_DIR as TRACK_DATA
     from vehicle_mbs.config import DATA_DIR as VEHICLE_DATA
 
     files: list[Path] = []

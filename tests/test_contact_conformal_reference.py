@@ -135,7 +135,7 @@ def _geometry(model, inclination):
     positions have a gauge wider by 2 (gfo cos a - 0.014 sin a - offset_EN(a)) = 0.16 mm (1:40) / 0.43 mm (1:20)."""
     import math
 
-    from track_fe.rail_section import UIC60_GAUGE_FACE_OFFSET, uic60_gauge_point
+    from track_fe.geometry.rail_section import UIC60_GAUGE_FACE_OFFSET, uic60_gauge_point
 
     key = (id(model), inclination)
     if key not in _GEO:

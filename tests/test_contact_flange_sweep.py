@@ -29,7 +29,7 @@ K_MAX = 5e11  # N/m^1.5, above the near-conformal bound of contact.hertz (~4.7e1
 
 @pytest.fixture(scope="module")
 def curve():
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     model = WheelsetContactModel.from_config(ContactConfig(normal_model="hertz"))
     s = np.array([0.0, 100.0])

@@ -70,7 +70,7 @@ def test_gauge_between_gauge_points_equals_configured_gauge():
     model's own profile: 14 mm below the top of the laid (inclined) rail, horizontally in the track plane.
     (Before the convention change the gauge point was the un-inclined profile's point 14 mm below the crown,
     carried by the inclination; that made the track 0.43 mm (1:20) / 0.16 mm (1:40) wider than EN.)"""
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     r = load_rail_profile("UIC60")
     sp = ProfileSpline.from_points(r.y, r.z)

@@ -87,7 +87,7 @@ def bench_old_gauge(bench):
     import math
 
     from contact.geometry_table import gauge_point_offset
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     model, _ = bench
     a = math.atan(1 / 40)

@@ -62,7 +62,7 @@ def test_pure_rolling_at_the_contact_radius_has_no_longitudinal_creepage(setup):
 
 def test_flexible_rail_displacement_equals_moving_the_wheelset(setup):
     model, geo, _ = setup
-    from track_fe.loads import RailSectionState
+    from track_fe.loads.transfer import RailSectionState
 
     u = np.array([0.0, 0.0, -5e-5])
     state = RailSectionState(side=0, s_rail=np.array(10.0), u_W=u, theta_W=np.zeros(3), v_W=np.zeros(3),
@@ -169,7 +169,7 @@ def test_centred_wheelset_on_a_canted_curve_matches_the_straight(setup, radius, 
     as on a straight track: the rail frames, the second-order expansion along the curve and the cant roll are
     consistent (differences only from the curvature over the ~cm lead of the contact point)."""
     from contact.geometry_table import gauge_point_offset
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     model, geo_s, zc = setup
     k = 1.0 / radius
@@ -200,7 +200,7 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
     """s_rail of a point ahead of the axle (yawed wheelset in flange contact on a R = 300 m curve) names the rail
     section that contains the rail contact point (independent check with track_fe's s_from_rail and rail pose)."""
     from contact.geometry_table import gauge_point_offset
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     model = setup[0]
     k = 1.0 / 300.0
@@ -231,7 +231,7 @@ def test_rail_arc_length_of_a_leading_flange_point_on_a_curve(setup):
 def test_far_off_s_hint_is_corrected(setup):
     """The wheelset's own position decides the rail section, not the caller's hint (here 8 m off on a curve)."""
     from contact.geometry_table import gauge_point_offset
-    from track_fe.geometry import TrackGeometry
+    from track_fe.geometry.track_geometry import TrackGeometry
 
     model = setup[0]
     geo = TrackGeometry.from_table(np.array([0.0, 60.0]), np.full(2, 1 / 150.0), np.zeros(2), np.zeros(2),

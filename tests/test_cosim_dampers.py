@@ -96,8 +96,8 @@ def test_track_adapter_applies_the_dampers():
 
     from cosim.adapters import TrackAdapter
     from track_fe.config import track_config_from_mapping
-    from track_fe.integration import IntegrationConfig
-    from track_fe.simulation import TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 300.0, "s_end": 360.0}})
     sim = TrackSimulation(track, IntegrationConfig(method="active", dt=1e-4, ahead=5.0, behind=5.0))

@@ -33,8 +33,8 @@ TRACK_INTERFACE = "track_fe.interface"
 #: modules of a package that another package's public-interface user (cosim) may import, besides the package
 PUBLIC = {
     "railcore": {"railcore.strict", "railcore.numba_opt", "railcore.frames", "railcore.safe_files"},
-    "track_fe": {TRACK_INTERFACE, "track_fe.config", "track_fe.simulation", "track_fe.simplified",
-                 "track_fe.integration", "track_fe.centroid_table", "track_fe.mesh"},
+    "track_fe": {TRACK_INTERFACE, "track_fe.config", "track_fe.loads.simulation", "track_fe.analyses.simplified",
+                 "track_fe.dynamics.integration", "track_fe.geometry.centroid_table", "track_fe.mesh.track_mesh"},
     # the damper linearization of the contact force (until the vehicle owns it, issue 13 item 2)
     "contact": {"contact.profiles", "contact.wheelset", "contact.geometry_table", "contact.rail_damping",
                 "contact.slots"},

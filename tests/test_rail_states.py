@@ -1,5 +1,5 @@
 """region_io.rail_states (equation 10 at many points of both rails, u and v in one pass; compiled kernel of
-track_fe._shape_nb or its numpy path) against the per-side, per-vector region_io.rail_displacement it replaces:
+track_fe.dynamics._shape_nb or its numpy path) against the per-side, per-vector region_io.rail_displacement it replaces:
 active-region states with random values (points inside the region, in the condensed buffers beyond it, off the
 meshed rail), full-length states, and TrackSimulation.rail_state / observe. Run in both numba modes
 (RAILCOSIM_NUMBA=0 skips the compiled cases)."""
@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from track_fe import _shape_nb
-from track_fe.active_region import ActiveRegionIntegrator
-from track_fe.newmark import NewmarkState
-from track_fe.region_io import ActiveState, rail_displacement, rail_states, sparse_rail_loads
+from track_fe.dynamics import _shape_nb
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.newmark import NewmarkState
+from track_fe.dynamics.region_io import ActiveState, rail_displacement, rail_states, sparse_rail_loads
 
 ROOT = Path(__file__).resolve().parents[1]
 MODES = [False] + ([True] if _shape_nb.AVAILABLE else [])
@@ -21,9 +21,9 @@ MODES = [False] + ([True] if _shape_nb.AVAILABLE else [])
 
 @pytest.fixture(scope="module")
 def model():
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
@@ -122,8 +122,8 @@ def test_compiled_requested_without_numba(model, region_state):
 def test_simulation_readers(region_state):
     """TrackSimulation.rail_state / rail_displacement / observe on the one-pass path equal the per-side path."""
     from track_fe.config import load_track_config
-    from track_fe.integration import IntegrationConfig
-    from track_fe.simulation import TrackSimulation, vertical_lateral
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import TrackSimulation, vertical_lateral
 
     cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
@@ -158,7 +158,7 @@ def test_simulation_readers(region_state):
 def test_point_dampers_compiled_equals_numpy(model):
     """point_dampers: the compiled equation-22 kernel for W (both rails in one pass) equals the world shape-matrix
     path to round-off; keys, DOFs and C identical."""
-    from track_fe.contact_damping import point_dampers
+    from track_fe.dynamics.contact_damping import point_dampers
 
     rng = np.random.default_rng(6)
     c = 9
@@ -178,7 +178,7 @@ def test_point_dampers_compiled_equals_numpy(model):
 
 
 def test_point_dampers_compiled_requested_without_numba(model):
-    from track_fe.contact_damping import point_dampers
+    from track_fe.dynamics.contact_damping import point_dampers
 
     if _shape_nb.AVAILABLE:
         pytest.skip("numba available")

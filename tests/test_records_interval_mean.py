@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from contact.slots import FLANGE_ANGLE, NSLOT
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.outputs import weighted_mean
 from vehicle_mbs.simulation import VehicleSimulation

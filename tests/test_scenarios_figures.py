@@ -8,8 +8,8 @@ from png_content import assert_png_plot
 
 from scenarios.figures import plot_net_forces, plot_rail_displacements, plot_wheelset_forces, rail_roles, write_figures
 from scenarios.records import RailDisplacementHistory, WheelForceHistory, wheel_forces_from_simplified
-from track_fe.geometry import TrackGeometry
-from track_fe.simplified import SimplifiedConfig
+from track_fe.analyses.simplified import SimplifiedConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 
 R = 300.0
 
@@ -140,15 +140,15 @@ def test_write_figures_all_and_partial(tmp_path, forces, geo):
 
 
 def test_from_a_real_simplified_run(tmp_path):
-    """A 60 m window (straight 180-200 m, then the clothoid into the right curve) run by track_fe.simplified,
+    """A 60 m window (straight 180-200 m, then the clothoid into the right curve) run by track_fe.analyses.simplified,
     read back from its CSV: weights balance, lateral net force = sum (M/8) v^2 (s_w - 200)/(50 R) (eq 12),
     displacements of the order of a tenth of a millimetre, figures and tables written."""
     import dataclasses
 
     from scenarios.records import simplified_records
     from scenarios.summary import write_summary
+    from track_fe.analyses.simplified import load_simplified_config, run_simplified
     from track_fe.config import load_track_config
-    from track_fe.simplified import load_simplified_config, run_simplified
 
     text = open("scenarios/suburban-short.toml").read()
     lines = []

@@ -13,7 +13,7 @@ import pytest
 
 from railcore.strict import load_toml
 from track_fe.config import load_track_config, track_config_from_mapping
-from track_fe.irregularities import irregularity_config, with_irregularities
+from track_fe.geometry.irregularities import irregularity_config, with_irregularities
 
 PATH = Path("scenarios/suburban-irregular.toml")
 

@@ -14,7 +14,7 @@ from cosim.signals import ContactLoads
 from scenarios.figures import write_figures
 from scenarios.records import records_from_mcap, wheel_forces_from_contact_loads
 from scenarios.summary import write_summary
-from track_fe.geometry import TrackGeometry
+from track_fe.geometry.track_geometry import TrackGeometry
 
 R = 300.0
 
@@ -116,7 +116,7 @@ def test_report_from_run_folder(tmp_path, geo):
     written, the ratio table compares coupled with simplified."""
     from scenarios.records import wheel_forces_from_simplified
     from scenarios.report import collect_records, write_report
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     cfg = SimplifiedConfig()
     t = np.arange(0.0, 8.0, 0.01)
@@ -158,7 +158,7 @@ def test_report_for_scenario_on_a_simplified_csv(tmp_path):
     """report_for_scenario reads the scenario's geometry and [simplified] table: the table rows of the straight
     150-200 m carry the eq-13 wheel load M g / 8."""
     from scenarios.report import report_for_scenario
-    from track_fe.simplified import load_simplified_config
+    from track_fe.analyses.simplified import load_simplified_config
 
     cfg = load_simplified_config("scenarios/suburban-short.toml")
     d = tmp_path / "run" / "simplified"

@@ -28,8 +28,8 @@ from scenarios.summary import (
     track_sections,
     write_summary,
 )
-from track_fe.geometry import TrackGeometry
-from track_fe.simplified import SimplifiedConfig
+from track_fe.analyses.simplified import SimplifiedConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 
 R = 300.0
 
@@ -216,7 +216,7 @@ def test_vehicle_and_contact_loads_converters(two_curves, tmp_path):
     np.testing.assert_allclose(rec2.f_vertical, rec.f_vertical)
     np.testing.assert_allclose(rec2.f_lateral, rec.f_lateral, atol=1e-6)
     np.testing.assert_allclose(rec2.s_wheel, rec.s_wheel, atol=1e-9)
-    # track_fe.recorded.LoadHistory layout: side (m, k)
+    # track_fe.analyses.recorded.LoadHistory layout: side (m, k)
     loads3 = SimpleNamespace(**{**vars(loads), "side": np.broadcast_to(side, (n, 16))})
     np.testing.assert_array_equal(wheel_forces_from_contact_loads(loads3, two_curves).f_lateral, rec2.f_lateral)
 

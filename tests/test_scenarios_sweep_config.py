@@ -151,7 +151,7 @@ seed = 3
 
 
 def test_relative_files_of_the_base_become_absolute(tmp_path):
-    from track_fe.geometry import DATA_DIR
+    from track_fe.geometry.track_geometry import DATA_DIR
 
     (tmp_path / "base").mkdir()
     shutil.copy(DATA_DIR / "geometry_suburban.toml", tmp_path / "base" / "line.toml")

@@ -26,7 +26,7 @@ def run(tmp_path_factory):
 
 def test_vehicle_records(run):
     from scenarios.records import wheel_forces_from_vehicle_npz
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     cfg, geo, out = run
     f = wheel_forces_from_vehicle_npz(out / "results.npz", geo)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from track_fe.active_region import (
+from track_fe.dynamics.active_region import (
     ActiveRegionIntegrator,
     ActiveState,
     SparseLoad,
@@ -26,7 +26,7 @@ from track_fe.active_region import (
     rail_displacement,
     sparse_rail_loads,
 )
-from track_fe.newmark import Newmark, NewmarkState, frequency_error, static_solve
+from track_fe.dynamics.newmark import Newmark, NewmarkState, frequency_error, static_solve
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3
@@ -35,9 +35,9 @@ SPEED = 60 / 3.6
 
 
 def _model(s_start, s_end, scenario="suburban-short.toml"):
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     cfg = load_track_config(ROOT / "scenarios" / scenario)
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=s_start, s_end=s_end))
@@ -47,7 +47,7 @@ def _model(s_start, s_end, scenario="suburban-short.toml"):
 
 class Case:
     def __init__(self, s_start, s_end, car0, scenario="suburban-short.toml"):
-        from track_fe.simplified import SimplifiedConfig, wheel_loads
+        from track_fe.analyses.simplified import SimplifiedConfig, wheel_loads
 
         self.geometry, self.model = _model(s_start, s_end, scenario)
         sc = SimplifiedConfig(speed=SPEED)
@@ -221,7 +221,7 @@ def test_bad_arguments(straight):
 
 def test_one_option_switches_full_and_active(straight):
     from railcore.strict import ConfigError, from_mapping
-    from track_fe.integration import IntegrationConfig, make_integrator
+    from track_fe.dynamics.integration import IntegrationConfig, make_integrator
 
     cfg_a = from_mapping(IntegrationConfig, {"dt": DT, "ahead": 10.0, "behind": 10.0}, "track.integration")
     cfg_f = from_mapping(IntegrationConfig, {"dt": DT, "method": "full"}, "track.integration")

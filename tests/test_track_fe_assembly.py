@@ -19,11 +19,11 @@ import pytest
 import scipy.sparse as sp
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.assembly import assemble, build_model, dof_numbering
 from track_fe.config import SLEEPER_DEFAULTS, BeamProperties, MeshParameters, TrackStructure
-from track_fe.loads import LoadAssembler, rail_section_state
-from track_fe.mesh import build_mesh
-from track_fe.newmark import static_solve
+from track_fe.dynamics.newmark import static_solve
+from track_fe.loads.transfer import LoadAssembler, rail_section_state
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import assemble, build_model, dof_numbering
 
 
 @pytest.fixture(scope="module")

@@ -8,11 +8,11 @@ import dataclasses
 import numpy as np
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.assembly import build_model
 from track_fe.config import AbsorbingBoundary, TrackStructure
-from track_fe.loads import LoadAssembler
-from track_fe.mesh import build_mesh
-from track_fe.newmark import Newmark, NewmarkState, energy
+from track_fe.dynamics.newmark import Newmark, NewmarkState, energy
+from track_fe.loads.transfer import LoadAssembler
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import build_model
 
 
 def _remaining_energy(absorbing: bool) -> float:

@@ -9,9 +9,9 @@ import pytest
 
 from railcore.strict import ConfigError
 from scenarios.cli import main
+from track_fe.analyses.simplified import load_simplified_config
 from track_fe.config import TrackStructure, load_track_config, track_config_from_mapping
-from track_fe.elements import rayleigh_damping_ratio
-from track_fe.simplified import load_simplified_config
+from track_fe.elements.matrices import rayleigh_damping_ratio
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"

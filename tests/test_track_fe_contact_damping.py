@@ -1,6 +1,6 @@
-"""Implicit contact dampers on the rail (track_fe.contact_damping): the Woodbury step against a direct solve of the
-augmented system, the full-length and active-region steps against each other, the point-velocity map against
-equation 10, and the stability the implicit treatment buys over the same damper applied as an explicit force."""
+"""Implicit contact dampers on the rail (track_fe.dynamics.contact_damping): the Woodbury step against a direct
+solve of the augmented system, the full-length and active-region steps against each other, the point-velocity map
+against equation 10, and the stability the implicit treatment buys over the same damper applied as an explicit force."""
 
 import dataclasses
 from pathlib import Path
@@ -10,10 +10,10 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from track_fe.active_region import ActiveRegionIntegrator
-from track_fe.contact_damping import InfluenceCache, damper_matvec, point_dampers, woodbury_solve
-from track_fe.newmark import Newmark, NewmarkState
-from track_fe.region_io import rail_displacement
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, point_dampers, woodbury_solve
+from track_fe.dynamics.newmark import Newmark, NewmarkState
+from track_fe.dynamics.region_io import rail_displacement
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-4
@@ -21,9 +21,9 @@ DT = 1e-4
 
 @pytest.fixture(scope="module")
 def model():
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
@@ -104,7 +104,7 @@ def test_active_region_with_dampers_matches_full_length(model):
     ar = ActiveRegionIntegrator(model, DT, ahead=10.0, behind=10.0)
     s_pts = np.array([335.0, 335.0])
     sides = np.array([0, 1])
-    from track_fe.region_io import sparse_rail_loads
+    from track_fe.dynamics.region_io import sparse_rail_loads
 
     n = nm.n
 
@@ -176,7 +176,7 @@ def _nodal(model, d, f_point, n):
 
 def test_active_region_step_with_dampers_equals_direct_solve(model):
     """One region step from a random state: (K_eff_r + c1 D_c) du = b + D_c v_n solved directly."""
-    from track_fe.region_io import ActiveState
+    from track_fe.dynamics.region_io import ActiveState
 
     rng = np.random.default_rng(5)
     ar = ActiveRegionIntegrator(model, DT, ahead=10.0, behind=10.0)
@@ -201,7 +201,7 @@ def test_active_region_step_with_dampers_equals_direct_solve(model):
 
 
 def sparse_rail_loads_(model, sides, s):
-    from track_fe.region_io import sparse_rail_loads
+    from track_fe.dynamics.region_io import sparse_rail_loads
 
     return sparse_rail_loads(model, sides, s, np.array([[0, 1e4, -6e4], [0, -1e4, -6e4]]), np.zeros((2, 3)))
 
@@ -210,8 +210,8 @@ def test_track_simulation_applies_the_dampers_of_the_loads():
     """RailLoads with zero dampers step bit for bit like plain loads; with dampers the rail point velocity under
     a creep-sized lateral damper follows v_ref instead of the free response; malformed dampers are refused."""
     from track_fe.config import track_config_from_mapping
-    from track_fe.integration import IntegrationConfig
-    from track_fe.simulation import RailLoads, TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.simulation import RailLoads, TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 300.0, "s_end": 360.0}})
     sim = TrackSimulation(track, IntegrationConfig(method="active", dt=DT, ahead=5.0, behind=5.0))
@@ -246,7 +246,7 @@ def test_track_simulation_applies_the_dampers_of_the_loads():
         RailLoads(side, s, p, f, c_W=np.zeros((3, 3, 3)), v_ref_W=v_ref)
 
 
-@pytest.mark.skipif(not __import__("track_fe._damping_nb", fromlist=["AVAILABLE"]).AVAILABLE,
+@pytest.mark.skipif(not __import__("track_fe.dynamics._damping_nb", fromlist=["AVAILABLE"]).AVAILABLE,
                     reason="numba not installed")
 def test_compiled_woodbury_equals_the_numpy_path(model):
     """The fused kernel and the numpy path solve the same system (round-off apart), and a pool too small for one
@@ -276,10 +276,11 @@ def test_numpy_fallback_of_the_dampers_in_a_fresh_interpreter():
     env = dict(os.environ, RAILCOSIM_NUMBA="0")
     script = (
         "import numpy as np, dataclasses\n"
-        "from track_fe import _damping_nb; assert not _damping_nb.AVAILABLE\n"
-        "from track_fe.assembly import build_model\nfrom track_fe.config import load_track_config\n"
-        "from track_fe.mesh import build_mesh\nfrom track_fe.newmark import Newmark, NewmarkState\n"
-        "from track_fe.contact_damping import point_dampers\nimport scipy.sparse as sp, scipy.sparse.linalg as spla\n"
+        "from track_fe.dynamics import _damping_nb; assert not _damping_nb.AVAILABLE\n"
+        "from track_fe.model.assembly import build_model\nfrom track_fe.config import load_track_config\n"
+        "from track_fe.mesh.track_mesh import build_mesh\nfrom track_fe.dynamics.newmark import Newmark, NewmarkState\n"
+        "from track_fe.dynamics.contact_damping import point_dampers\n"
+        "import scipy.sparse as sp, scipy.sparse.linalg as spla\n"
         "cfg = load_track_config('scenarios/suburban-short.toml')\n"
         "cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=340.0))\n"
         "model = build_model(build_mesh(cfg.structure, cfg.build_geometry()))\n"

@@ -18,7 +18,7 @@ zeta 0.0425696 against alpha / (2 omega) + beta omega / 2 to 1e-12; rail on pads
 first-order modal estimate 0.16160 (pads 0.1550, beta 0.0064, alpha 0.0002; -0.9 %: the pads' damping is not
 proportional), the exact complex eigenvalue with the damping built here within 1e-5; receptance (m/N) at the
 rail node 8.92e-9 / 1.23e-9 / 1.43e-9 at 40 / 160 / 640 Hz, Newmark on the direct solve's steady state to 8e-14.
-Perturbed once in track_fe/assembly.py (2026-12-21), each test then failed as marked:
+Perturbed once in track_fe/model/assembly.py (2026-12-21), each test then failed as marked:
 alpha x 1.1 (C_b): clamped-rail zeta +0.55 % (tol 1e-6) FAIL, pads eigenvalue FAIL, receptance drift 8.8e-5 /
 8.6e-5 / 3.0e-5 (tol 1e-9) FAIL; beta x 1.1: zeta +9.4 % FAIL, pads FAIL, drift 5.3e-3 / 1.9e-2 / 4.4e-2 FAIL;
 every spring's damping x 1.1 (spring_C): clamped rail passes (no springs), pads zeta 0.1757 against 0.1616 (+8.7 %,
@@ -34,11 +34,11 @@ import scipy.sparse.linalg as spla
 from suspension_oracle import matrix_pencil
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.assembly import assemble, build_model, dof_numbering
 from track_fe.config import TrackStructure
-from track_fe.mesh import BEAM_PROP_COLUMNS, build_mesh
-from track_fe.modal import lowest_modes
-from track_fe.newmark import Newmark, NewmarkState
+from track_fe.dynamics.newmark import Newmark, NewmarkState
+from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, build_mesh
+from track_fe.model.assembly import assemble, build_model, dof_numbering
+from track_fe.model.modal import lowest_modes
 
 ORDER = 8
 IA, IB = BEAM_PROP_COLUMNS.index("rayleigh_alpha"), BEAM_PROP_COLUMNS.index("rayleigh_beta")
@@ -173,7 +173,7 @@ def test_rail_on_pads_decays_at_rayleigh_plus_pad_damping(mesh6):
 
 def _independent_C(mesh, dm, M, K):
     """alpha M_beams + beta K_beams + C_springs over the free DOFs, with the lumped masses and the springs' K and C
-    assembled here from the mesh fields (not by track_fe.assembly); one Rayleigh pair for all beams."""
+    assembled here from the mesh fields (not by track_fe.model.assembly); one Rayleigh pair for all beams."""
     P = mesh.beam_props[mesh.beam_prop]
     assert np.ptp(P[:, IA]) == 0 and np.ptp(P[:, IB]) == 0
     alpha, beta = P[0, IA], P[0, IB]

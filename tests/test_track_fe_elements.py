@@ -1,19 +1,19 @@
-"""Element-level invariants of track_fe.elements and track_fe.shape (oracles: rigid-body modes, symmetry,
-closed-form single-element results, virtual work reciprocity)."""
+"""Element-level invariants of track_fe.elements.matrices and track_fe.elements.shape (oracles: rigid-body modes,
+symmetry, closed-form single-element results, virtual work reciprocity)."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from track_fe.elements import (
+from track_fe.elements.matrices import (
     beam_frame,
     beam_matrices,
     rayleigh_damping_ratio,
     spring_damper_matrices,
     spring_to_ground_matrices,
 )
-from track_fe.shape import nodal_loads, section_state, shape_matrix_W
+from track_fe.elements.shape import nodal_loads, section_state, shape_matrix_W
 
 RAIL = dict(E=2.1e11, G=8.08e10, A=7.67e-3, J=2.21e-6, I_yy=3.04e-5, I_zz=5.12e-6, rho=7860.0)
 

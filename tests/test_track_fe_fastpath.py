@@ -1,6 +1,6 @@
 """The per-step fast paths of the track (issue 6 performance) against the straightforward evaluations they replace:
 
-* equation 10 / 22 without the shape matrix (track_fe.shape.point_state / point_loads) = section_state /
+* equation 10 / 22 without the shape matrix (track_fe.elements.shape.point_state / point_loads) = section_state /
   nodal_loads (the (6,12) world-frame shape matrix) to round-off, and exact transposes (virtual work);
 * locate_points (both rails in one pass) = TrackModel.locate + on_rail, exactly;
 * sparse_rail_loads = the per-side assembly with nodal_loads; the active region's bincount load = np.add.at, bits;
@@ -14,13 +14,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from track_fe.active_region import SparseLoad
+from track_fe.analyses.recorded import LoadHistory, _RailReader
 from track_fe.config import track_config_from_mapping
-from track_fe.integration import IntegrationConfig
-from track_fe.recorded import LoadHistory, _RailReader
-from track_fe.region_io import locate_points, sparse_rail_loads
-from track_fe.shape import nodal_loads, point_loads, point_state, section_state
-from track_fe.simulation import RailLoads, TrackSimulation, vertical_lateral
+from track_fe.dynamics.active_region import SparseLoad
+from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.dynamics.region_io import locate_points, sparse_rail_loads
+from track_fe.elements.shape import nodal_loads, point_loads, point_state, section_state
+from track_fe.loads.simulation import RailLoads, TrackSimulation, vertical_lateral
 
 
 def _rotations(m, rng):
@@ -140,7 +140,7 @@ def test_rail_reader_equals_rail_displacement_and_vertical_lateral(curve):
     np.testing.assert_allclose(l_w, lw_ref, rtol=0, atol=1e-13 * peak)
     assert v_w[2] == 0.0 and l_w[2] == 0.0
     # a full-length state through the same reader
-    from track_fe.newmark import NewmarkState
+    from track_fe.dynamics.newmark import NewmarkState
 
     full = NewmarkState(st.t, st.u, st.v, st.a)
     (v_f, l_f), (vw_f, lw_f) = reader(full, side, s_w)
@@ -174,8 +174,8 @@ def test_load_history_all_active_branch_is_the_general_rule_bitwise():
 
 
 def test_region_condensation_equals_condense_side(curve):
-    """The active region's condensation (sparse Schur product) = track_fe.condensation.condense_side."""
-    from track_fe.condensation import condense_side, condense_sparse
+    """The active region's condensation (sparse Schur product) = track_fe.dynamics.condensation.condense_side."""
+    from track_fe.dynamics.condensation import condense_side, condense_sparse
 
     K = curve.model.K
     n = K.shape[0]
@@ -192,7 +192,7 @@ def test_region_condensation_equals_condense_side(curve):
 def test_lazy_centroid_table_equals_the_whole_table_bitwise(chunk):
     """CentroidTable fills its grid chunk by chunk where it is read; the values (and so the interpolation) are
     those of the whole grid evaluated at once, bit for bit, also for stencils across chunk boundaries."""
-    from track_fe.centroid_table import CentroidTable
+    from track_fe.geometry.centroid_table import CentroidTable
 
     class Small(CentroidTable):
         CHUNK = chunk
@@ -246,8 +246,8 @@ def test_run_recorded_records_equation_10_of_its_states():
     """run_recorded's batched recording (fixed observation rows, wheel rows of many steps at once) against the
     straightforward reading of the final state: TrackSimulation.rail_displacement + vertical_lateral at the
     observation points and at the force-weighted wheel positions."""
-    from track_fe.recorded import history_from_simplified, run_recorded
-    from track_fe.simplified import SimplifiedConfig
+    from track_fe.analyses.recorded import history_from_simplified, run_recorded
+    from track_fe.analyses.simplified import SimplifiedConfig
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 100.0, "s_end": 160.0}})
     icfg = IntegrationConfig(method="active", dt=2e-3, ahead=5.0, behind=5.0, jump=0.6)
@@ -306,9 +306,9 @@ def test_region_matrices_multiply_like_scipy_bitwise(curve):
 
 def test_condensation_reused_for_shifted_buffers_equals_a_fresh_one(curve):
     """On the constant R = 300 m curve (rotated frames) a region shifted by whole sleepers reuses the cached
-    condensations (rotated into its frame); they equal track_fe.condensation.condense_side of its own buffers
+    condensations (rotated into its frame); they equal track_fe.dynamics.condensation.condense_side of its own buffers
     to round-off. A buffer of another length is not taken from the cache."""
-    from track_fe.condensation import condense_side
+    from track_fe.dynamics.condensation import condense_side
 
     impl = curve.integrator.impl
     impl.condensations.clear()

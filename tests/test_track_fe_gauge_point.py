@@ -1,4 +1,4 @@
-"""The EN 13848-1 gauge point of the laid UIC60 rail (track_fe.rail_section.uic60_gauge_point) against an
+"""The EN 13848-1 gauge point of the laid UIC60 rail (track_fe.geometry.rail_section.uic60_gauge_point) against an
 independent computation on the profile points, and the size of the convention change."""
 
 import math
@@ -8,14 +8,14 @@ import pytest
 
 from contact.profiles import load_rail_profile
 from railcore.strict import ConfigError, from_mapping
-from track_fe.rail_section import (
+from track_fe.geometry.rail_section import (
     GAUGE_DEPTH,
     UIC60_CENTROID_DEPTH,
     UIC60_GAUGE_FACE_OFFSET,
     gauge_point_from_points,
     uic60_gauge_point,
 )
-from track_fe.segments import GeometryConfig, rail_distance_D
+from track_fe.geometry.segments import GeometryConfig, rail_distance_D
 
 
 def _independent_gauge_point(inclination):

@@ -7,8 +7,8 @@ import pytest
 from scipy.special import fresnel
 
 from railcore.strict import from_mapping
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
 
 def geom(segments, **kw):

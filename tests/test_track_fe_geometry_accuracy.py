@@ -7,8 +7,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from railcore.strict import from_mapping
-from track_fe.geometry import TrackGeometry
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 
 # sharp, canted, graded: R = 50 m with 12 m clothoids, grade ramping 0 -> 2 % -> -1 %
 SEGMENTS = [

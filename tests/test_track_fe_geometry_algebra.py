@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from track_fe.geometry_kernels import _frame, _hermite5, _omega
-from track_fe.segments import parse_inclination, rail_distance_D
+from track_fe.geometry.kernels import _frame, _hermite5, _omega
+from track_fe.geometry.segments import parse_inclination, rail_distance_D
 
 finite = dict(allow_nan=False, allow_infinity=False)
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from railcore.strict import ConfigError, from_mapping
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from track_fe.rail_section import UIC60_CENTROID_DEPTH, UIC60_GAUGE_FACE_OFFSET, gauge_face_offset_from_prr
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.rail_section import UIC60_CENTROID_DEPTH, UIC60_GAUGE_FACE_OFFSET, gauge_face_offset_from_prr
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
 PRR = Path("/work/shared/data/profiles/MBench_UIC60_v3.prr")
 

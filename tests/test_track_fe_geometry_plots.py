@@ -3,9 +3,15 @@
 import numpy as np
 from png_content import assert_png_plot
 
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from track_fe.geometry_plots import main, plot_cross_section, plot_geometry, plot_irregularities, plot_irregularity_psd
-from track_fe.psd import synthetic_irregularities
+from track_fe.geometry.psd import synthetic_irregularities
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.io.geometry_plots import (
+    main,
+    plot_cross_section,
+    plot_geometry,
+    plot_irregularities,
+    plot_irregularity_psd,
+)
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -1,4 +1,4 @@
-"""Interface stiffness Jacobians on the rail (track_fe.contact_damping PointDampers.K): the Woodbury step with
+"""Interface stiffness Jacobians on the rail (track_fe.dynamics.contact_damping PointDampers.K): the Woodbury step with
 ``c1 D_c + K_c`` against a direct sparse solve of the augmented trapezoidal system (full length and active region),
 and the static limit: a rail point held by the stiffness to a fixed reference settles where the static solve of
 ``(K + K_c) u = f + K_c u_ref`` puts it."""
@@ -11,10 +11,10 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from track_fe.active_region import ActiveRegionIntegrator
-from track_fe.contact_damping import point_dampers
-from track_fe.newmark import Newmark, NewmarkState
-from track_fe.region_io import ActiveState, sparse_rail_loads
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.contact_damping import point_dampers
+from track_fe.dynamics.newmark import Newmark, NewmarkState
+from track_fe.dynamics.region_io import ActiveState, sparse_rail_loads
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-4
@@ -22,9 +22,9 @@ DT = 1e-4
 
 @pytest.fixture(scope="module")
 def model():
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
     cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
@@ -105,9 +105,9 @@ def test_track_simulation_with_stiffness_settles_on_the_static_solve():
     ``(K + K_c) u = f`` (scipy, assembled independently), well below the plain deflection for this stiffness;
     the Rayleigh and pad damping settle it within 0.2 s."""
     from track_fe.config import track_config_from_mapping
-    from track_fe.integration import IntegrationConfig
-    from track_fe.rail_loads import RailLoads
-    from track_fe.simulation import TrackSimulation
+    from track_fe.dynamics.integration import IntegrationConfig
+    from track_fe.loads.rail_loads import RailLoads
+    from track_fe.loads.simulation import TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 300.0, "s_end": 340.0}})
     sim = TrackSimulation(track, IntegrationConfig(method="full", dt=5e-4))
@@ -125,7 +125,7 @@ def test_track_simulation_with_stiffness_settles_on_the_static_solve():
     _, d = sim._dampers(stiff)
     A = (sim.model.K + _dense(sim.model, d, d.K)).tocsc()
     x = spla.spsolve(A, _full(sim.nodal_load(plain), sim.model.K.shape[0]))
-    from track_fe.region_io import rail_displacement
+    from track_fe.dynamics.region_io import rail_displacement
 
     xs = NewmarkState(0.0, x, np.zeros_like(x), np.zeros_like(x))
     u_static = np.array([rail_displacement(sim.model, sd, np.array([s[sd]]), xs)[0][0, 2] for sd in (0, 1)])

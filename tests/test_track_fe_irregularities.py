@@ -8,9 +8,9 @@ from scipy.integrate import quad
 from scipy.signal import welch
 
 from railcore.strict import ConfigError, from_mapping
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
-from track_fe.irregularities import Irregularities, IrregularityConfig, build_irregularities
-from track_fe.psd import CHANNEL_NAMES, psd, synthesize, synthetic_irregularities
+from track_fe.geometry.irregularities import Irregularities, IrregularityConfig, build_irregularities
+from track_fe.geometry.psd import CHANNEL_NAMES, psd, synthesize, synthetic_irregularities
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
 
 @pytest.fixture(scope="module")
@@ -181,7 +181,7 @@ def test_same_seed_same_signal_and_band_limit():
 def test_irregularity_config_attach(tmp_path, geo):
     irr = Irregularities.from_arrays([0.0, 2000.0], LL_l=[0.001, 0.001])
     irr.to_csv(tmp_path / "irr.csv")
-    from track_fe.irregularities import irregularity_config, with_irregularities
+    from track_fe.geometry.irregularities import irregularity_config, with_irregularities
 
     cfg = irregularity_config({"file": "irr.csv"}, base_dir=tmp_path)
 

@@ -10,9 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.assembly import build_model
 from track_fe.config import TrackStructure
-from track_fe.loads import (
+from track_fe.loads.transfer import (
     LoadAssembler,
     RailLoad,
     deformed_rail,
@@ -22,7 +21,8 @@ from track_fe.loads import (
     simplified_frame,
     skew,
 )
-from track_fe.mesh import build_mesh
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import build_model
 
 MODEL = build_model(build_mesh(TrackStructure(), ArcGeometry(length=6.0, kappa=1 / 40, h=0.12)))
 

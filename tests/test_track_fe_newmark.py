@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from track_fe import solvers
-from track_fe.newmark import Newmark, NewmarkState, energy, frequency_error, initial_acceleration, static_solve
+from track_fe.dynamics.newmark import Newmark, NewmarkState, energy, frequency_error, initial_acceleration, static_solve
+from track_fe.model import solvers
 
 
 def _random_spd(n, rng, density=0.05):

@@ -18,11 +18,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from railcore.strict import ConfigError
+from track_fe.analyses.recorded import LoadHistory, history_from_simplified, run_recorded
+from track_fe.analyses.simplified import SimplifiedConfig, run_simplified
 from track_fe.config import track_config_from_mapping
-from track_fe.integration import IntegrationConfig
-from track_fe.recorded import LoadHistory, history_from_simplified, run_recorded
-from track_fe.simplified import SimplifiedConfig, run_simplified
-from track_fe.simulation import TrackSimulation
+from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.loads.simulation import TrackSimulation
 
 DT = 4e-3
 
@@ -250,8 +250,8 @@ def test_recorded_reproduces_simplified_on_suburban_short(tmp_path):
     """The cross-check on the whole suburban-short scenario (450 m, active region, [simplified] dt)."""
     from pathlib import Path
 
+    from track_fe.analyses.simplified import load_simplified_config
     from track_fe.config import load_track_config
-    from track_fe.simplified import load_simplified_config
 
     path = Path(__file__).resolve().parents[1] / "scenarios" / "suburban-short.toml"
     track = load_track_config(path)

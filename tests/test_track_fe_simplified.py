@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from railcore.strict import ConfigError
-from track_fe.assembly import build_model
+from track_fe.analyses.simplified import SimplifiedConfig, run_simplified, wheel_loads
 from track_fe.config import track_config_from_mapping
-from track_fe.loads import LoadAssembler, rail_section_state
-from track_fe.mesh import build_mesh
-from track_fe.newmark import static_solve
-from track_fe.simplified import SimplifiedConfig, run_simplified, wheel_loads
+from track_fe.dynamics.newmark import static_solve
+from track_fe.loads.transfer import LoadAssembler, rail_section_state
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import build_model
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +113,7 @@ def test_active_region_run_matches_full_run(tmp_path):
 
 
 def test_vehicle_range_defaults_and_errors():
-    from track_fe.simplified import vehicle_range
+    from track_fe.analyses.simplified import vehicle_range
 
     cfg = SimplifiedConfig()  # axle offsets +-10.78 m
     s0, s1 = vehicle_range(cfg, 100.0, 300.0)

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from track_fe.config import track_config_from_mapping
-from track_fe.integration import IntegrationConfig
-from track_fe.loads import LoadAssembler, RailLoad
-from track_fe.newmark import NewmarkState, static_solve
-from track_fe.simulation import RailLoads, TrackSimulation
+from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.dynamics.newmark import NewmarkState, static_solve
+from track_fe.loads.simulation import RailLoads, TrackSimulation
+from track_fe.loads.transfer import LoadAssembler, RailLoad
 
 DT = 1e-3
 
@@ -70,7 +70,7 @@ def test_static_start_equals_static_solve(straight, method):
         assert np.abs(st.u_r - u_ref[lo:hi]).max() <= 1e-3 * scale
     assert not np.any(st.v) and not np.any(st.a)
     # the rail under the wheel from rail_state agrees with equation 10 on the reference solution
-    from track_fe.loads import rail_section_state
+    from track_fe.loads.transfer import rail_section_state
 
     ref = rail_section_state(sim.model, 0, pts[0][0], u_ref)
     got = sim.rail_state(0, pts[0][0])
@@ -246,8 +246,8 @@ def test_rail_state_of_rigid_motion(straight, method):
 def test_centroid_table_against_geometry(irregular):
     """The cubic table of the equation-20 reference point vs the geometry itself, on the R = 50 m curves
     (design) and with ERRI-low irregularities (1-120 m wavelengths, sampled every 0.25 m)."""
-    from track_fe.centroid_table import CentroidTable
-    from track_fe.psd import synthetic_irregularities
+    from track_fe.geometry.centroid_table import CentroidTable
+    from track_fe.geometry.psd import synthetic_irregularities
 
     cfg = track_config_from_mapping({"geometry": {"include": "sharp_curves", "s_start": 100.0, "s_end": 200.0}})
     geo = cfg.build_geometry()

@@ -1,6 +1,6 @@
-"""track_fe.recorded.SpringForcePeaks: pad and ballast forces of the FE track.
+"""track_fe.analyses.recorded.SpringForcePeaks: pad and ballast forces of the FE track.
 
-Oracles: (1) the assembled element matrices (track_fe.elements.spring_damper_matrices: the nodal forces
+Oracles: (1) the assembled element matrices (track_fe.elements.matrices.spring_damper_matrices: the nodal forces
 K_e u_e + C_e v_e of each spring for a random state), (2) static equilibrium: under a vertical point load the pads
 carry the whole load (the rails are held only by the pads; the rail-end absorbers are dashpots, idle at rest),
 (3) the peaks are the running maxima of the absolute forces, only near the loaded wheels."""
@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from track_fe.analyses.recorded import SpringForcePeaks
 from track_fe.config import track_config_from_mapping
-from track_fe.elements import spring_damper_matrices
-from track_fe.recorded import SpringForcePeaks
-from track_fe.simulation import RailLoads, TrackSimulation
+from track_fe.elements.matrices import spring_damper_matrices
+from track_fe.loads.simulation import RailLoads, TrackSimulation
 
 
 @pytest.fixture(scope="module")

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from track_fe.elements import beam_frame, beam_matrices, spring_damper_matrices, spring_to_ground_matrices
-from track_fe.modal import lowest_modes
-from track_fe.newmark import Newmark, NewmarkState, static_solve
-from track_fe.shape import nodal_loads, section_state
+from track_fe.dynamics.newmark import Newmark, NewmarkState, static_solve
+from track_fe.elements.matrices import beam_frame, beam_matrices, spring_damper_matrices, spring_to_ground_matrices
+from track_fe.elements.shape import nodal_loads, section_state
+from track_fe.model.modal import lowest_modes
 
 RAIL = dict(E=2.1e11, G=8.08e10, A=7.67e-3, J=2.21e-6, I_yy=3.04e-5, I_zz=5.12e-6, rho=7860.0)
 EI_V = RAIL["E"] * RAIL["I_yy"]

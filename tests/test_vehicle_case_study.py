@@ -13,7 +13,7 @@ limitations).
 import numpy as np
 import pytest
 
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.config import load_vehicle_config, track_end_for_car
 from vehicle_mbs.simulation import VehicleSimulation
 

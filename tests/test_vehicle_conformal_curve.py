@@ -22,7 +22,7 @@ G = 9.81
 
 
 def _run(dt: float, t_end: float = 4.5):
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
 
@@ -71,7 +71,7 @@ def test_curving_force_balance(shipped):
     dt, (sim, geo, r) = shipped
     late = r["t"] > T0
     V = float(np.mean(r["speed"][late]))
-    R, h = 300.0, 0.100        # track_fe/data/geometry_suburban.toml, first curve
+    R, h = 300.0, 0.100        # track_fe/geometry/data/geometry_suburban.toml, first curve
     expected = sim.vehicle.total_mass * (V**2 / R - G * h / geo.D)
     Y_net = r["wheels"]["Y_eta"][late].sum(axis=1).mean()
     # the right-hand curve pushes the car outwards to the left (+eta): the rails push the wheels to the right

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from contact.slots import NPATCH, NSLOT, SLOT_SIDE
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.simulation import VehicleSimulation
 
@@ -245,7 +245,7 @@ from vehicle_mbs import _prestep_nb
 assert not _prestep_nb.AVAILABLE
 import test_vehicle_fastpath as T
 from contact.slots import NPATCH, NSLOT, SLOT_SIDE
-from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 from vehicle_mbs.simulation import VehicleSimulation
 geo = TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
 sim = VehicleSimulation(T._config(), geo)

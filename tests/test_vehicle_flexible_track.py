@@ -16,8 +16,8 @@ import pytest
 
 from contact.slots import slot_index
 from railcore.strict import from_mapping
-from track_fe.geometry import TrackGeometry
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.model import nominal_layout
 from vehicle_mbs.simulation import VehicleSimulation

@@ -89,7 +89,7 @@ def test_mid_step_rates_predict_the_mean_position_and_the_mid_step_axle():
 
 
 def _flange_run(dt: float, sampling: str, T: float = 1.2):
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
 

@@ -20,7 +20,7 @@ G = 9.81
 
 @pytest.fixture(scope="module")
 def curve_run():
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
 

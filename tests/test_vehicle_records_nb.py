@@ -124,7 +124,7 @@ print("OK")
 
 @pytest.fixture(scope="module")
 def geo():
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
     return TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
 

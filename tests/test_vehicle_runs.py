@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from railcore.strict import ConfigError, from_mapping
-from track_fe.geometry import TrackGeometry
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.run import run_rigid
 from vehicle_mbs.simulation import Derailment, VehicleSimulation

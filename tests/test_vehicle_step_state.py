@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def make_sim():
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
     from vehicle_mbs.config import load_vehicle_config
     from vehicle_mbs.simulation import VehicleSimulation
 

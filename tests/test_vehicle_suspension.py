@@ -32,8 +32,8 @@ from scipy.spatial.transform import Rotation
 from suspension_oracle import linear_model, matrix_pencil, modes
 
 from railcore.strict import from_mapping
-from track_fe.geometry import TrackGeometry
-from track_fe.segments import GeometryConfig
+from track_fe.geometry.segments import GeometryConfig
+from track_fe.geometry.track_geometry import TrackGeometry
 from vehicle_mbs.config import load_vehicle_config
 from vehicle_mbs.simulation import VehicleSimulation
 

@@ -1,4 +1,4 @@
-"""Closed-form track geometries for the track_fe mesh/assembly tests (independent of track_fe.geometry).
+"""Closed-form track geometries for the track_fe mesh/assembly tests (independent of track_fe.geometry.track_geometry).
 
 A straight or constant-curvature centreline with constant cant and rail inclination, written directly from the
 conventions of docs/interfaces.md: track frame = heading frame rolled by phi = asin(h / D) about xi; rail frames

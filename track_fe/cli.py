@@ -37,11 +37,11 @@ def _mesh(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from railcore.strict import ConfigError
-    from track_fe.assembly import build_model
     from track_fe.config import load_track_config
-    from track_fe.export import export_npz, plot_mesh_png, write_mesh_vtu
-    from track_fe.geometry_plots import plot_geometry
-    from track_fe.mesh import build_mesh
+    from track_fe.io.export import export_npz, plot_mesh_png, write_mesh_vtu
+    from track_fe.io.geometry_plots import plot_geometry
+    from track_fe.mesh.track_mesh import build_mesh
+    from track_fe.model.assembly import build_model
 
     if not args.table_ds > 0:
         raise ConfigError(f"--table-ds = {args.table_ds} must be > 0 m.")
@@ -71,8 +71,8 @@ def _mesh(args: argparse.Namespace) -> int:
 
 
 def _simplified(args: argparse.Namespace) -> int:
+    from track_fe.analyses.simplified import load_simplified_config, run_simplified
     from track_fe.config import load_track_config
-    from track_fe.simplified import load_simplified_config, run_simplified
 
     cfg = load_track_config(args.scenario)
     scfg = load_simplified_config(args.scenario)

@@ -6,7 +6,7 @@ Defaults are the paper's Tables 2 (beams) and 3 (spring-dampers), with these doc
   beta = 0.94 s. With beta = 0.94 s every mode above 0.34 Hz would be overdamped (zeta = 2.95 already at 1 Hz),
   so the two values are read as swapped: **alpha = 0.94 1/s, beta = 3.98e-4 s** (zeta = 2 % at 10 Hz, 6.4 % at
   50 Hz, 13 % at 100 Hz, minimum 1.9 % at 7.7 Hz). Both stay configurable per material
-  (see ``track_fe.elements`` for the full table of ratios).
+  (see ``track_fe.elements.matrices`` for the full table of ratios).
 * **Springs** (Table 3 values are per element): two pads per sleeper (one per rail seat, nodes 1-4 and 2-7),
   four ballast springs below each sleeper (nodes 4, 5, 6, 7 to the fixed boundary nodes 9, 10, 11, 12) and four
   between consecutive sleepers (nodes 4..7 of sleeper n-1 to n). Spring properties are given in the element's own
@@ -256,9 +256,9 @@ class TrackStructure:
 
 @dataclass(frozen=True)
 class TrackConfig:
-    """The whole ``[track]`` table: the design geometry (``track_fe.segments.GeometryConfig``), the structure,
-    the optional ``[track.irregularities]`` (``track_fe.irregularities.IrregularityConfig`` or None) and the time
-    integration ``[track.integration]`` (``track_fe.integration.IntegrationConfig``)."""
+    """The whole ``[track]`` table: the design geometry (``track_fe.geometry.segments.GeometryConfig``), the structure,
+    the optional ``[track.irregularities]`` (``track_fe.geometry.irregularities.IrregularityConfig`` or None) and the
+    time integration ``[track.integration]`` (``track_fe.dynamics.integration.IntegrationConfig``)."""
 
     geometry: Any
     structure: TrackStructure
@@ -267,11 +267,11 @@ class TrackConfig:
 
     def build_geometry(self):
         """The tabulated ``TrackGeometry`` of this configuration, carrying its irregularities (if any)."""
-        from track_fe.geometry import TrackGeometry
+        from track_fe.geometry.track_geometry import TrackGeometry
 
         geo = TrackGeometry.from_config(self.geometry)
         if self.irregularities is not None:
-            from track_fe.irregularities import with_irregularities
+            from track_fe.geometry.irregularities import with_irregularities
 
             geo = with_irregularities(geo, self.irregularities)
         return geo
@@ -280,12 +280,12 @@ class TrackConfig:
 def geometry_config_from_mapping(data: Any, where: str = "track.geometry", base_dir: Path | None = None):
     """Strictly build H1's ``GeometryConfig`` from ``[track.geometry]``.
 
-    ``include = "suburban"`` (a shipped ``track_fe/data/geometry_<name>.toml``) or ``include = "path.toml"``
+    ``include = "suburban"`` (a shipped ``track_fe/geometry/data/geometry_<name>.toml``) or ``include = "path.toml"``
     (relative to the scenario file) loads a base geometry; the other keys of the table override its fields
     (e.g. the window ``s_start``/``s_end``). Without ``include`` the table holds the geometry itself.
     """
-    from track_fe.geometry import DATA_DIR
-    from track_fe.segments import GeometryConfig
+    from track_fe.geometry.segments import GeometryConfig
+    from track_fe.geometry.track_geometry import DATA_DIR
 
     if not isinstance(data, dict):
         raise ConfigError(f"[{where}] must be a table.")
@@ -325,10 +325,10 @@ def track_config_from_mapping(data: dict, where: str = "track", base_dir: Path |
     geometry = geometry_config_from_mapping(geo_data, f"{where}.geometry", base_dir=base_dir)
     irregularities = None
     if irr_data is not None:
-        from track_fe.irregularities import irregularity_config
+        from track_fe.geometry.irregularities import irregularity_config
 
         irregularities = irregularity_config(irr_data, f"{where}.irregularities", base_dir=base_dir)
-    from track_fe.integration import IntegrationConfig
+    from track_fe.dynamics.integration import IntegrationConfig
 
     integration = from_mapping(IntegrationConfig, int_data, f"{where}.integration")
     return TrackConfig(geometry=geometry, structure=structure, irregularities=irregularities,

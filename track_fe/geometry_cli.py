@@ -2,9 +2,9 @@
 
 ``register(subparsers)`` adds it to an argparse parser (for ``railcosim``, called from ``track_fe/cli.py``);
 ``python -m track_fe.geometry_cli FILE --out DIR`` runs it stand-alone. FILE is a geometry TOML
-(:class:`track_fe.segments.GeometryConfig` fields, e.g. ``track_fe/data/geometry_suburban.toml``) or a scenario
-TOML with a ``[track.geometry]`` table (``include = "suburban"`` etc. resolved by ``track_fe.config``).
-All input is validated before anything is written.
+(:class:`track_fe.geometry.segments.GeometryConfig` fields, e.g. ``track_fe/geometry/data/geometry_suburban.toml``) or a
+scenario TOML with a ``[track.geometry]`` table (``include = "suburban"`` etc. resolved by ``track_fe.config``). All
+input is validated before anything is written.
 """
 
 from __future__ import annotations
@@ -20,13 +20,12 @@ __all__ = ["register", "run", "load_any_geometry", "main"]
 def load_any_geometry(path: str | Path):
     """GeometryConfig from a geometry TOML or from the ``[track.geometry]`` table of a scenario TOML."""
     from railcore.strict import ConfigError, load_toml
-
-    from .geometry import load_geometry_toml
+    from track_fe.geometry.track_geometry import load_geometry_toml
 
     path = Path(path)
     doc = load_toml(path)
     if "track" in doc:
-        from .config import geometry_config_from_mapping
+        from track_fe.config import geometry_config_from_mapping
 
         track = doc["track"]
         if not isinstance(track, dict) or "geometry" not in track:
@@ -40,7 +39,7 @@ def load_any_geometry(path: str | Path):
 
 def register(subparsers) -> None:
     """Add ``geometry`` to the ``railcosim`` subcommands."""
-    from .psd import SPECTRA
+    from track_fe.geometry.psd import SPECTRA
 
     p = subparsers.add_parser(
         "geometry", help="design geometry: Table 1 CSV and PNG plots (top view, curvature, cross-level)",
@@ -62,10 +61,9 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from railcore.strict import ConfigError, from_mapping
-
-    from .geometry import TrackGeometry
-    from .geometry_plots import plot_cross_section, plot_geometry, plot_irregularities, plot_irregularity_psd
-    from .irregularities import IrregularityConfig, with_irregularities
+    from track_fe.geometry.irregularities import IrregularityConfig, with_irregularities
+    from track_fe.geometry.track_geometry import TrackGeometry
+    from track_fe.io.geometry_plots import plot_cross_section, plot_geometry, plot_irregularities, plot_irregularity_psd
 
     # everything is validated before the first file is written
     if not (math.isfinite(args.table_ds) and args.table_ds > 0):

@@ -12,9 +12,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from track_fe.config import load_track_config
-from track_fe.geometry import DATA_DIR, RailPose, TrackGeometry, load_geometry_toml
-from track_fe.loads import RailLoad
-from track_fe.segments import parse_inclination
+from track_fe.geometry.segments import parse_inclination
+from track_fe.geometry.track_geometry import DATA_DIR, RailPose, TrackGeometry, load_geometry_toml
+from track_fe.loads.transfer import RailLoad
 
 __all__ = ["TrackGeometry", "RailPose", "RailLoad", "load_geometry_toml", "DATA_DIR", "parse_inclination",
            "scenario_geometry"]

@@ -24,7 +24,7 @@ The simulation keeps the open interval as running sums (:class:`IntervalAccumula
 and the co-simulation's decimated load samples likewise (:class:`LoadSampleAccumulator`); :func:`interval_means`
 and ``cosim.adapters.mean_sample`` on the stacked steps are the reference they are tested against.
 
-``RailLoad`` (``track_fe.loads.RailLoad``, docs/interfaces.md): per active contact patch the force ON THE RAIL
+``RailLoad`` (``track_fe.loads.transfer.RailLoad``, docs/interfaces.md): per active contact patch the force ON THE RAIL
 ``f_W = -(f_n + f_t)`` (N) at the rail surface point ``p_contact_W`` (m), on ``side`` at ``s_rail`` (m) - what
 track_fe needs for eq 20-22.
 """

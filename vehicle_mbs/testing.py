@@ -1,6 +1,6 @@
 """Test doubles for the vehicle's own tests: a closed-form geometry and a linear placeholder wheel-rail force.
 
-These are *not* used by the delivered vehicle (which takes ``track_fe.geometry.TrackGeometry`` and the
+These are *not* used by the delivered vehicle (which takes ``track_fe.geometry.track_geometry.TrackGeometry`` and the
 ``contact`` package); they let the vehicle's tests check the multibody parts against closed-form oracles on
 their own: a conical wheel of equivalent conicity ``lam`` rolling on a flat rail top (Klingel), linear Kalker
 creep forces with saturation at mu N, Hertz normal force K delta^1.5, a linear flange spring beyond the play.
@@ -38,7 +38,7 @@ def _rz(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SimpleRailPose:
-    """Same fields as ``track_fe.geometry.RailPose`` (arrays over the n queried s)."""
+    """Same fields as ``track_fe.geometry.track_geometry.RailPose`` (arrays over the n queried s)."""
 
     s_rail: np.ndarray
     r_head_W: np.ndarray

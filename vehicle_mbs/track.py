@@ -9,7 +9,7 @@ the rail centroid's displacement ``u_W`` (m), small rotation ``theta_W`` (rad) a
 * :class:`FlexibleTrack`: a :class:`RailStateProvider` (the co-simulation, or a prescribed field in tests)
   answers ``rail_state(side, s_rail, t)``; the co-simulation interpolates inside its macro step. Whatever it
   returns is normalized to :class:`RailState`, which carries every field spelling in use (``v_W``/``omega_W`` of
-  ``track_fe.loads.RailSectionState``, ``u_dot_W``/``theta_dot_W`` read by ``contact``).
+  ``track_fe.loads.transfer.RailSectionState``, ``u_dot_W``/``theta_dot_W`` read by ``contact``).
   The loads the vehicle puts on the rail come back as ``RailLoad`` records from the simulation's outputs.
 
 :class:`PrescribedRailMotion` is a provider from a Python function (tests, what-if studies).

@@ -1,0 +1,6 @@
+"""Room 7, io: files and pictures of the track, no solving.
+
+:mod:`~track_fe.io.export` (VTK ``.vtu``/``.pvd``, NPZ and PNG of a mesh and of rail displacement series) and
+:mod:`~track_fe.io.geometry_plots` (PNGs of the design geometry, rail cross-section and irregularities).
+matplotlib and meshio are imported inside the functions (heavy, only needed when a file is written).
+"""
