@@ -66,7 +66,7 @@ class Loads:
         self.sides = np.tile([0, 1], 4)
 
     def sparse(self, k):
-        from track_fe.dynamics.active_region import sparse_rail_loads
+        from track_fe.dynamics.region_io import sparse_rail_loads
 
         return sparse_rail_loads(self.model, self.sides, self.W["s_rail"][k].ravel(), self.W["f_W"][k].reshape(8, 3),
                                  np.zeros((8, 3)))
@@ -92,7 +92,7 @@ class ActiveRunner:
         self.t = ([], [], [])
 
     def run(self, n: int) -> None:
-        from track_fe.dynamics.active_region import rail_displacement
+        from track_fe.dynamics.region_io import rail_displacement
 
         for _ in range(n):
             self.k += 1
@@ -161,7 +161,8 @@ def accuracy_study(T: float = 0.3) -> None:
     dynamic part (+-20 % at 40 Hz, +-10 % at 70 Hz per wheel); rail displacement under the wheels compared at
     common times (max over time and wheels of |du| / max |u|)."""
     from track_fe.analyses.simplified import SimplifiedConfig, wheel_loads
-    from track_fe.dynamics.active_region import ActiveRegionIntegrator, rail_displacement, sparse_rail_loads
+    from track_fe.dynamics.active_region import ActiveRegionIntegrator
+    from track_fe.dynamics.region_io import rail_displacement, sparse_rail_loads
 
     geometry, model = _build(_config(200.0))
     sc = SimplifiedConfig()
@@ -272,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"5 km model: {mem.get('n_dofs')} DOFs, M + C + K {mem.get('matrix_MB', 0):.0f} MB; "
           f"peak RSS of this run {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
     accuracy_study()
-    from track_fe.dynamics.active_region import multirate_report
+    from track_fe.dynamics.newmark import multirate_report
 
     print()
     print("trapezoidal frequency error (omega_num dt = 2 atan(omega dt / 2)), relative, vehicle dt = 1e-4 s:")

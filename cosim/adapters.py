@@ -426,14 +426,14 @@ class TrackAdapter:
         return float(self.sim.t)
 
     def start(self, loads: ContactLoads) -> None:
-        from track_fe.loads.simulation import RailLoads
+        from track_fe.loads.rail_loads import RailLoads
 
         self._side = loads.side
         self.sim.start(RailLoads(loads.side, loads.s_rail[-1], loads.p_contact_W[-1], loads.f_W[-1],
                                  loads.active[-1]), t0=float(loads.t[-1]))
 
     def advance(self, t_end: float, loads: LoadField) -> None:
-        from track_fe.loads.simulation import RailLoads
+        from track_fe.loads.rail_loads import RailLoads
 
         side = self._side
         try:

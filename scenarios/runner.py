@@ -118,7 +118,7 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> 
     from cosim.adapters import case_from_scenario, make_vehicle
     from cosim.modes import extract
     from scenarios.point_signals import save_wheel_signals, wheel_signals_from_results
-    from track_fe.analyses.recorded import LoadHistory
+    from track_fe.loads.load_history import LoadHistory
 
     t0 = time.perf_counter()
     veh = make_vehicle(case_from_scenario(scn.path))  # the vehicle extract would build, kept for its records

@@ -70,7 +70,8 @@ def _static_deflections(case, L, k, rs):
 
     from track_fe.config import track_config_from_mapping
     from track_fe.dynamics.region_io import rail_displacement
-    from track_fe.loads.simulation import RailLoads, TrackSimulation
+    from track_fe.loads.rail_loads import RailLoads
+    from track_fe.loads.simulation import TrackSimulation
 
     cfg = track_config_from_mapping(case.doc["track"], "track", base_dir=Path("scenarios"))
     sim = TrackSimulation(cfg, dataclasses.replace(cfg.integration, method="full"))

@@ -17,16 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from track_fe.dynamics.active_region import (
-    ActiveRegionIntegrator,
-    ActiveState,
-    SparseLoad,
-    interpolate_rail,
-    multirate_report,
-    rail_displacement,
-    sparse_rail_loads,
-)
-from track_fe.dynamics.newmark import Newmark, NewmarkState, frequency_error, static_solve
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.newmark import Newmark, NewmarkState, frequency_error, multirate_report, static_solve
+from track_fe.dynamics.region_io import ActiveState, SparseLoad, interpolate_rail, rail_displacement, sparse_rail_loads
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3

@@ -19,9 +19,9 @@ import pytest
 import scipy.sparse as sp
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.config import SLEEPER_DEFAULTS, BeamProperties, MeshParameters, TrackStructure
 from track_fe.dynamics.newmark import static_solve
 from track_fe.loads.transfer import LoadAssembler, rail_section_state
+from track_fe.mesh.structure import SLEEPER_DEFAULTS, BeamProperties, MeshParameters, TrackStructure
 from track_fe.mesh.track_mesh import build_mesh
 from track_fe.model.assembly import assemble, build_model, dof_numbering
 

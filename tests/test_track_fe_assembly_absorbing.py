@@ -8,9 +8,9 @@ import dataclasses
 import numpy as np
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.config import AbsorbingBoundary, TrackStructure
 from track_fe.dynamics.newmark import Newmark, NewmarkState, energy
 from track_fe.loads.transfer import LoadAssembler
+from track_fe.mesh.structure import AbsorbingBoundary, TrackStructure
 from track_fe.mesh.track_mesh import build_mesh
 from track_fe.model.assembly import build_model
 

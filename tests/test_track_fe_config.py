@@ -10,8 +10,9 @@ import pytest
 from railcore.strict import ConfigError
 from scenarios.cli import main
 from track_fe.analyses.simplified import load_simplified_config
-from track_fe.config import TrackStructure, load_track_config, track_config_from_mapping
+from track_fe.config import load_track_config, track_config_from_mapping
 from track_fe.elements.matrices import rayleigh_damping_ratio
+from track_fe.mesh.structure import TrackStructure
 
 ROOT = Path(__file__).resolve().parents[1]
 SCEN = ROOT / "scenarios"

@@ -211,7 +211,8 @@ def test_track_simulation_applies_the_dampers_of_the_loads():
     a creep-sized lateral damper follows v_ref instead of the free response; malformed dampers are refused."""
     from track_fe.config import track_config_from_mapping
     from track_fe.dynamics.integration import IntegrationConfig
-    from track_fe.loads.simulation import RailLoads, TrackSimulation
+    from track_fe.loads.rail_loads import RailLoads
+    from track_fe.loads.simulation import TrackSimulation
 
     track = track_config_from_mapping({"geometry": {"include": "suburban", "s_start": 300.0, "s_end": 360.0}})
     sim = TrackSimulation(track, IntegrationConfig(method="active", dt=DT, ahead=5.0, behind=5.0))

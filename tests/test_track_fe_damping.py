@@ -34,8 +34,8 @@ import scipy.sparse.linalg as spla
 from suspension_oracle import matrix_pencil
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.config import TrackStructure
 from track_fe.dynamics.newmark import Newmark, NewmarkState
+from track_fe.mesh.structure import TrackStructure
 from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, build_mesh
 from track_fe.model.assembly import assemble, build_model, dof_numbering
 from track_fe.model.modal import lowest_modes

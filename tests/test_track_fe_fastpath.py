@@ -14,13 +14,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from track_fe.analyses.recorded import LoadHistory, _RailReader
+from track_fe.analyses.recorded import _RailReader
 from track_fe.config import track_config_from_mapping
-from track_fe.dynamics.active_region import SparseLoad
 from track_fe.dynamics.integration import IntegrationConfig
-from track_fe.dynamics.region_io import locate_points, sparse_rail_loads
+from track_fe.dynamics.region_io import SparseLoad, locate_points, sparse_rail_loads
 from track_fe.elements.shape import nodal_loads, point_loads, point_state, section_state
-from track_fe.loads.simulation import RailLoads, TrackSimulation, vertical_lateral
+from track_fe.loads.load_history import LoadHistory
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation, vertical_lateral
 
 
 def _rotations(m, rng):

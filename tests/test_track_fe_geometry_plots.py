@@ -1,12 +1,13 @@
-"""Geometry plots are written as PNG files; the python -m entry point writes the three outputs."""
+"""Geometry plots are written as PNG files; the geometry command (``python -m track_fe.geometry_cli``) writes the
+three outputs."""
 
 import numpy as np
 from png_content import assert_png_plot
 
-from track_fe.geometry.psd import synthetic_irregularities
+from track_fe.geometry.irregularities import synthetic_irregularities
 from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+from track_fe.geometry_cli import main
 from track_fe.io.geometry_plots import (
-    main,
     plot_cross_section,
     plot_geometry,
     plot_irregularities,
@@ -30,14 +31,14 @@ def test_plots_write_png(tmp_path):
 
 
 def test_main(tmp_path, capsys):
-    assert main([str(DATA_DIR / "geometry_suburban.toml"), str(tmp_path)]) == 0
+    assert main([str(DATA_DIR / "geometry_suburban.toml"), "--out", str(tmp_path)]) == 0
     for name in ("geometry.png", "cross_section_730.4.png", "table1.csv"):
         assert (tmp_path / name).stat().st_size > 1000
     for name in ("geometry.png", "cross_section_730.4.png"):
         assert_png_plot(tmp_path / name)
     bad = tmp_path / "bad.toml"
     bad.write_text("gauge = 1.4\n")
-    assert main([str(bad), str(tmp_path / "x")]) == 2
+    assert main([str(bad), "--out", str(tmp_path / "x")]) == 2
     assert "segments" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 

@@ -8,8 +8,13 @@ from scipy.integrate import quad
 from scipy.signal import welch
 
 from railcore.strict import ConfigError, from_mapping
-from track_fe.geometry.irregularities import Irregularities, IrregularityConfig, build_irregularities
-from track_fe.geometry.psd import CHANNEL_NAMES, psd, synthesize, synthetic_irregularities
+from track_fe.geometry.irregularities import (
+    Irregularities,
+    IrregularityConfig,
+    build_irregularities,
+    synthetic_irregularities,
+)
+from track_fe.geometry.psd import CHANNEL_NAMES, psd, synthesize
 from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
 

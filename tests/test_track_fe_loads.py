@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.config import TrackStructure
 from track_fe.loads.transfer import (
     LoadAssembler,
     RailLoad,
@@ -21,6 +20,7 @@ from track_fe.loads.transfer import (
     simplified_frame,
     skew,
 )
+from track_fe.mesh.structure import TrackStructure
 from track_fe.mesh.track_mesh import build_mesh
 from track_fe.model.assembly import build_model
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from track_fe_testgeom import ArcGeometry
 
-from track_fe.config import MeshParameters, TrackStructure
+from track_fe.mesh.structure import MeshParameters, TrackStructure
 from track_fe.mesh.track_mesh import NODE_BOUNDARY_END, build_mesh
 
 D, DROP, INC = 1.74, 0.09, np.arctan(1 / 20)

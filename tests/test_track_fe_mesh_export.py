@@ -11,8 +11,8 @@ import numpy as np
 from track_fe_testgeom import ArcGeometry
 
 from scenarios.cli import main
-from track_fe.config import TrackStructure
 from track_fe.io.export import export_npz, load_npz, write_mesh_vtu, write_rail_series
+from track_fe.mesh.structure import TrackStructure
 from track_fe.mesh.track_mesh import build_mesh
 from track_fe.model.assembly import build_model
 

@@ -18,10 +18,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from railcore.strict import ConfigError
-from track_fe.analyses.recorded import LoadHistory, history_from_simplified, run_recorded
+from track_fe.analyses.recorded import history_from_simplified, run_recorded
 from track_fe.analyses.simplified import SimplifiedConfig, run_simplified
 from track_fe.config import track_config_from_mapping
 from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.loads.load_history import LoadHistory
 from track_fe.loads.simulation import TrackSimulation
 
 DT = 4e-3

@@ -18,7 +18,8 @@ import pytest
 from track_fe.config import track_config_from_mapping
 from track_fe.dynamics.integration import IntegrationConfig
 from track_fe.dynamics.newmark import NewmarkState, static_solve
-from track_fe.loads.simulation import RailLoads, TrackSimulation
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation
 from track_fe.loads.transfer import LoadAssembler, RailLoad
 
 DT = 1e-3
@@ -247,7 +248,7 @@ def test_centroid_table_against_geometry(irregular):
     """The cubic table of the equation-20 reference point vs the geometry itself, on the R = 50 m curves
     (design) and with ERRI-low irregularities (1-120 m wavelengths, sampled every 0.25 m)."""
     from track_fe.geometry.centroid_table import CentroidTable
-    from track_fe.geometry.psd import synthetic_irregularities
+    from track_fe.geometry.irregularities import synthetic_irregularities
 
     cfg = track_config_from_mapping({"geometry": {"include": "sharp_curves", "s_start": 100.0, "s_end": 200.0}})
     geo = cfg.build_geometry()

@@ -13,7 +13,8 @@ import pytest
 from track_fe.analyses.recorded import SpringForcePeaks
 from track_fe.config import track_config_from_mapping
 from track_fe.elements.matrices import spring_damper_matrices
-from track_fe.loads.simulation import RailLoads, TrackSimulation
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation
 
 
 @pytest.fixture(scope="module")

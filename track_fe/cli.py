@@ -1,5 +1,9 @@
 """``railcosim mesh`` and ``railcosim simplified``: the FE track generator and the EN 1991-2 moving-load run
-(plus ``railcosim geometry`` from :mod:`track_fe.geometry_cli`)."""
+(plus ``railcosim geometry`` from :mod:`track_fe.geometry_cli`).
+
+As in every command module, the handlers import what they run when they are called, so that ``railcosim --help``
+stays fast.
+"""
 
 from __future__ import annotations
 

@@ -31,13 +31,20 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+from tqdm import tqdm
 
 from railcore.strict import ConfigError
-from track_fe.dynamics.active_region import SparseLoad
+from track_fe.analyses.recorded_outputs import write_recorded_outputs
+from track_fe.analyses.simplified import vehicle_range, wheel_loads
+from track_fe.dynamics.region_io import SparseLoad, _locate_flat, _rail_tables, gather_state, locate_points
+from track_fe.elements.shape import _local_N, point_state, shape_matrix_W
+from track_fe.geometry.centroid_table import CentroidTable
 from track_fe.loads.load_history import LoadHistory
-from track_fe.loads.simulation import RailLoads, TrackSimulation, vertical_lateral
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation, vertical_lateral
+from track_fe.mesh.track_mesh import build_mesh
 
-__all__ = ["PAPER_OBSERVATION_POINTS", "LoadHistory", "RecordedResult", "SpringForcePeaks", "history_from_simplified",
+__all__ = ["PAPER_OBSERVATION_POINTS", "RecordedResult", "SpringForcePeaks", "history_from_simplified",
            "run_recorded"]
 
 #: the paper's observation points (m, centreline), section 4.2 (Figure 13)
@@ -106,9 +113,6 @@ class _RailReader:
     ``TrackSimulation.rail_displacement`` + ``vertical_lateral`` to round-off (tests)."""
 
     def __init__(self, model, obs_side, obs_s_rail, obs_xi):
-        from track_fe.dynamics.region_io import locate_points
-        from track_fe.elements.shape import shape_matrix_W
-
         self.model = model
         mesh = model.mesh
         e, xi, on = locate_points(model, obs_side, obs_s_rail)
@@ -129,9 +133,6 @@ class _RailReader:
         ``coef (n, q + w, 2, 12)`` (observation rows first; a wheel that is not ``loaded (n,w)`` or off the
         meshed rail gets zero rows) and the DOFs ``(n, q + w, 12)``; per step :meth:`read` then is one gather
         and one small product."""
-        from track_fe.dynamics.region_io import _locate_flat, _rail_tables
-        from track_fe.elements.shape import _local_N
-
         n, w = s_rail.shape
         s = np.where(loaded, s_rail, self._s_dummy[side]).ravel()
         sd = np.broadcast_to(side, (n, w)).ravel()
@@ -152,16 +153,11 @@ class _RailReader:
 
     def read(self, state, coef, dofs) -> np.ndarray:
         """(q + w, 2) vertical, lateral (m) of one step's rows from :meth:`prepare` in the state."""
-        from track_fe.dynamics.region_io import gather_state
-
         return (coef @ gather_state(state, dofs)[:, :, None])[:, :, 0]
 
     def __call__(self, state, side, s_rail):
         """``((vertical, lateral) (q,) at the observation points, (vertical, lateral) (m,) at the points
         (side (m,), s_rail (m,) m))``, m; points off the meshed rail read zero."""
-        from track_fe.dynamics.region_io import _locate_flat, _rail_tables, gather_state
-        from track_fe.elements.shape import point_state
-
         fe, _, xi, on = _locate_flat(self.model, side, s_rail)
         L, A, dofs = _rail_tables(self.model)
         qv = gather_state(state, np.concatenate([self._obs_dofs, dofs[fe]]))
@@ -347,8 +343,6 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
         frame(0)
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=round(n_steps * dt, 6), unit="sim s", desc="recorded loading", mininterval=0.5,
                    bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}, {rate_fmt}]")
     i_rec = 1
@@ -406,8 +400,6 @@ def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_poin
     result = RecordedResult(t_rec, obs_arr, out["obs_v"], out["obs_l"], wheels, wheel_sides, out["w_s"],
                             out["w_v"], out["w_l"], {}, summary)
     if out_dir is not None:
-        from track_fe.analyses.recorded_outputs import write_recorded_outputs
-
         paths = write_recorded_outputs(Path(out_dir), sim, history, result, frames, frame_t, frame_ranges)
         result.paths.update(paths)
     return result
@@ -418,9 +410,6 @@ def history_from_simplified(track_cfg, simplified_cfg, *, geometry=None, mesh=No
     LoadHistory: samples ``t = dt k`` of ``[simplified] dt``, the car from ``s_vehicle_start`` to
     ``s_vehicle_end`` (defaults as in run_simplified: the outer axles 1 m inside the meshed track), 8 slots
     (axle-major: leading axle left, right, ...), each a point at the rail centroid (n_e = 0)."""
-    from track_fe.analyses.simplified import vehicle_range, wheel_loads
-    from track_fe.mesh.track_mesh import build_mesh
-
     cfg = simplified_cfg
     geometry = track_cfg.build_geometry() if geometry is None else geometry
     mesh = build_mesh(track_cfg.structure, geometry) if mesh is None else mesh
@@ -435,7 +424,6 @@ def history_from_simplified(track_cfg, simplified_cfg, *, geometry=None, mesh=No
     s_rail = W["s_rail"].reshape(m, 8)
     # each wheel's point at its rail centroid, from the table TrackSimulation uses for the lever arms (so that
     # n_e = (p - r_c) x f is exactly zero, as in equation 21)
-    from track_fe.geometry.centroid_table import CentroidTable
 
     ranges = [(float(mesh.rail_s_i[sd, 0]), float(mesh.rail_s_j[sd, -1])) for sd in (0, 1)]
     table = CentroidTable(geometry, ranges)

@@ -14,6 +14,7 @@ import numpy as np
 
 from railcore.safe_files import save_figure, write_new_text
 from railcore.tables import table_path, write_table
+from track_fe.io.export import write_rail_series
 from track_fe.loads.simulation import vertical_lateral
 
 __all__ = ["write_recorded_outputs", "net_rail_forces"]
@@ -97,8 +98,6 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t, fra
     plt.close(fig)
 
     if frames:
-        from track_fe.io.export import write_rail_series
-
         paths["pvd"] = write_rail_series(sim.mesh, np.array(frame_t), frames, out / "vtk",
                                          out / "rail_displacement.pvd", ranges=frame_ranges)
     paths["summary_json"] = out / "summary.json"

@@ -16,16 +16,24 @@ positions, so there is no start-up transient.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from railcore.safe_files import save_figure, write_new_text
 from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
 from railcore.tables import table_path, write_table
+from track_fe.dynamics.integration import IntegrationConfig, make_integrator
+from track_fe.dynamics.region_io import rail_displacement, sparse_rail_loads
+from track_fe.io.export import write_rail_series
+from track_fe.loads.transfer import simplified_force_W
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import build_model
 
 __all__ = ["SimplifiedConfig", "load_simplified_config", "wheel_loads", "run_simplified", "vehicle_range",
            "VEHICLE_MASS"]
@@ -106,7 +114,6 @@ def wheel_loads(geometry, cfg: SimplifiedConfig, s_car) -> dict[str, np.ndarray]
     kappa = np.asarray(geometry.kappa(flat)).reshape(s.shape)
     f_zeta = -cfg.wheel_load * np.ones_like(s)  # eq 13, downwards on the rail
     f_eta = cfg.c1 * kappa * cfg.speed**2 / cfg.g * f_zeta  # eq 12: outwards
-    from track_fe.loads.transfer import simplified_force_W
 
     out_s_rail = np.zeros(s.shape + (2,))
     xi = np.zeros(s.shape + (2, 3))
@@ -152,13 +159,6 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
     ``forces.png``, ``rail_displacement.pvd`` (+ ``vtk/*.vtu``) and ``summary.json``.
     All input is checked before anything is written.
     """
-    import dataclasses
-
-    from track_fe.dynamics.active_region import rail_displacement, sparse_rail_loads
-    from track_fe.dynamics.integration import IntegrationConfig, make_integrator
-    from track_fe.mesh.track_mesh import build_mesh
-    from track_fe.model.assembly import build_model
-
     cfg = simplified_cfg
     geometry = track_cfg.build_geometry()
     mesh = build_mesh(track_cfg.structure, geometry)
@@ -215,8 +215,6 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
     record(0, state)
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=round(t[-1], 6), unit="sim s", desc="simplified loading", mininterval=0.5,
                    bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}, {rate_fmt}]")
     for k in range(1, n_steps + 1):
@@ -291,8 +289,6 @@ def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ran
     plt.close(fig)
 
     if cfg.vtk and frames:
-        from track_fe.io.export import write_rail_series
-
         paths["pvd"] = write_rail_series(model.mesh, np.array(frame_t), frames, out / "vtk",
                                          out / "rail_displacement.pvd", ranges=ranges)
     return paths

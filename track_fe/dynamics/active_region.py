@@ -41,19 +41,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from track_fe.dynamics.condensation import CondensationCache
-from track_fe.dynamics.region_io import (  # noqa: F401 (re-exported: the public names of the active region)
+from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
+from track_fe.dynamics.region_io import (
     ActiveState,
     SparseLoad,
-    interpolate_rail,
-    multirate_report,
     outside_field,
-    rail_displacement,
-    sparse_rail_loads,
 )
-from track_fe.model.solvers import factorize
+from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, rail_end_impedance
+from track_fe.model.solvers import available_backends, factorize
 
-__all__ = ["ActiveState", "SparseLoad", "ActiveRegionIntegrator", "sparse_rail_loads", "multirate_report",
-           "rail_displacement", "interpolate_rail"]
+__all__ = ["ActiveRegionIntegrator"]
 
 
 @dataclass
@@ -134,8 +131,6 @@ class ActiveRegionIntegrator:
         self.condense = float(condense)
         self.reference_frequency = reference_frequency
         if solver == "auto":
-            from track_fe.model.solvers import available_backends
-
             avail = available_backends()
             solver = next(b for b in ("qdldl", "cholmod", "pardiso", "splu") if b in avail)
         self.solver = solver
@@ -170,8 +165,6 @@ class ActiveRegionIntegrator:
 
     def _edge_damping(self, k: int, N: int, lo: int, hi: int) -> sp.csr_matrix:
         """Lysmer dashpots on the rail nodes of the first and last cross-section of the region (C, world frame)."""
-        from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, rail_end_impedance
-
         mesh = self.model.mesh
         P = mesh.beam_props[mesh.beam_prop[mesh.rail_elem[0][0]]]
         rail = SimpleNamespace(**{c: P[i] for i, c in enumerate(BEAM_PROP_COLUMNS)})
@@ -403,7 +396,6 @@ class ActiveRegionIntegrator:
             du = self._solve(r, b)
         else:
             # f_{n+1} = f - D_c v_{n+1}, v_{n+1} = c1 du - v_n: (K_eff + c1 D_c) du = b + D_c v_n
-            from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
 
             cache = r.info.get("influence")
             if cache is None:

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from track_fe.dynamics.region_io import _locate_flat, _rail_tables
 from track_fe.elements.shape import shape_matrix_W
 
 __all__ = ["PointDampers", "point_dampers", "InfluenceCache", "woodbury_solve"]
@@ -101,7 +102,7 @@ def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None, K_W
     matrices per rail); they agree to round-off (tests/test_rail_states.py). Measured 2026-12-17 in one process
     (benchmarks/bench_rail_states.py, 8 wheels, alternating blocks): numpy 295 us, compiled 50 us; in the coupled run's
     profile 0.87 -> 0.25 ms per step."""
-    from track_fe.dynamics import _shape_nb
+    from track_fe.dynamics import _shape_nb  # numba: imported only when the dampers are built
 
     side = np.atleast_1d(np.asarray(side, np.int64))
     s = np.atleast_1d(np.asarray(s_rail, float))
@@ -116,7 +117,6 @@ def point_dampers(model, side, s_rail, arm_W, C_W, fast: bool | None = None, K_W
             raise RuntimeError("point_dampers(fast=True) needs numba (pip install railcosim[fast])")
         if np.any((side != 0) & (side != 1)):
             raise ValueError(f"point_dampers: side must be 0 or 1, got {np.unique(side)}")
-        from track_fe.dynamics.region_io import _locate_flat, _rail_tables
 
         fe, e, xi, _ = _locate_flat(model, side, s)  # the elements and xi of model.locate, both rails at once
         Lt, At, Dt = _rail_tables(model)
@@ -227,7 +227,7 @@ def woodbury_solve(b: np.ndarray, d: PointDampers, cache: InfluenceCache, c1: fl
     nodes of point j, W_jk its 6 rows of W_j) and the correction ``Z s = sum_k G_k (sum W_jk s_j)`` is one
     (6,) @ (6, n) product per distinct node. ``fused``: the compiled kernel (:mod:`track_fe.dynamics._damping_nb`;
     default when numba is available) or the numpy path; they agree to round-off."""
-    from track_fe.dynamics import _damping_nb
+    from track_fe.dynamics import _damping_nb  # numba: imported only when a damped step is solved
 
     y = cache.solve(b)
     c = d.c

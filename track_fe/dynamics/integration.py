@@ -33,8 +33,9 @@ from typing import Literal
 import numpy as np
 
 from railcore.strict import param
-from track_fe.dynamics.active_region import ActiveRegionIntegrator, SparseLoad, multirate_report
-from track_fe.dynamics.newmark import Newmark, NewmarkState, static_solve
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.newmark import Newmark, NewmarkState, multirate_report, static_solve
+from track_fe.dynamics.region_io import SparseLoad
 
 __all__ = ["IntegrationConfig", "TrackIntegrator", "make_integrator"]
 

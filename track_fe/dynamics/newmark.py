@@ -21,9 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
 from track_fe.model.solvers import Factorization, factorize
 
-__all__ = ["NewmarkState", "Newmark", "initial_acceleration", "static_solve", "frequency_error", "energy"]
+__all__ = ["NewmarkState", "Newmark", "initial_acceleration", "static_solve", "frequency_error", "multirate_report",
+           "energy"]
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,6 @@ class Newmark:
         b = self.rhs(state, np.asarray(f_next, dtype=float))
         if damper is None or damper.c == 0:
             return self.finish(state, self.factor(b))
-        from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, woodbury_solve
 
         cache = getattr(self, "_influence", None)
         if cache is None:
@@ -138,6 +139,19 @@ def frequency_error(omega, dt: float) -> np.ndarray:
     ``omega dt = 0.35`` (about 18 steps per period)."""
     w = np.asarray(omega, dtype=float)
     return (2.0 / dt) * np.arctan(0.5 * w * dt) / w - 1.0
+
+
+def multirate_report(dt_vehicle: float, dt_track: float, f_hz=(10.0, 50.0, 100.0, 200.0, 500.0, 1000.0)) -> dict:
+    """Trapezoidal-rule frequency errors (omega_num dt = 2 atan(omega dt / 2)) of the vehicle and track steps (s)
+    at frequencies f_hz (Hz): ``{"f_hz": [...], "err_vehicle": [...], "err_track": [...], "ratio": m}`` with the
+    relative errors (-, negative = period lengthening) and m = dt_track / dt_vehicle."""
+    w = 2 * np.pi * np.asarray(f_hz, float)
+    return {
+        "f_hz": list(map(float, f_hz)),
+        "err_vehicle": frequency_error(w, dt_vehicle).tolist(),
+        "err_track": frequency_error(w, dt_track).tolist(),
+        "ratio": dt_track / dt_vehicle,
+    }
 
 
 def energy(M, K, state: NewmarkState) -> float:

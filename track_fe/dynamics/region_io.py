@@ -3,7 +3,7 @@
 * :class:`SparseLoad`: a load vector by its nonzeros (O(nnz) instead of O(n_free));
 * :class:`ActiveState`: the Newmark state of a moving active region (region arrays, full views on demand);
 * :func:`sparse_rail_loads` (equation 22), :func:`rail_displacement` (equation 10) for either state type,
-  :func:`interpolate_rail` (vehicle sub-steps inside a track step) and :func:`multirate_report`.
+  and :func:`interpolate_rail` (vehicle sub-steps inside a track step).
 """
 
 from __future__ import annotations
@@ -12,11 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from track_fe.dynamics.newmark import frequency_error
 from track_fe.elements.shape import point_loads, point_state
 
 __all__ = ["SparseLoad", "ActiveState", "sparse_rail_loads", "rail_displacement", "rail_states", "interpolate_rail",
-           "multirate_report", "locate_points", "gather_state", "outside_field"]
+           "locate_points", "gather_state", "outside_field"]
 
 
 @dataclass(frozen=True)
@@ -215,7 +214,7 @@ def rail_states(model, side, s_rail, state, which: tuple[str, ...] = ("u",), fas
     went from 2.3 to 0.4 ms per macro step; without the profiler (0.1 s, 1000 macro steps, in-process, three
     alternating pairs, load ~1) the track participant went from 5.1-5.8 to 3.95-3.99 ms per macro step (this and
     the compiled contact-damper W of contact_damping.point_dampers)."""
-    from track_fe.dynamics import _shape_nb
+    from track_fe.dynamics import _shape_nb  # numba: imported only when the rails are read
 
     if len(which) not in (1, 2):
         raise ValueError(f"rail_states: 1 or 2 state vectors, got {which!r}")
@@ -267,15 +266,3 @@ def interpolate_rail(model, side: int, s_rail, state0, state1, t: float):
     return (u0 + v0 * tau + 0.5 * abar * tau**2, th0 + om0 * tau + 0.5 * albar * tau**2,
             v0 + abar * tau, om0 + albar * tau)
 
-
-def multirate_report(dt_vehicle: float, dt_track: float, f_hz=(10.0, 50.0, 100.0, 200.0, 500.0, 1000.0)) -> dict:
-    """Trapezoidal-rule frequency errors (omega_num dt = 2 atan(omega dt / 2)) of the vehicle and track steps (s)
-    at frequencies f_hz (Hz): ``{"f_hz": [...], "err_vehicle": [...], "err_track": [...], "ratio": m}`` with the
-    relative errors (-, negative = period lengthening) and m = dt_track / dt_vehicle."""
-    w = 2 * np.pi * np.asarray(f_hz, float)
-    return {
-        "f_hz": list(map(float, f_hz)),
-        "err_vehicle": frequency_error(w, dt_vehicle).tolist(),
-        "err_track": frequency_error(w, dt_track).tolist(),
-        "ratio": dt_track / dt_vehicle,
-    }

@@ -14,6 +14,7 @@ outside the table (the design track there):
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,10 +22,11 @@ from typing import Literal
 
 import numpy as np
 
-from railcore.strict import ConfigError, param, read_numeric_csv
+from railcore.strict import ConfigError, from_mapping, param, read_numeric_csv
+from track_fe.geometry.psd import CHANNEL_NAMES, ERRI_B, psd, synthesize
 
-__all__ = ["CHANNELS", "Irregularities", "IrregularityConfig", "build_irregularities", "irregularity_config",
-           "with_irregularities"]
+__all__ = ["CHANNELS", "Irregularities", "synthetic_irregularities", "IrregularityConfig", "build_irregularities",
+           "irregularity_config", "with_irregularities"]
 
 CHANNELS = ("dh", "dG", "LL_l", "LL_r", "A_l", "A_r")
 #: largest accepted |irregularity| (m): real values are millimetres, this catches mm/m mix-ups
@@ -147,6 +149,44 @@ class Irregularities:
         return (r[0] + d[0] * t, r[1] + d[1] * t, r[a] + d[a] * t, r[ll] + d[ll] * t, d[0], d[1], d[a], d[ll])
 
 
+
+def synthetic_irregularities(spectrum: str, s_start: float, s_end: float, *, ds: float = 0.25, seed: int = 0,
+                             wavelengths: tuple[float, float] = (1.0, 120.0), rail_distance: float = 1.5,
+                             scale: float = 1.0, taper: float = 0.0):
+    """:class:`track_fe.geometry.irregularities.Irregularities` on [s_start, s_end] (m) sampled every ``ds`` (m).
+
+    Four independent channels from ``spectrum``: vertical profile -> LL_l = LL_r, alignment -> A_l = A_r,
+    cross-level -> dh (scaled from the 1.5 m base to ``rail_distance`` D, m), gauge -> dG; all times ``scale``.
+    ``taper`` (m): cosine ramps 0.5 (1 - cos(pi x / taper)) over the first and last ``taper`` metres, so the
+    irregularities start and end at zero (a smooth run-in for a vehicle). Same seed -> same signal.
+    """
+    if not (math.isfinite(s_start) and math.isfinite(s_end) and s_end > s_start):
+        raise ConfigError(f"synthetic irregularities need s_end > s_start, got {s_start!r}, {s_end!r}.")
+    if not wavelengths[0] < wavelengths[1]:
+        raise ConfigError(f"wavelength band {wavelengths} must be (min, max) with min < max.")
+    n = int(math.ceil((s_end - s_start) / ds)) + 1
+    s = s_start + ds * np.arange(n)
+    s[-1] = min(s[-1], s_end) if n > 1 else s[-1]
+    if s[-1] < s_end:
+        s = np.append(s, s_end)
+    if not (math.isfinite(taper) and 0.0 <= 2 * taper <= s_end - s_start):
+        raise ConfigError(f"taper = {taper!r} m must be >= 0 and at most half the length {s_end - s_start:g} m.")
+    win = np.ones_like(s)
+    if taper > 0:
+        for x in (s - s_start, s_end - s):
+            m = x < taper
+            win[m] *= 0.5 * (1.0 - np.cos(np.pi * x[m] / taper))
+    rng = np.random.default_rng(seed)
+    ch = {}
+    for name in CHANNEL_NAMES:
+        ch[name] = win * scale * synthesize(lambda w, name=name: psd(spectrum, name, w), s.size, ds, wavelengths,
+                                            rng)
+    return Irregularities.from_arrays(s, where=f"synthetic {spectrum}",
+                                      dh=ch["cross_level"] * (rail_distance / (2 * ERRI_B)), dG=ch["gauge"],
+                                      LL_l=ch["vertical"], LL_r=ch["vertical"], A_l=ch["alignment"],
+                                      A_r=ch["alignment"])
+
+
 @dataclass(frozen=True)
 class IrregularityConfig:
     """Irregularities of a scenario: a CSV ``file``, or a synthetic ``spectrum`` with a ``seed`` (or none)."""
@@ -179,8 +219,6 @@ def build_irregularities(cfg: IrregularityConfig, s_start: float, s_end: float,
         return Irregularities.from_csv(cfg.file)
     if cfg.spectrum == "none":
         return None
-    from track_fe.geometry.psd import synthetic_irregularities
-
     return synthetic_irregularities(cfg.spectrum, s_start, s_end, ds=cfg.ds, seed=cfg.seed,
                                     wavelengths=(cfg.wavelength_min, cfg.wavelength_max),
                                     rail_distance=rail_distance, scale=cfg.scale, taper=cfg.taper)
@@ -189,8 +227,6 @@ def build_irregularities(cfg: IrregularityConfig, s_start: float, s_end: float,
 def irregularity_config(data, where: str = "track.irregularities", base_dir: Path | None = None) -> IrregularityConfig:
     """Strict :class:`IrregularityConfig` from a TOML table; a relative ``file`` is resolved against ``base_dir``
     (the scenario file's folder)."""
-    from railcore.strict import from_mapping
-
     if not isinstance(data, dict):
         raise ConfigError(f"[{where}] must be a table.")
     data = dict(data)

@@ -33,8 +33,9 @@ Utrecht 1989; e.g. W. Zhai, *Vehicle-Track Coupled Dynamics*, Springer 2020, sec
     low:  A_v = 4.032e-7, A_a = 2.119e-7, A_g = 5.32e-8;   high: A_v = 1.080e-6, A_a = 6.125e-7, A_g = 1.032e-7
 
 ERRI's S_c is the spectrum of the cant *angle* (rad^2/(rad/m)); :func:`psd` returns the cross-level *height* over
-the base 2b = 1.5 m, (2b)^2 S_c, like FRA's S_c. :func:`synthetic_irregularities` converts that height to the
-rail distance D of the track (dh = h_1.5 D / 1.5) so that dphi = asin(dh/D) keeps the spectrum's angle.
+the base 2b = 1.5 m, (2b)^2 S_c, like FRA's S_c. :func:`track_fe.geometry.irregularities.synthetic_irregularities`
+converts that height to the rail distance D of the track (dh = h_1.5 D / 1.5) so that dphi = asin(dh/D) keeps the
+spectrum's angle.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import numpy as np
 
 from railcore.strict import ConfigError
 
-__all__ = ["FRA_TABLE", "ERRI", "SPECTRA", "CHANNEL_NAMES", "psd", "synthesize", "synthetic_irregularities"]
+__all__ = ["FRA_TABLE", "ERRI", "SPECTRA", "CHANNEL_NAMES", "psd", "synthesize"]
 
 #: FRA class -> (A_v, A_a, Omega_s, Omega_c) with A in cm^2 rad/m, Omega in rad/m
 FRA_TABLE = {
@@ -111,42 +112,3 @@ def synthesize(S, n: int, ds: float, wavelengths: tuple[float, float], rng: np.r
     X = np.zeros(k.size, dtype=complex)
     X[band] = np.sqrt(2.0 * S(w[band]) * dw) * np.exp(1j * phases[band]) * (M / 2)
     return np.fft.irfft(X, n=M)[:n]
-
-
-def synthetic_irregularities(spectrum: str, s_start: float, s_end: float, *, ds: float = 0.25, seed: int = 0,
-                             wavelengths: tuple[float, float] = (1.0, 120.0), rail_distance: float = 1.5,
-                             scale: float = 1.0, taper: float = 0.0):
-    """:class:`track_fe.geometry.irregularities.Irregularities` on [s_start, s_end] (m) sampled every ``ds`` (m).
-
-    Four independent channels from ``spectrum``: vertical profile -> LL_l = LL_r, alignment -> A_l = A_r,
-    cross-level -> dh (scaled from the 1.5 m base to ``rail_distance`` D, m), gauge -> dG; all times ``scale``.
-    ``taper`` (m): cosine ramps 0.5 (1 - cos(pi x / taper)) over the first and last ``taper`` metres, so the
-    irregularities start and end at zero (a smooth run-in for a vehicle). Same seed -> same signal.
-    """
-    from track_fe.geometry.irregularities import Irregularities
-
-    if not (math.isfinite(s_start) and math.isfinite(s_end) and s_end > s_start):
-        raise ConfigError(f"synthetic irregularities need s_end > s_start, got {s_start!r}, {s_end!r}.")
-    if not wavelengths[0] < wavelengths[1]:
-        raise ConfigError(f"wavelength band {wavelengths} must be (min, max) with min < max.")
-    n = int(math.ceil((s_end - s_start) / ds)) + 1
-    s = s_start + ds * np.arange(n)
-    s[-1] = min(s[-1], s_end) if n > 1 else s[-1]
-    if s[-1] < s_end:
-        s = np.append(s, s_end)
-    if not (math.isfinite(taper) and 0.0 <= 2 * taper <= s_end - s_start):
-        raise ConfigError(f"taper = {taper!r} m must be >= 0 and at most half the length {s_end - s_start:g} m.")
-    win = np.ones_like(s)
-    if taper > 0:
-        for x in (s - s_start, s_end - s):
-            m = x < taper
-            win[m] *= 0.5 * (1.0 - np.cos(np.pi * x[m] / taper))
-    rng = np.random.default_rng(seed)
-    ch = {}
-    for name in CHANNEL_NAMES:
-        ch[name] = win * scale * synthesize(lambda w, name=name: psd(spectrum, name, w), s.size, ds, wavelengths,
-                                            rng)
-    return Irregularities.from_arrays(s, where=f"synthetic {spectrum}",
-                                      dh=ch["cross_level"] * (rail_distance / (2 * ERRI_B)), dG=ch["gauge"],
-                                      LL_l=ch["vertical"], LL_r=ch["vertical"], A_l=ch["alignment"],
-                                      A_r=ch["alignment"])

@@ -43,6 +43,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from railcore.strict import ConfigError
 
@@ -166,8 +167,6 @@ def gauge_point_from_points(y: np.ndarray, z: np.ndarray, inclination: float, de
     ``CubicSpline``; straight lines between the points would cut the R 13 mm gauge corner by ~2 um at the file's
     0.47 mm spacing). The top of the laid rail is the highest point (max z'(t)); the gauge point is the first
     crossing of z'(t) = z_top - ``depth`` (m) walking from the top towards the gauge side (decreasing y')."""
-    from scipy.interpolate import CubicSpline
-
     y, z = np.asarray(y, float), np.asarray(z, float)
     c, s = math.cos(inclination), math.sin(inclination)
     yi, zi = c * y - s * z, s * y + c * z

@@ -53,6 +53,7 @@ from track_fe.geometry.segments import (
     read_geometry_csv,
     validate_table,
 )
+from track_fe.geometry.table1 import table1, write_table1_csv
 
 __all__ = ["TrackGeometry", "RailPose", "load_geometry_toml", "DATA_DIR"]  # load_geometry_toml: from .segments
 
@@ -401,12 +402,8 @@ class TrackGeometry:
     # ------------------------------------------------------------------ Table 1
     def table(self, ds: float) -> dict[str, np.ndarray]:
         """The paper's Table 1 every ``ds`` (m), see :func:`track_fe.geometry.table1.table1`."""
-        from track_fe.geometry.table1 import table1
-
         return table1(self, ds)
 
     def write_table_csv(self, path: str | Path, ds: float = 1.0) -> Path:
         """Write Table 1 as CSV, see :func:`track_fe.geometry.table1.write_table1_csv`. Returns the path."""
-        from track_fe.geometry.table1 import write_table1_csv
-
         return write_table1_csv(self, path, ds)

@@ -6,10 +6,12 @@ Command line: ``python -m track_fe.geometry_cli FILE --out DIR`` (or ``railcosim
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import welch
+
+from track_fe.geometry.psd import psd
 
 __all__ = ["plot_geometry", "plot_cross_section", "plot_irregularities", "plot_irregularity_psd"]
 
@@ -162,10 +164,6 @@ def plot_irregularity_psd(irr, path: str | Path, spectrum: str | None = None, np
     """Welch one-sided PSDs (m^2/(rad/m)) of the vertical (LL_l), alignment (A_l), cross-level (dh) and gauge (dG)
     channels against wavelength, with the target spectrum of :mod:`track_fe.geometry.psd` when ``spectrum`` is given
     (dh is compared on the 1.5 m base, i.e. assuming rail_distance = 1.5 m)."""
-    from scipy.signal import welch
-
-    from track_fe.geometry.psd import psd
-
     plt = _plt()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -190,18 +188,3 @@ def plot_irregularity_psd(irr, path: str | Path, spectrum: str | None = None, np
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m track_fe.io.geometry_plots GEOMETRY.toml OUT_DIR``: see :mod:`track_fe.geometry_cli`."""
-    from track_fe.geometry_cli import main as cli_main
-
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2:
-        print("usage: python -m track_fe.io.geometry_plots GEOMETRY.toml OUT_DIR", file=sys.stderr)
-        return 2
-    return cli_main([argv[0], "--out", argv[1]])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -33,12 +33,18 @@ from typing import Any
 
 import numpy as np
 
-from track_fe.dynamics.active_region import ActiveRegionIntegrator, SparseLoad
-from track_fe.dynamics.region_io import rail_states
+from track_fe.dynamics.active_region import ActiveRegionIntegrator
+from track_fe.dynamics.contact_damping import point_dampers
+from track_fe.dynamics.integration import IntegrationConfig, make_integrator
+from track_fe.dynamics.region_io import SparseLoad, _locate_flat, _rail_tables, rail_states
+from track_fe.elements.shape import point_loads
+from track_fe.geometry.centroid_table import CentroidTable
 from track_fe.loads.rail_loads import RailLoads
 from track_fe.loads.transfer import RailSectionState, deformed_rail
+from track_fe.mesh.track_mesh import build_mesh
+from track_fe.model.assembly import build_model
 
-__all__ = ["RailLoads", "TrackSimulation", "TrackCheckpoint", "vertical_lateral", "replace_window"]
+__all__ = ["TrackSimulation", "TrackCheckpoint", "vertical_lateral", "replace_window"]
 
 _Z = np.array([0.0, 0.0, 1.0])
 _C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic index shifts of the cross product
@@ -99,10 +105,6 @@ class TrackSimulation:
 
     def __init__(self, track_cfg, integration=None, *, observation_points: Sequence[float] = (),
                  geometry=None, mesh=None, model=None):
-        from track_fe.dynamics.integration import IntegrationConfig, make_integrator
-        from track_fe.mesh.track_mesh import build_mesh
-        from track_fe.model.assembly import build_model
-
         self.cfg = track_cfg
         icfg = integration if integration is not None else getattr(track_cfg, "integration", None)
         self.integration = IntegrationConfig() if icfg is None else icfg
@@ -166,8 +168,6 @@ class TrackSimulation:
         From a :class:`track_fe.geometry.centroid_table.CentroidTable` (cubic, error < 5e-6 m); extrapolated off the
         meshed rail (where no load acts)."""
         if self._centroids is None:
-            from track_fe.geometry.centroid_table import CentroidTable
-
             self._centroids = CentroidTable(self.geometry, [self.rail_range(0), self.rail_range(1)])
         return self._centroids(side, s_rail)
 
@@ -192,9 +192,6 @@ class TrackSimulation:
         and the on-rail flag ``(m,)`` (off-rail points carry no load). Element-wise arithmetic throughout
         (:func:`track_fe.elements.shape.point_loads`), so each point's values do not depend on the batch:
         :meth:`nodal_load` is this for the active points of one step, entries of on-rail points with free DOFs."""
-        from track_fe.dynamics.region_io import _locate_flat, _rail_tables
-        from track_fe.elements.shape import point_loads
-
         a = p_contact_W - self.centroid(side, s_rail)
         # n_e = a x f, component k = a_(k+1) f_(k+2) - a_(k+2) f_(k+1) (np.cross costs more for a few points)
         n_e = a[:, _C1] * f_W[:, _C2] - a[:, _C2] * f_W[:, _C1]
@@ -244,7 +241,6 @@ class TrackSimulation:
         k_W = getattr(loads, "k_W", None)
         if loads.c_W is None and k_W is None:
             return loads, None
-        from track_fe.dynamics.contact_damping import point_dampers
 
         c_W = loads.c_W if loads.c_W is not None else np.zeros((loads.n, 3, 3))
         nz = np.any(c_W != 0.0, axis=(1, 2))

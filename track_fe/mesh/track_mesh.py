@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from railcore.strict import ConfigError
-from track_fe.config import TrackStructure
+from track_fe.elements.matrices import beam_frame
+from track_fe.mesh.structure import TrackStructure
 
 __all__ = ["TrackMesh", "build_mesh", "ELEMENT_TYPES", "BEAM_PROP_COLUMNS", "NODE_BOUNDARY_END"]
 
@@ -266,7 +267,6 @@ def build_mesh(structure: TrackStructure, geometry) -> TrackMesh:
     sj = np.stack([s_rail[0][1:], s_rail[1][1:]])
     if np.any(~(sj > si)):
         raise ConfigError("track geometry: rail arc length does not increase along the track (check the geometry).")
-    from track_fe.elements.matrices import beam_frame
 
     rb = beam_nodes[:n_rail_beams]
     A_e = beam_frame(nodes[rb[:, 0]], nodes[rb[:, 1]], beam_orient[:n_rail_beams]).reshape(2, n_st - 1, 3, 3)

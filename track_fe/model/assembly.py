@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from track_fe.elements.matrices import beam_matrices, spring_damper_matrices
 from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, TrackMesh
@@ -44,8 +45,6 @@ def dof_numbering(mesh: TrackMesh, numbering: Literal["arc", "rcm"] = "arc") -> 
     """(n_nodes, 6) global free-DOF index per node and component, -1 for fixed nodes."""
     free_nodes = np.flatnonzero(~mesh.fixed)
     if numbering == "rcm":
-        from scipy.sparse.csgraph import reverse_cuthill_mckee
-
         pairs = np.concatenate([mesh.beam_nodes, mesh.spring_nodes])
         pairs = pairs[~mesh.fixed[pairs].any(axis=1)]
         pos = -np.ones(mesh.n_nodes, np.int64)
