@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from railcore.safe_files import save_figure, write_new_text
+from railcore.safe_files import write_new_text
 from railcore.strict import ConfigError, from_mapping, load_toml, param, to_mapping
-from railcore.tables import table_path, write_table
+from track_fe.analyses.simplified_outputs import write_simplified_outputs
 from track_fe.dynamics.integration import IntegrationConfig, make_integrator
 from track_fe.dynamics.region_io import rail_displacement, sparse_rail_loads
-from track_fe.io.export import write_rail_series
+from track_fe.loads.simulation import vertical_lateral
 from track_fe.loads.transfer import simplified_force_W
 from track_fe.mesh.track_mesh import build_mesh
 from track_fe.model.assembly import build_model
@@ -125,13 +125,6 @@ def wheel_loads(geometry, cfg: SimplifiedConfig, s_car) -> dict[str, np.ndarray]
     return {"s": s, "s_rail": out_s_rail, "kappa": kappa, "f_zeta": f_zeta, "f_eta": f_eta, "f_W": f_W, "xi_W": xi}
 
 
-def _vertical_lateral(vec_W: np.ndarray, xi_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Paper section 4.2: vertical = world z, lateral = z x xi_r (normalized); components of vec (...,3)."""
-    lat = np.cross(np.array([0.0, 0.0, 1.0]), xi_W)
-    lat = lat / np.linalg.norm(lat, axis=-1, keepdims=True)
-    return vec_W[..., 2], np.sum(vec_W * lat, axis=-1)
-
-
 def vehicle_range(cfg: SimplifiedConfig, s_lo: float, s_hi: float) -> tuple[float, float]:
     """Car-centre arc lengths (m) where the simplified loading starts and ends on a track meshed over
     [s_lo, s_hi] (m, the first and last sleeper): ``s_vehicle_start`` / ``s_vehicle_end``, by default the outer
@@ -199,7 +192,7 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
     def record(k: int, state) -> None:
         for sd in (0, 1):
             u_W, _ = rail_displacement(model, sd, obs_srail[sd], state)
-            v, l = _vertical_lateral(u_W, obs_xi[sd])
+            v, l = vertical_lateral(u_W, obs_xi[sd])
             disp[k, :, sd, 0], disp[k, :, sd, 1] = v, l
         if cfg.vtk and k % frame_every == 0:
             if cfg.vtk_window is None:
@@ -225,7 +218,7 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
     if bar is not None:
         bar.close()
 
-    paths = _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ranges)
+    paths = write_simplified_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ranges)
     summary = {
         "n_dofs": model.n_dofs, "bandwidth": model.bandwidth, "n_steps": n_steps, "dt": cfg.dt,
         "wheel_load_N": cfg.wheel_load, "track_range_m": [s_lo, s_hi], "vehicle_range_m": [s0, s1],
@@ -235,60 +228,4 @@ def run_simplified(track_cfg, simplified_cfg: SimplifiedConfig, out_dir, progres
     }
     paths["summary_json"] = out / "summary.json"
     write_new_text(paths["summary_json"], json.dumps(summary, indent=2))
-    return paths
-
-
-def _write_outputs(out, cfg, model, t, s_car, obs, disp, W, frames, frame_t, ranges) -> dict[str, Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths: dict[str, Path] = {}
-    cols, data = ["t", "s_car"], [t, s_car]
-    for i, s in enumerate(obs):
-        for sd, name in ((0, "left"), (1, "right")):
-            cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
-            data += [disp[:, i, sd, 0], disp[:, i, sd, 1]]
-    paths["displacements_csv"] = write_table(table_path(out, "displacements"), cols, np.column_stack(data))
-    vert, lat = _vertical_lateral(W["f_W"], W["xi_W"])  # (k,4,2)
-    fcols = ["t", "s_car", "net_vertical_left", "net_lateral_left", "net_vertical_right", "net_lateral_right",
-             "net_vertical", "net_lateral", "wheel_vertical_leading_left", "wheel_lateral_leading_left"]
-    fdata = [t, s_car, vert[:, :, 0].sum(1), lat[:, :, 0].sum(1), vert[:, :, 1].sum(1), lat[:, :, 1].sum(1),
-             vert.sum((1, 2)), lat.sum((1, 2)), vert[:, 0, 0], lat[:, 0, 0]]
-    paths["forces_csv"] = write_table(table_path(out, "forces"), fcols, np.column_stack(fdata))
-
-    fig, axes = plt.subplots(len(obs), 2, figsize=(11, 3.2 * len(obs)), squeeze=False)
-    for i, s in enumerate(obs):
-        for c, what in enumerate(("vertical", "lateral")):
-            ax = axes[i, c]
-            for sd, name in ((0, "left rail"), (1, "right rail")):
-                ax.plot(t, 1e3 * disp[:, i, sd, c], label=name)
-            near = np.flatnonzero(np.abs(s_car - s) < 20.0)  # the passage of the car (+-20 m)
-            if near.size > 1:
-                ax.set_xlim(t[near[0]], t[near[-1]])
-            ax.set_title(f"{what} rail displacement at s = {s:g} m")
-            ax.set_xlabel("t (s)"), ax.set_ylabel("displacement (mm)"), ax.grid(True, alpha=0.3)
-            ax.legend()
-    fig.tight_layout()
-    paths["displacements_png"] = out / "displacements.png"
-    save_figure(fig, paths["displacements_png"], dpi=120)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
-    for c, (what, arr) in enumerate((("vertical", vert), ("lateral", lat))):
-        ax = axes[c]
-        ax.plot(s_car, 1e-3 * arr[:, :, 0].sum(1), label="left rail")
-        ax.plot(s_car, 1e-3 * arr[:, :, 1].sum(1), label="right rail")
-        ax.set_ylabel(f"net {what} force (kN)"), ax.grid(True, alpha=0.3), ax.legend()
-    axes[0].set_title("net force on the rails (simplified loading, EN 1991-2)")
-    axes[1].set_xlabel("car-centre arc length s (m)")
-    fig.tight_layout()
-    paths["forces_png"] = out / "forces.png"
-    save_figure(fig, paths["forces_png"], dpi=120)
-    plt.close(fig)
-
-    if cfg.vtk and frames:
-        paths["pvd"] = write_rail_series(model.mesh, np.array(frame_t), frames, out / "vtk",
-                                         out / "rail_displacement.pvd", ranges=ranges)
     return paths
