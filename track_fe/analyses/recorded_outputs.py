@@ -15,6 +15,7 @@ import numpy as np
 from railcore.safe_files import save_figure, write_new_text
 from railcore.tables import table_path, write_table
 from track_fe.io.export import write_rail_series
+from track_fe.io.rail_displacements import displacement_columns, plot_displacements
 from track_fe.loads.simulation import vertical_lateral
 
 __all__ = ["write_recorded_outputs", "net_rail_forces"]
@@ -50,12 +51,9 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t, fra
     out.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     t = result.t
-    cols, data = ["t"], [t]
-    for i, s in enumerate(result.observation_points):
-        for sd, name in ((0, "left"), (1, "right")):
-            cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
-            data += [result.obs_vertical[:, i, sd], result.obs_lateral[:, i, sd]]
-    paths["displacements_csv"] = write_table(table_path(out, "displacements"), cols, np.column_stack(data))
+    cols, data = displacement_columns(result.observation_points, result.obs_vertical, result.obs_lateral)
+    paths["displacements_csv"] = write_table(table_path(out, "displacements"), ["t"] + cols,
+                                             np.column_stack([t] + data))
 
     cols, data = ["t"], [t]
     for j, w in enumerate(result.wheel):
@@ -69,20 +67,8 @@ def write_recorded_outputs(out: Path, sim, history, result, frames, frame_t, fra
     paths["forces_csv"] = write_table(table_path(out, "forces"), ["t"] + list(forces),
                                       np.column_stack([history.t] + list(forces.values())))
 
-    n_obs = len(result.observation_points)
-    fig, axes = plt.subplots(n_obs, 2, figsize=(11, 3.2 * n_obs), squeeze=False)
-    for i, s in enumerate(result.observation_points):
-        for c, (what, arr) in enumerate((("vertical", result.obs_vertical), ("lateral", result.obs_lateral))):
-            ax = axes[i, c]
-            for sd, name in ((0, "left rail"), (1, "right rail")):
-                ax.plot(t, 1e3 * arr[:, i, sd], label=name)
-            ax.set_title(f"{what} rail displacement at s = {s:g} m (recorded loading)")
-            ax.set_xlabel("t (s)"), ax.set_ylabel("displacement (mm)"), ax.grid(True, alpha=0.3)
-            ax.legend()
-    fig.tight_layout()
-    paths["displacements_png"] = out / "displacements.png"
-    save_figure(fig, paths["displacements_png"], dpi=120)
-    plt.close(fig)
+    paths["displacements_png"] = plot_displacements(out / "displacements.png", t, result.observation_points,
+                                                    result.obs_vertical, result.obs_lateral, " (recorded loading)")
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     for c, what in enumerate(("vertical", "lateral")):

@@ -16,6 +16,7 @@ import numpy as np
 from railcore.safe_files import save_figure
 from railcore.tables import table_path, write_table
 from track_fe.io.export import write_rail_series
+from track_fe.io.rail_displacements import displacement_columns, plot_displacements
 from track_fe.loads.simulation import vertical_lateral
 
 __all__ = ["write_simplified_outputs"]
@@ -37,12 +38,9 @@ def write_simplified_outputs(out: Path, cfg, model, t, s_car, obs, disp, W, fram
     import matplotlib.pyplot as plt
 
     paths: dict[str, Path] = {}
-    cols, data = ["t", "s_car"], [t, s_car]
-    for i, s in enumerate(obs):
-        for sd, name in ((0, "left"), (1, "right")):
-            cols += [f"{name}_vertical_{s:g}", f"{name}_lateral_{s:g}"]
-            data += [disp[:, i, sd, 0], disp[:, i, sd, 1]]
-    paths["displacements_csv"] = write_table(table_path(out, "displacements"), cols, np.column_stack(data))
+    cols, data = displacement_columns(obs, disp[..., 0], disp[..., 1])
+    paths["displacements_csv"] = write_table(table_path(out, "displacements"), ["t", "s_car"] + cols,
+                                             np.column_stack([t, s_car] + data))
     vert, lat = vertical_lateral(W["f_W"], W["xi_W"])  # (k,4,2)
     fcols = ["t", "s_car", "net_vertical_left", "net_lateral_left", "net_vertical_right", "net_lateral_right",
              "net_vertical", "net_lateral", "wheel_vertical_leading_left", "wheel_lateral_leading_left"]
@@ -50,22 +48,12 @@ def write_simplified_outputs(out: Path, cfg, model, t, s_car, obs, disp, W, fram
              vert.sum((1, 2)), lat.sum((1, 2)), vert[:, 0, 0], lat[:, 0, 0]]
     paths["forces_csv"] = write_table(table_path(out, "forces"), fcols, np.column_stack(fdata))
 
-    fig, axes = plt.subplots(len(obs), 2, figsize=(11, 3.2 * len(obs)), squeeze=False)
-    for i, s in enumerate(obs):
-        for c, what in enumerate(("vertical", "lateral")):
-            ax = axes[i, c]
-            for sd, name in ((0, "left rail"), (1, "right rail")):
-                ax.plot(t, 1e3 * disp[:, i, sd, c], label=name)
-            near = np.flatnonzero(np.abs(s_car - s) < 20.0)  # the passage of the car (+-20 m)
-            if near.size > 1:
-                ax.set_xlim(t[near[0]], t[near[-1]])
-            ax.set_title(f"{what} rail displacement at s = {s:g} m")
-            ax.set_xlabel("t (s)"), ax.set_ylabel("displacement (mm)"), ax.grid(True, alpha=0.3)
-            ax.legend()
-    fig.tight_layout()
-    paths["displacements_png"] = out / "displacements.png"
-    save_figure(fig, paths["displacements_png"], dpi=120)
-    plt.close(fig)
+    xlims = []
+    for s in obs:
+        near = np.flatnonzero(np.abs(s_car - s) < 20.0)  # the passage of the car (+-20 m)
+        xlims.append((t[near[0]], t[near[-1]]) if near.size > 1 else None)
+    paths["displacements_png"] = plot_displacements(out / "displacements.png", t, obs, disp[..., 0], disp[..., 1],
+                                                    xlims=xlims)
 
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     for c, (what, arr) in enumerate((("vertical", vert), ("lateral", lat))):
