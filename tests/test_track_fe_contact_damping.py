@@ -2,13 +2,12 @@
 solve of the augmented system, the full-length and active-region steps against each other, the point-velocity map
 against equation 10, and the stability the implicit treatment buys over the same damper applied as an explicit force."""
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from damper_oracle import dense_low_rank, short_model
 
 from track_fe.dynamics.active_region import ActiveRegionIntegrator
 from track_fe.dynamics.contact_damping import InfluenceCache, damper_matvec, point_dampers, woodbury_solve
@@ -21,13 +20,7 @@ DT = 1e-4
 
 @pytest.fixture(scope="module")
 def model():
-    from track_fe.config import load_track_config
-    from track_fe.mesh.track_mesh import build_mesh
-    from track_fe.model.assembly import build_model
-
-    cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
-    cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
-    return build_model(build_mesh(cfg.structure, cfg.build_geometry()))
+    return short_model()
 
 
 def _dampers(model, rng, s=(330.17, 331.02, 340.5), c=5e5):
@@ -38,18 +31,6 @@ def _dampers(model, rng, s=(330.17, 331.02, 340.5), c=5e5):
         B = rng.normal(size=(3, 3))
         C.append(c * (B @ B.T / 3 + 0.1 * np.eye(3)))
     return point_dampers(model, side, np.array(s), arm, np.array(C))
-
-
-def _dense_damper(model, d):
-    n = model.K.shape[0]
-    rows, cols, vals = [], [], []
-    for i in range(d.c):
-        G = d.W[i] @ d.C[i] @ d.W[i].T
-        ok = d.dofs[i] >= 0
-        dd = d.dofs[i][ok]
-        r, c_ = np.meshgrid(dd, dd, indexing="ij")
-        rows.append(r.ravel()), cols.append(c_.ravel()), vals.append(G[np.ix_(ok, ok)].ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
 
 
 def test_point_velocity_is_equation_10_at_the_point(model):
@@ -75,7 +56,7 @@ def test_woodbury_step_equals_direct_solve_of_the_augmented_system(model):
     st = NewmarkState(0.0, rng.normal(size=n) * 1e-5, rng.normal(size=n) * 1e-3, rng.normal(size=n))
     f = rng.normal(size=n) * 1e3
     out = nm.step(st, f, damper=d)
-    Dc = _dense_damper(model, d)
+    Dc = dense_low_rank(model, d, d.C)
     b = nm.rhs(st, f) + Dc @ (nm.c1 * st.u + st.v)
     u_ref = spla.spsolve((nm.K_eff + nm.c1 * Dc).tocsc(), b)
     assert np.max(np.abs(out.u - u_ref)) <= 1e-9 * np.max(np.abs(u_ref))
@@ -189,7 +170,7 @@ def test_active_region_step_with_dampers_equals_direct_solve(model):
                      st.f_r, load, st.buffers)
     d = point_dampers(model, sides, s, np.tile([0.01, 0, 0.08], (2, 1)), np.array([np.diag([4e5, 5e5, 1.5e5])] * 2))
     out = ar.step(st, load, damper=d)
-    Dc = _dense_damper(model, d)[r.lo:r.hi, r.lo:r.hi]
+    Dc = dense_low_rank(model, d, d.C)[r.lo:r.hi, r.lo:r.hi]
     Keff = (r.K + ar.c1 * r.C + ar.c0 * r.M).tocsc()
     f = np.zeros(m)
     np.add.at(f, load.dofs - r.lo, load.values)
@@ -263,7 +244,7 @@ def test_compiled_woodbury_equals_the_numpy_path(model):
     assert small.size >= 10  # six points on up to 12 distinct nodes
     x_nb = woodbury_solve(b, d, small, nm.c1, fused=True)
     assert np.max(np.abs(x_nb - x_np)) <= 1e-12 * np.max(np.abs(x_np))
-    Dc = _dense_damper(model, d)
+    Dc = dense_low_rank(model, d, d.C)
     x_ref = spla.spsolve((nm.K_eff + nm.c1 * Dc).tocsc(), b)
     assert np.max(np.abs(x_nb - x_ref)) <= 1e-9 * np.max(np.abs(x_ref))
 

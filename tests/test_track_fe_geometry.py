@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from rail_point_check import assert_point_path_is_vectorized
 from scipy.special import fresnel
 
 from railcore.strict import from_mapping
@@ -224,14 +225,7 @@ def test_fast_scalar_path_equals_vectorized():
     g = load_sharp()
     s = np.concatenate([np.linspace(g.s_begin, g.s_end, 53), [100.0, 110.0, 188.53981633974483]])
     for side in (0, 1):
-        v = g.rail_vectorized(side, s)
-        for i, si in enumerate(s):
-            p = g.rail_point(side, si)
-            np.testing.assert_allclose(p.r_head_W, v.r_head_W[i], atol=1e-12)
-            np.testing.assert_allclose(p.r_centroid_W, v.r_centroid_W[i], atol=1e-12)
-            np.testing.assert_allclose(p.A_rail_W, v.A_rail_W[i], atol=1e-14)
-            np.testing.assert_allclose(p.dr_ds_W, v.dr_ds_W[i], atol=1e-13)
-            assert p.s_rail == pytest.approx(v.s_rail[i], abs=1e-12)
+        assert_point_path_is_vectorized(g, side, s)
     small, big = g.rail(1, s[:5]), g.rail_vectorized(1, s[:5])  # rail() uses the float path for <= 12 points
     for f in ("s_rail", "r_head_W", "r_centroid_W", "A_rail_W", "dr_ds_W"):
         np.testing.assert_allclose(getattr(small, f), getattr(big, f), atol=1e-12)

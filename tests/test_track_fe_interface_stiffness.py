@@ -3,45 +3,22 @@
 and the static limit: a rail point held by the stiffness to a fixed reference settles where the static solve of
 ``(K + K_c) u = f + K_c u_ref`` puts it."""
 
-import dataclasses
-from pathlib import Path
-
 import numpy as np
 import pytest
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from damper_oracle import dense_low_rank, short_model
 
 from track_fe.dynamics.active_region import ActiveRegionIntegrator
 from track_fe.dynamics.contact_damping import point_dampers
 from track_fe.dynamics.newmark import Newmark, NewmarkState
 from track_fe.dynamics.region_io import ActiveState, sparse_rail_loads
 
-ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-4
 
 
 @pytest.fixture(scope="module")
 def model():
-    from track_fe.config import load_track_config
-    from track_fe.mesh.track_mesh import build_mesh
-    from track_fe.model.assembly import build_model
-
-    cfg = load_track_config(ROOT / "scenarios" / "suburban-short.toml")
-    cfg = dataclasses.replace(cfg, geometry=dataclasses.replace(cfg.geometry, s_start=300.0, s_end=380.0))
-    return build_model(build_mesh(cfg.structure, cfg.build_geometry()))
-
-
-def _dense(model, d, mats):
-    """sum_i E_i W_i mats_i W_i^T E_i^T as a sparse (n, n) matrix (the low-rank term assembled explicitly)."""
-    n = model.K.shape[0]
-    rows, cols, vals = [], [], []
-    for i in range(d.c):
-        G = d.W[i] @ mats[i] @ d.W[i].T
-        ok = d.dofs[i] >= 0
-        dd = d.dofs[i][ok]
-        r, c_ = np.meshgrid(dd, dd, indexing="ij")
-        rows.append(r.ravel()), cols.append(c_.ravel()), vals.append(G[np.ix_(ok, ok)].ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    return short_model()
 
 
 def _points(model, rng, s=(330.17, 331.02, 340.5)):
@@ -65,7 +42,7 @@ def test_full_length_step_with_stiffness_equals_direct_solve(model):
     st = NewmarkState(0.0, rng.normal(size=n) * 1e-5, rng.normal(size=n) * 1e-3, rng.normal(size=n))
     f = rng.normal(size=n) * 1e3
     out = nm.step(st, f, damper=d)
-    Dc, Kc = _dense(model, d, d.C), _dense(model, d, d.K)
+    Dc, Kc = dense_low_rank(model, d, d.C), dense_low_rank(model, d, d.K)
     b = nm.rhs(st, f) + Dc @ (nm.c1 * st.u + st.v)
     u_ref = spla.spsolve((nm.K_eff + nm.c1 * Dc + Kc).tocsc(), b)
     assert np.max(np.abs(out.u - u_ref)) <= 1e-9 * np.max(np.abs(u_ref))
@@ -88,8 +65,8 @@ def test_active_region_step_with_stiffness_equals_direct_solve(model):
     C = np.array([np.diag([4e5, 5e5, 1.5e5])] * 2)
     d = point_dampers(model, sides, s, np.tile([0.01, 0, 0.08], (2, 1)), C, K_W=K)
     out = ar.step(st, load, damper=d)
-    Dc = _dense(model, d, d.C)[r.lo:r.hi, r.lo:r.hi]
-    Kc = _dense(model, d, d.K)[r.lo:r.hi, r.lo:r.hi]
+    Dc = dense_low_rank(model, d, d.C)[r.lo:r.hi, r.lo:r.hi]
+    Kc = dense_low_rank(model, d, d.K)[r.lo:r.hi, r.lo:r.hi]
     Keff = (r.K + ar.c1 * r.C + ar.c0 * r.M).tocsc()
     f = np.zeros(m)
     np.add.at(f, load.dofs - r.lo, load.values)
@@ -123,7 +100,7 @@ def test_track_simulation_with_stiffness_settles_on_the_static_solve():
     u = sim.rail_state(side, s).u_W[:, 2]
     # the independent static solve of the augmented system
     _, d = sim._dampers(stiff)
-    A = (sim.model.K + _dense(sim.model, d, d.K)).tocsc()
+    A = (sim.model.K + dense_low_rank(sim.model, d, d.K)).tocsc()
     x = spla.spsolve(A, _full(sim.nodal_load(plain), sim.model.K.shape[0]))
     from track_fe.dynamics.region_io import rail_displacement
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from rail_point_check import assert_point_path_is_vectorized
 from scipy.integrate import quad
 from scipy.signal import welch
 
@@ -84,12 +85,7 @@ def test_irregular_dr_ds_and_fast_path(geo):
     for side in (0, 1):
         fd = (g.rail(side, s + e).r_head_W - g.rail(side, s - e).r_head_W) / (2 * e)
         np.testing.assert_allclose(g.rail(side, s).dr_ds_W, fd, atol=1e-7)
-        v = g.rail_vectorized(side, s)
-        for i, si in enumerate(s):
-            p = g.rail_point(side, si)
-            np.testing.assert_allclose(p.r_head_W, v.r_head_W[i], atol=1e-12)
-            np.testing.assert_allclose(p.A_rail_W, v.A_rail_W[i], atol=1e-14)
-            np.testing.assert_allclose(p.dr_ds_W, v.dr_ds_W[i], atol=1e-12)
+        assert_point_path_is_vectorized(g, side, s, dr_ds_atol=1e-12)
     # irregular=False ignores them
     np.testing.assert_array_equal(g.rail(0, s, irregular=False).r_head_W, geo.rail(0, s).r_head_W)
 

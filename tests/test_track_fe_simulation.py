@@ -32,6 +32,15 @@ def straight():
     return cfg, sim
 
 
+
+def _of_method(straight, method: str) -> TrackSimulation:
+    """The straight track's full-length simulation, or an active-region one sharing its geometry, mesh and model."""
+    cfg, full = straight
+    if method == "full":
+        return full
+    return TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT), geometry=full.geometry, mesh=full.mesh,
+                           model=full.model)
+
 def _wheel(sim, side, s_c, fz=-5.0e4, fy=8.0e3, offset=(0.0, 0.012, 0.0)):
     """One eccentric contact point: on the rail head 12 mm off the rail axis, vertical + lateral force."""
     pose = sim.geometry.rail(side, np.array([s_c]), irregular=False)
@@ -52,9 +61,7 @@ def test_rail_loads_validation():
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_static_start_equals_static_solve(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     pts = [_wheel(sim, 0, 115.0), _wheel(sim, 1, 115.0, fy=-3.0e3, offset=(0.0, -0.02, 0.0))]
     loads = RailLoads([0, 1], [p[0] for p in pts], [p[1] for p in pts], [p[2] for p in pts])
     sim.start(loads)
@@ -81,9 +88,7 @@ def test_static_start_equals_static_solve(straight, method):
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_constant_loads_stay_static(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     s, p, fw = _wheel(sim, 0, 112.0)
     loads = RailLoads([0], [s], [p], [fw])
     sim.start(loads, t0=0.25)
@@ -181,9 +186,7 @@ def test_active_agrees_with_full_on_sharp_curves():
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_rail_state_of_rigid_motion(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     s, p, fw = _wheel(sim, 0, 115.0)
     sim.start(RailLoads([0], [s], [p], [fw]))
     model = sim.model
