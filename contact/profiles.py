@@ -201,13 +201,18 @@ RAIL_HEAD_Y = (-0.025, 0.010)
 RAIL_GAUGE_DEPTH = 0.014
 
 
+def _check_span(y: np.ndarray, span: tuple[float, float], path, what: str, origin: str, part: str) -> None:
+    """ConfigError unless the profile's lateral coordinates ``y`` (m, increasing) reach ``span = (lo, hi)`` (m)."""
+    lo, hi = span
+    if y[0] > lo or y[-1] < hi:
+        raise ConfigError(f"{path}: the {what} profile covers y = {y[0] * 1e3:.1f} .. {y[-1] * 1e3:.1f} mm around the "
+                          f"{origin}; a {what} profile must cover at least {lo * 1e3:.0f} .. {hi * 1e3:.0f} mm "
+                          f"({part}). Is the file cut or partial?")
+
+
 def _check_wheel_coverage(y: np.ndarray, z: np.ndarray, path) -> None:
     """ConfigError unless the wheel profile covers its tread and its flange (a cut or partial file)."""
-    lo, hi = WHEEL_TREAD_Y
-    if y[0] > lo or y[-1] < hi:
-        raise ConfigError(f"{path}: the wheel profile covers y = {y[0] * 1e3:.1f} .. {y[-1] * 1e3:.1f} mm around the "
-                          f"tape circle; a wheel profile must cover at least {lo * 1e3:.0f} .. {hi * 1e3:.0f} mm "
-                          "(flange root to tread). Is the file cut or partial?")
+    _check_span(y, WHEEL_TREAD_Y, path, "wheel", "tape circle", "flange root to tread")
     flange = float(z.max() - np.interp(0.0, y, z))
     if flange < WHEEL_MIN_FLANGE:
         raise ConfigError(f"{path}: the wheel profile's flange is only {flange * 1e3:.1f} mm above the tape circle "
@@ -217,11 +222,7 @@ def _check_wheel_coverage(y: np.ndarray, z: np.ndarray, path) -> None:
 
 def _check_rail_coverage(y: np.ndarray, z: np.ndarray, path) -> None:
     """ConfigError unless the rail profile covers the head top and the gauge corner (a cut or partial file)."""
-    lo, hi = RAIL_HEAD_Y
-    if y[0] > lo or y[-1] < hi:
-        raise ConfigError(f"{path}: the rail profile covers y = {y[0] * 1e3:.1f} .. {y[-1] * 1e3:.1f} mm around the "
-                          f"crown; a rail profile must cover at least {lo * 1e3:.0f} .. {hi * 1e3:.0f} mm (gauge "
-                          "corner to field side of the head). Is the file cut or partial?")
+    _check_span(y, RAIL_HEAD_Y, path, "rail", "crown", "gauge corner to field side of the head")
     depth = float(-z[y < 0].min())
     if depth < RAIL_GAUGE_DEPTH:
         raise ConfigError(f"{path}: the rail profile's gauge side reaches only {depth * 1e3:.1f} mm below the crown "

@@ -106,7 +106,21 @@ def _schema_of(value: Any) -> dict:
     return {}
 
 
-class LogWriter:
+class _ClosingLog:
+    """``with`` support of the log writers: ``close()`` at a normal end, ``close("aborted", reason)`` when an
+    exception (Ctrl-C included) leaves the block."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.close()
+        else:
+            self.close("aborted", exit_reason(exc_type, exc))
+
+
+class LogWriter(_ClosingLog):
     """Thin MCAP writer: ``write(topic, t, data)`` with a protobuf type (``encoding="json"``: a JSON Schema)
     registered from the first message; ``scene=True`` also writes the Foxglove scene of :mod:`cosim.scene`."""
 
@@ -250,15 +264,6 @@ class LogWriter:
                                      "messages": str(self.n_messages)})
         self._w.finish()
         self._fh.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            self.close()
-        else:
-            self.close("aborted", exit_reason(exc_type, exc))
 
 
 def is_interrupt(exc: BaseException | None) -> bool:

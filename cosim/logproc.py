@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .log import LogWriter, _plain, exit_reason
+from .log import LogWriter, _ClosingLog, _plain
 
 __all__ = ["ProcessLogWriter"]
 
@@ -58,7 +58,7 @@ def _child(path: str, scenario, kw: dict, q, parent: int) -> None:
         w.close(*end) if end[0] else w.close()
 
 
-class ProcessLogWriter:
+class ProcessLogWriter(_ClosingLog):
     """See the module docstring. Same arguments as :class:`cosim.log.LogWriter`."""
 
     def __init__(self, path: str | Path, scenario: Mapping[str, Any] | None = None, **kw):
@@ -94,12 +94,3 @@ class ProcessLogWriter:
             self._p.kill()
         self._p = None
         self.close_wall = time.perf_counter() - c
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            self.close()
-        else:
-            self.close("aborted", exit_reason(exc_type, exc))

@@ -80,6 +80,20 @@ def _float_array(owner: str, name: str, value, shape: tuple) -> np.ndarray:
     return arr
 
 
+def _set_stations(obj, owner: str) -> np.ndarray:
+    """Check and set ``obj.side (k,)`` int and ``obj.s_rail (k,)`` m (equal 1-d shapes, finite arc lengths) of a
+    frozen dataclass; ``owner`` prefixes the error (``"stations: "``, ``"RailStates."``). Returns the side array."""
+    side = np.ascontiguousarray(obj.side, dtype=np.int64)
+    s = np.ascontiguousarray(obj.s_rail, dtype=np.float64)
+    if side.ndim != 1 or s.shape != side.shape:
+        raise ProtocolError(f"{owner}side {side.shape} and s_rail {s.shape} must be equal 1-d shapes")
+    if not all_finite(s):
+        raise ProtocolError(f"{owner}s_rail contains NaN or infinity; refusing to use it")
+    object.__setattr__(obj, "side", side)
+    object.__setattr__(obj, "s_rail", s)
+    return side
+
+
 @dataclass(frozen=True)
 class Stations:
     """Where the vehicle needs the rail state: ``side (k,)`` int (0 left, 1 right), ``s_rail (k,)`` m."""
@@ -88,14 +102,7 @@ class Stations:
     s_rail: np.ndarray
 
     def __post_init__(self):
-        side = np.ascontiguousarray(self.side, dtype=np.int64)
-        s = np.ascontiguousarray(self.s_rail, dtype=np.float64)
-        if side.ndim != 1 or s.shape != side.shape:
-            raise ProtocolError(f"stations: side {side.shape} and s_rail {s.shape} must be equal 1-d shapes")
-        if not all_finite(s):
-            raise ProtocolError("stations: s_rail contains NaN or infinity; refusing to use it")
-        object.__setattr__(self, "side", side)
-        object.__setattr__(self, "s_rail", s)
+        _set_stations(self, "stations: ")
 
 
 @dataclass(frozen=True)
@@ -238,14 +245,7 @@ class RailStates:
         if not math.isfinite(t):
             raise ProtocolError(f"RailStates.t is {t}; refusing to use it")
         object.__setattr__(self, "t", t)
-        side = np.ascontiguousarray(self.side, dtype=np.int64)
-        s = np.ascontiguousarray(self.s_rail, dtype=np.float64)
-        if side.ndim != 1 or s.shape != side.shape:
-            raise ProtocolError(f"RailStates: side {side.shape} and s_rail {s.shape} inconsistent")
-        if not all_finite(s):
-            raise ProtocolError("RailStates.s_rail contains NaN or infinity; refusing to use it")
-        object.__setattr__(self, "side", side)
-        object.__setattr__(self, "s_rail", s)
+        side = _set_stations(self, "RailStates.")
         shape = (side.shape[0], 3)
         for name in ("u_W", "theta_W", "du_W", "dtheta_W"):
             object.__setattr__(self, name, _float_array("RailStates", name, getattr(self, name), shape))

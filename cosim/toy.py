@@ -42,6 +42,16 @@ class ToyParams:
         return self.a * np.sin(self.w * t), self.a * self.w * np.cos(self.w * t)
 
 
+def _rk4_step(acc, t: float, z: float, v: float, h: float) -> tuple[float, float]:
+    """One classical Runge-Kutta step of ``z' = v, v' = acc(t, z, v)`` from ``t`` over ``h`` (s): the new
+    position (m) and velocity (m/s)."""
+    k1z, k1v = v, acc(t, z, v)
+    k2z, k2v = v + 0.5 * h * k1v, acc(t + 0.5 * h, z + 0.5 * h * k1z, v + 0.5 * h * k1v)
+    k3z, k3v = v + 0.5 * h * k2v, acc(t + 0.5 * h, z + 0.5 * h * k2z, v + 0.5 * h * k2v)
+    k4z, k4v = v + h * k3v, acc(t + h, z + h * k3z, v + h * k3v)
+    return z + h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z), v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+
+
 class Events:
     """Thread-safe call log shared by the toy participants (for the step-order tests)."""
 
@@ -139,12 +149,7 @@ class ToyVehicle:
         z, v = self.z, self.v
         for j in range(n):
             t = t0 + j * h
-            k1z, k1v = v, acc(t, z, v)
-            k2z, k2v = v + 0.5 * h * k1v, acc(t + 0.5 * h, z + 0.5 * h * k1z, v + 0.5 * h * k1v)
-            k3z, k3v = v + 0.5 * h * k2v, acc(t + 0.5 * h, z + 0.5 * h * k2z, v + 0.5 * h * k2v)
-            k4z, k4v = v + h * k3v, acc(t + h, z + h * k3z, v + h * k3v)
-            z += h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z)
-            v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            z, v = _rk4_step(acc, t, z, v, h)
             tn = t_end if j == n - 1 else t0 + (j + 1) * h
             ts.append(tn)
             fs.append(self._force(tn, z, v, rail))
@@ -210,12 +215,7 @@ class ToyTrack:
         z, v = self.z, self.v
         for j in range(n):
             t = t0 + j * h
-            k1z, k1v = v, acc(t, z, v)
-            k2z, k2v = v + 0.5 * h * k1v, acc(t + 0.5 * h, z + 0.5 * h * k1z, v + 0.5 * h * k1v)
-            k3z, k3v = v + 0.5 * h * k2v, acc(t + 0.5 * h, z + 0.5 * h * k2z, v + 0.5 * h * k2v)
-            k4z, k4v = v + h * k3v, acc(t + h, z + h * k3z, v + h * k3v)
-            z += h / 6 * (k1z + 2 * k2z + 2 * k3z + k4z)
-            v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            z, v = _rk4_step(acc, t, z, v, h)
         self.t, self.z, self.v = t_end, z, v
 
     def compliance(self, loads: ContactLoads) -> np.ndarray | None:
