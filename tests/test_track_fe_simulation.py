@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from track_fe.config import track_config_from_mapping
-from track_fe.integration import IntegrationConfig
-from track_fe.loads import LoadAssembler, RailLoad
-from track_fe.newmark import NewmarkState, static_solve
-from track_fe.simulation import RailLoads, TrackSimulation
+from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.dynamics.newmark import NewmarkState, static_solve
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation
+from track_fe.loads.transfer import LoadAssembler, RailLoad
 
 DT = 1e-3
 
@@ -30,6 +31,15 @@ def straight():
     sim = TrackSimulation(cfg, IntegrationConfig(method="full", dt=DT))
     return cfg, sim
 
+
+
+def _of_method(straight, method: str) -> TrackSimulation:
+    """The straight track's full-length simulation, or an active-region one sharing its geometry, mesh and model."""
+    cfg, full = straight
+    if method == "full":
+        return full
+    return TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT), geometry=full.geometry, mesh=full.mesh,
+                           model=full.model)
 
 def _wheel(sim, side, s_c, fz=-5.0e4, fy=8.0e3, offset=(0.0, 0.012, 0.0)):
     """One eccentric contact point: on the rail head 12 mm off the rail axis, vertical + lateral force."""
@@ -51,9 +61,7 @@ def test_rail_loads_validation():
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_static_start_equals_static_solve(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     pts = [_wheel(sim, 0, 115.0), _wheel(sim, 1, 115.0, fy=-3.0e3, offset=(0.0, -0.02, 0.0))]
     loads = RailLoads([0, 1], [p[0] for p in pts], [p[1] for p in pts], [p[2] for p in pts])
     sim.start(loads)
@@ -70,7 +78,7 @@ def test_static_start_equals_static_solve(straight, method):
         assert np.abs(st.u_r - u_ref[lo:hi]).max() <= 1e-3 * scale
     assert not np.any(st.v) and not np.any(st.a)
     # the rail under the wheel from rail_state agrees with equation 10 on the reference solution
-    from track_fe.loads import rail_section_state
+    from track_fe.loads.transfer import rail_section_state
 
     ref = rail_section_state(sim.model, 0, pts[0][0], u_ref)
     got = sim.rail_state(0, pts[0][0])
@@ -80,9 +88,7 @@ def test_static_start_equals_static_solve(straight, method):
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_constant_loads_stay_static(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     s, p, fw = _wheel(sim, 0, 112.0)
     loads = RailLoads([0], [s], [p], [fw])
     sim.start(loads, t0=0.25)
@@ -180,9 +186,7 @@ def test_active_agrees_with_full_on_sharp_curves():
 
 @pytest.mark.parametrize("method", ["full", "active"])
 def test_rail_state_of_rigid_motion(straight, method):
-    cfg, full = straight
-    sim = full if method == "full" else TrackSimulation(cfg, IntegrationConfig(method="active", dt=DT),
-                                                        geometry=full.geometry, mesh=full.mesh, model=full.model)
+    sim = _of_method(straight, method)
     s, p, fw = _wheel(sim, 0, 115.0)
     sim.start(RailLoads([0], [s], [p], [fw]))
     model = sim.model
@@ -246,8 +250,8 @@ def test_rail_state_of_rigid_motion(straight, method):
 def test_centroid_table_against_geometry(irregular):
     """The cubic table of the equation-20 reference point vs the geometry itself, on the R = 50 m curves
     (design) and with ERRI-low irregularities (1-120 m wavelengths, sampled every 0.25 m)."""
-    from track_fe.centroid_table import CentroidTable
-    from track_fe.psd import synthetic_irregularities
+    from track_fe.geometry.centroid_table import CentroidTable
+    from track_fe.geometry.irregularities import synthetic_irregularities
 
     cfg = track_config_from_mapping({"geometry": {"include": "sharp_curves", "s_start": 100.0, "s_end": 200.0}})
     geo = cfg.build_geometry()
