@@ -112,6 +112,8 @@ numba: the same code, which is the reference path) plus the force laws of :mod:`
 
 from __future__ import annotations
 
+import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
@@ -304,16 +306,140 @@ class PatchWarm:
         return None
 
 
+class _Constants:
+    """What every call of :func:`evaluate` hands the kernels for one model and never changes (the model and its
+    ContactConfig are frozen): built once per model instead of at every call (~30 us of Python per call)."""
+
+    def __init__(self, model):
+        from . import _polach_numba
+        from .forces import _packed
+        from .wheelset import ContactBatch, _forces, _prepare_expansions
+
+        cfg = model.config
+        self.geo_f = np.array([model.L, model.r0])
+        self.prm = packed_params(cfg.conformal)
+        self.ext = hertz_extent_table()
+        self.floor = hertz_floor_table()
+        self.law = _packed(cfg.normal, cfg.polach, cfg.v_min)
+        self.strips = cfg.conformal.tangential == "strips"
+        self.numba_law = cfg.polach.backend != "numpy"
+        # the modules evaluate needs (imported here: contact.wheelset imports this module)
+        self.modules = (_polach_numba, ContactBatch, _forces, _prepare_expansions)
+
+
+_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _constants(model) -> _Constants:
+    c = _CONSTANTS.get(model)
+    if c is None:
+        c = _CONSTANTS[model] = _Constants(model)
+    return c
+
+
+class RigidRailTable:
+    """Rigid rail expansions (:func:`contact.surfaces.rigid_expansion`) about the centreline sections
+    ``s0 = s_begin + k DS`` (m, k integer) of one track geometry, computed lazily in blocks of NB sections (one
+    vectorized ``geometry.rail`` call per rail and block instead of a per-point evaluation at every renewal) and
+    kept for the last MAX_BLOCKS blocks.
+
+    The rigid-track path of :func:`evaluate` takes a renewed expansion from here, centred on the grid section
+    nearest the wheelset's (at most DS / 2 = 5 mm away) instead of exactly on it: the expansion is a second-order
+    Taylor series used within ``contact.wheelset.REUSE_DIST`` (5 cm) of its centre, so moving the centre by DS / 2
+    changes the rail surface it describes by the third-order term only (d3r/ds3 (5.5 cm)^3 / 6, ~1e-9 m on the
+    case-study transitions)."""
+
+    DS = 0.01
+    NB = 128
+    MAX_BLOCKS = 48
+
+    def __init__(self, geometry):
+        self.geometry = geometry
+        self.lo = float(geometry.s_begin)
+        self.k_max = int(np.floor((float(geometry.s_end) - self.lo) / self.DS))
+        self._blocks: OrderedDict = OrderedDict()
+
+    def _block(self, b: int):
+        blk = self._blocks.get(b)
+        if blk is None:
+            from .surfaces import rigid_expansion
+
+            k = b * self.NB + np.arange(self.NB)
+            s0 = self.lo + np.minimum(k, self.k_max) * self.DS
+            blk = tuple(rigid_expansion(self.geometry, side, s0) for side in (0, 1))
+            self._blocks[b] = blk
+            if len(self._blocks) > self.MAX_BLOCKS:
+                self._blocks.popitem(last=False)
+        else:
+            self._blocks.move_to_end(b)
+        return blk
+
+    def expansions(self, s0: np.ndarray) -> tuple:
+        """The two rails' expansions (RailExpansion, n sections) about the grid sections nearest s0 (n,) m."""
+        from .surfaces import RailExpansion
+
+        k = np.clip(np.rint((np.asarray(s0, dtype=float) - self.lo) / self.DS).astype(np.int64), 0, self.k_max)
+        n = k.shape[0]
+        out = []
+        for side in (0, 1):
+            R, A = np.empty((3, n, 3)), np.empty((3, n, 3, 3))
+            cen, s_0, s_r = np.empty((n, 3)), np.empty(n), np.empty(n)
+            for i in range(n):
+                b, j = divmod(int(k[i]), self.NB)
+                e = self._block(b)[side]
+                R[:, i] = e.R[:, j]
+                A[:, i] = e.A[:, j]
+                cen[i] = e.centroid[j]
+                s_0[i] = e.s0[j]
+                s_r[i] = e.s_rail[j]
+            out.append(RailExpansion(s_0, R, A, cen, s_r, np.zeros((n, 3)), np.zeros((n, 3))))
+        return tuple(out)
+
+
+_TABLES: dict = {}
+
+
+def rigid_table(geometry) -> RigidRailTable:
+    """The :class:`RigidRailTable` of ``geometry`` (one per geometry object; the last four kept)."""
+    t = _TABLES.get(id(geometry))
+    if t is None or t.geometry is not geometry:
+        if len(_TABLES) >= 4:
+            _TABLES.pop(next(iter(_TABLES)))
+        t = _TABLES[id(geometry)] = RigidRailTable(geometry)
+    return t
+
+
+def _rigid_expansions(geometry, p_S, s_hint, warm):
+    """contact.wheelset._prepare_expansions on a rigid track (rail_state None) with the renewed expansions from
+    :func:`rigid_table`: (exps, rigid), exps = rigid. The same reuse rule (contact.wheelset.REUSE_DIST)."""
+    from .wheelset import REUSE_DIST, _section
+
+    rigid = None if warm is None or warm.geometry_id != id(geometry) else warm.rigid
+    if rigid is not None:
+        dist = np.empty(p_S.shape[0])
+        if K.section_offset(p_S, rigid[0].R, rigid[1].R, dist) <= REUSE_DIST:
+            return rigid, rigid
+        s0 = rigid[0].s0 + dist
+    else:
+        s0 = _section(geometry, p_S, s_hint)
+    rigid = rigid_table(geometry).expansions(s0)
+    return rigid, rigid
+
+
 def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm: PatchWarm | None = None):
     """The conformal model for m wheelsets (contact.wheelset.evaluate_arrays with ``normal_model =
-    "conformal"``): returns (ContactBatch with 2 NPATCH slots per wheelset, PatchWarm). Arrays as evaluate_arrays."""
-    from . import _polach_numba
-    from .forces import _packed
-    from .wheelset import ContactBatch, _forces, _prepare_expansions
+    "conformal"``): returns (ContactBatch with 2 NPATCH slots per wheelset, PatchWarm). Arrays as evaluate_arrays.
 
+    On a rigid track (rail_state None) renewed rail expansions come from :func:`rigid_table` (centred on a 1 cm
+    grid of sections); with a rail state from ``contact.wheelset._prepare_expansions`` (centred on the wheelset)."""
+    cst = _constants(model)
+    _polach_numba, ContactBatch, _forces, _prepare_expansions = cst.modules
     m = p_S.shape[0]
     n = 2 * NPATCH * m
-    exps, rigid = _prepare_expansions(model, geometry, p_S, s_hint, rail_state, warm)
+    if rail_state is None and hasattr(geometry, "s_begin"):
+        exps, rigid = _rigid_expansions(geometry, p_S, s_hint, warm)
+    else:
+        exps, rigid = _prepare_expansions(model, geometry, p_S, s_hint, rail_state, warm)
     if warm is None or warm.active.shape[0] != m:
         prev_act = np.zeros(n, dtype=np.bool_)
         prev_v = np.zeros(n)
@@ -335,22 +461,18 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     vrel, wrel, V, v_imp = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)
     tgs = np.empty((n, K.NTG, K.NTC))
     ntgs = np.zeros(n, dtype=np.int64)
-    K.pipeline_patches(p_S, A_S, v_S, w_S, np.array([model.L, model.r0]), pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
+    K.pipeline_patches(p_S, A_S, v_S, w_S, cst.geo_f, pk.tread, pk.flange, pk.ranges, e0.R, e0.A,
                        e0.centroid, e0.v_u, e0.w_theta, e1.R, e1.A, e1.centroid, e1.v_u, e1.w_theta, pk.B, pk.CY,
-                       pk.CZ, packed_params(cfg.conformal), hertz_extent_table(), hertz_floor_table(),
-                       prev_act, prev_v, prev_u, smem, out, qd,
+                       pk.CZ, cst.prm, cst.ext, cst.floor, prev_act, prev_v, prev_u, smem, out, qd,
                        delta, ddot, Ac, Bc, vrel, wrel, V, v_imp, tgs, ntgs)
-    strips = cfg.conformal.tangential == "strips"
-    if strips and _polach_numba.AVAILABLE and cfg.polach.backend != "numpy":
+    if cst.strips and cst.numba_law and _polach_numba.AVAILABLE:
         fo = np.empty((10, n))
-        Fx, Fy, dN = _polach_numba.fused_strips(delta, ddot, Ac, Bc, vrel, wrel, V, v_imp,
-                                                _packed(cfg.normal, cfg.polach, cfg.v_min), fo, tgs, ntgs)
+        Fx, Fy, dN = _polach_numba.fused_strips(delta, ddot, Ac, Bc, vrel, wrel, V, v_imp, cst.law, fo, tgs, ntgs)
         N, a, b, nu_x, nu_y, phi = fo[0] + dN, fo[3], fo[4], fo[7], fo[8], fo[9]
     else:
         N, Fx, Fy, a, b, nu_x, nu_y, phi = _forces(cfg, delta, Ac, Bc, vrel, wrel, V, ddot, v_imp)
-        if strips:
-            Fx, Fy, dN = _polach_numba.strip_tangential(tgs, ntgs, N, a, b, V, nu_x, nu_y, phi,
-                                                        _packed(cfg.normal, cfg.polach, cfg.v_min))
+        if cst.strips:
+            Fx, Fy, dN = _polach_numba.strip_tangential(tgs, ntgs, N, a, b, V, nu_x, nu_y, phi, cst.law)
             N = N + dN
     f_n = np.empty((n, 3))
     f_t = np.empty((n, 3))
@@ -362,7 +484,9 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     act = out[:, K.O_ACT] > 0.5
     ns = 2 * NPATCH
     A_C = out[:, _AC_COLS]
-    ftc = np.stack([Fx, Fy], axis=1)
+    ftc = np.empty((n, 2))
+    ftc[:, 0] = Fx
+    ftc[:, 1] = Fy
     batch = ContactBatch(
         active=act.reshape(m, ns), s_rail=s_rail.reshape(m, ns), p_wheel_W=out[:, K.O_PW:K.O_PW + 3].reshape(m, ns, 3),
         p_rail_W=out[:, K.O_PR:K.O_PR + 3].reshape(m, ns, 3), A_contact_W=A_C.reshape(m, ns, 3, 3),

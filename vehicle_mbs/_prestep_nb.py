@@ -30,13 +30,13 @@ from railcore.numba_opt import AVAILABLE as AVAILABLE  # re-exported: callers re
 from railcore.numba_opt import njit as _njit
 
 # layout of the float parameter vector ``prm``
-P_H, P_KCAP, P_DCAP, P_G, P_VMIN, P_R0, P_SETTLE, P_BSK, P_BSC, P_RAILV = range(10)
-NPRM = 10
+P_H, P_KCAP, P_DCAP, P_G, P_VMIN, P_R0, P_SETTLE, P_BSK, P_BSC, P_RAILV, P_XI = range(11)
+NPRM = 11
 
 
 @_njit
 def prestep_forces(p, A, v, w, act, pen, n_exp, fn, pw, vrail, a, b, rr, force_W, moment_W, ml2, lg, tab, bc, bb,
-                   c_lin, c_rot, prm, K_set, upd, pts, d, om_rel, F, T):
+                   c_lin, c_rot, prm, K_set, upd, pts, d, om_rel, F, T, xi):
     """One step's frozen loads and linearization parameters (module doc); all arguments float64 unless stated.
 
     In: body states p, v, w (7,3) (m, m/s, rad/s, W), A (7,3,3); contact batch in the patch slots of
@@ -49,7 +49,9 @@ def prestep_forces(p, A, v, w, act, pen, n_exp, fn, pw, vrail, a, b, rr, force_W
     log(a/b); bc, bb (2,3) m bump-stop points in the car body and bogie frames; c_lin (7,) N s/m, c_rot (7,3)
     N m s settling dashpots; prm (NPRM,) see P_*. In/out: K_set (8,3,3) N/m the springs' stiffnesses (rows with
     upd set are replaced). Out: upd (8,) bool, pts (8,3) m spring offsets, d (4,) N m s and om_rel (4,) rad/s
-    spin dampers, F, T (7,3) loads."""
+    spin dampers, F, T (7,3) loads. xi (4,3): the track tangents at the wheelsets; with prm[P_XI] > 0 (and not
+    settling) the springs use the normal forces without their components along them,
+    fn - (fn . xi) xi (vehicle_mbs.linearization.spring_normals, the same operations), the resultants fn itself."""
     h = prm[P_H]
     k_cap = prm[P_KCAP]
     settling = prm[P_SETTLE] > 0.0
@@ -60,13 +62,21 @@ def prestep_forces(p, A, v, w, act, pen, n_exp, fn, pw, vrail, a, b, rr, force_W
     scale = np.empty(8)
     Kw = np.empty((3, 3))
     arm = np.empty((4, 2, 3))
+    fs = fn
+    if prm[P_XI] > 0.0 and not settling:  # linearization.spring_normals
+        fs = np.empty((4, NSLOT, 3))
+        for k in range(4):
+            for c in range(NSLOT):
+                dot = fn[k, c, 0] * xi[k, 0] + fn[k, c, 1] * xi[k, 1] + fn[k, c, 2] * xi[k, 2]
+                for i in range(3):
+                    fs[k, c, i] = fn[k, c, i] - dot * xi[k, i]
     # --- contact normal stiffness per wheel (linearization.spring_terms)
     for k in range(4):
         for s in range(2):
             wh = 2 * k + s
             for j in range(NPATCH):
                 c = NPATCH * s + j
-                f0, f1, f2 = fn[k, c, 0], fn[k, c, 1], fn[k, c, 2]
+                f0, f1, f2 = fs[k, c, 0], fs[k, c, 1], fs[k, c, 2]
                 N = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
                 kk = 0.0
                 pe = pen[k, c]
@@ -77,7 +87,7 @@ def prestep_forces(p, A, v, w, act, pen, n_exp, fn, pw, vrail, a, b, rr, force_W
                     kk = 1.5 * N / pe
                 den = N if N > 0 else 1.0
                 for i in range(3):
-                    nv[k, c, i] = fn[k, c, i] / den
+                    nv[k, c, i] = fs[k, c, i] / den
                     kn[k, c, i] = kk * nv[k, c, i]
             # the wheel's stiffness: the sum over its patches, in patch order (the numpy path's order)
             c0 = NPATCH * s
@@ -308,7 +318,7 @@ def advance_pose(p, A, v, w, A_T, s, tau, p_out, A_out, s_out):
 
 @_njit
 def step_state(q, qt, A_flat, ref_pos, i_pos, i_rot, s, lo, inv_ds, n_max, tr, tA, tdr, tdA, tau, p, A, v, w, r_T,
-               A_T, s_new, p_c, A_c, s_c):
+               A_T, s_new, p_c, A_c, s_c, vp, wp, rates):
     """The state part of the pre-step in one call: the body states from exudyn's coordinate vectors (what
     :meth:`vehicle_mbs.simulation.VehicleSimulation.read_states` computes: p = reference + q, v = q_t,
     omega_W = A omega_local summed in the same order), the centreline update (:func:`centreline_update`) and, for
@@ -316,7 +326,9 @@ def step_state(q, qt, A_flat, ref_pos, i_pos, i_rot, s, lo, inv_ds, n_max, tr, t
     (7*9,) the nodes' rotation matrices (row-major, exudyn's RotationMatrix outputs), ref_pos (7,3) m node
     reference positions, i_pos, i_rot (7,3) int64 coordinate indices, s (7,) m, the centreline table (as
     centreline_update), tau (s). Out: p, v, w (7,3), A (7,3,3), r_T (7,3), A_T (7,3,3), s_new (7,), p_c (7,3),
-    A_c (7,3,3), s_c (7,) (copies of p, A, s_new when tau = 0)."""
+    A_c (7,3,3), s_c (7,) (copies of p, A, s_new when tau = 0). With rates > 0 the poses are predicted with the
+    rates of :func:`vehicle_mbs.step_forces.mid_step_rates` from the previous step's start velocities vp, wp (7,3)
+    (v + (v - vp) / 3, w + (w - wp) / 4, the same operations), else with v, w."""
     for k in range(7):
         for a in range(3):
             for b in range(3):
@@ -328,9 +340,48 @@ def step_state(q, qt, A_flat, ref_pos, i_pos, i_rot, s, lo, inv_ds, n_max, tr, t
             v[k, a] = qt[i_pos[k, a]]
             w[k, a] = A[k, a, 0] * wl0 + A[k, a, 1] * wl1 + A[k, a, 2] * wl2
     centreline_update(s, p, lo, inv_ds, n_max, tr, tA, tdr, tdA, r_T, A_T, s_new)
-    if tau > 0.0:
+    if tau > 0.0 and rates > 0.0:
+        ve = np.empty((7, 3))
+        we = np.empty((7, 3))
+        for k in range(7):
+            for a in range(3):
+                ve[k, a] = v[k, a] + (1.0 / 3.0) * (v[k, a] - vp[k, a])
+                we[k, a] = w[k, a] + 0.25 * (w[k, a] - wp[k, a])
+        advance_pose(p, A, ve, we, A_T, s_new, tau, p_c, A_c, s_c)
+    elif tau > 0.0:
         advance_pose(p, A, v, w, A_T, s_new, tau, p_c, A_c, s_c)
     else:
         p_c[:, :] = p
         A_c[:, :, :] = A
         s_c[:] = s_new
+
+
+@_njit
+def project_springs(K_set, K_sent, xi, upd, send):
+    """The stiffnesses to send to exudyn when the track turns (:meth:`vehicle_mbs.linearization.
+    ContactLinearization.apply_springs` with track tangents): for each wheel's spring wh (8) whose stiffness was
+    just replaced (upd) or whose stiffness in exudyn K_sent (8,3,3) N/m has a column along its wheelset's track
+    tangent xi[wh // 2] (4,3) (unit, W) above 1e-7 of its largest entry, K_sent[wh] = P K_set[wh] P with
+    P = I - xi xi^T, written as K - (K x) x^T - x (x^T K) + (x^T K x) x x^T (K symmetric); send (8,) bool marks
+    them (the same operations as the numpy loop it replaces)."""
+    for wh in range(8):
+        k = wh // 2
+        x0, x1, x2 = xi[k, 0], xi[k, 1], xi[k, 2]
+        col = 0.0
+        big = 0.0
+        for i in range(3):
+            col = max(col, abs(K_sent[wh, i, 0] * x0 + K_sent[wh, i, 1] * x1 + K_sent[wh, i, 2] * x2))
+            for j in range(3):
+                big = max(big, abs(K_sent[wh, i, j]))
+        go = upd[wh] or col > 1e-7 * big
+        send[wh] = go
+        if not go:
+            continue
+        Kx = np.empty(3)
+        for i in range(3):
+            Kx[i] = K_set[wh, i, 0] * x0 + K_set[wh, i, 1] * x1 + K_set[wh, i, 2] * x2
+        xKx = x0 * Kx[0] + x1 * Kx[1] + x2 * Kx[2]
+        x = (x0, x1, x2)
+        for i in range(3):
+            for j in range(3):
+                K_sent[wh, i, j] = K_set[wh, i, j] - Kx[i] * x[j] - x[i] * Kx[j] + xKx * (x[i] * x[j])

@@ -27,6 +27,7 @@ import numpy as np
 from contact.slots import NPATCH
 from railcore.strict import ConfigError
 
+from . import _prestep_nb
 from .config import VehicleConfig
 
 __all__ = ["cross3", "Centreline", "F_CREEP_REF", "check_step_size", "creep_constants", "creep_tables",
@@ -260,6 +261,9 @@ class ContactLinearization:
         self._c11 = lambda a, b: np.interp(np.log(a / b), lg, tab)
         self._d_set = [0.0] * 4  # damping last sent to each spin damper (built with 0)
         self._m_ws, self._Iyy = v.wheelset.mass, v.wheelset.Iyy
+        #: the track-turn projection of :meth:`apply_springs` in one compiled call (False: the numpy loop)
+        self.fast = _prestep_nb.AVAILABLE
+        self._send = np.zeros(8, dtype=np.bool_)
         self.set_step(dt)
 
     def set_step(self, dt: float) -> None:
@@ -316,7 +320,15 @@ class ContactLinearization:
                     self._K_sent[wh] = K_new[wh]
                     K6[:3, :3] = K_new[wh]
                     mbs.SetObjectParameter(springs[wh], "stiffness", K6)
-        if xi_W is not None:
+        if xi_W is not None and self.fast:  # the same in one compiled call (vehicle_mbs._prestep_nb)
+            send = self._send
+            _prestep_nb.project_springs(self._K_set, self._K_sent, np.asarray(xi_W, dtype=float), upd, send)
+            if send.any():
+                sent = self._K_sent
+                for wh in np.flatnonzero(send).tolist():
+                    K6[:3, :3] = sent[wh]
+                    mbs.SetObjectParameter(springs[wh], "stiffness", K6)
+        elif xi_W is not None:
             Ks, sent = self._K_set, self._K_sent
             xi8 = np.repeat(np.asarray(xi_W, dtype=float), 2, axis=0)           # (8, 3) per wheel
             col = np.abs(np.einsum("wij,wj->wi", sent, xi8)).max(axis=1)        # xi column left in exudyn

@@ -303,10 +303,12 @@ class VehicleSimulation:
             w[i] = mbs.GetNodeOutput(n, W)
         return p, A, v, w
 
-    def _step_state(self, tau: float):
+    def _step_state(self, tau: float, vw_prev: tuple | None = None):
         """:meth:`read_states`, :meth:`_update_s` and :func:`advance_pose` (for tau > 0 s) in one compiled call
         (:func:`vehicle_mbs._prestep_nb.step_state`, the same arithmetic): returns p, A, v, w, A_T (the track
-        frames at the old s) and the poses p_c, A_c, s_c at which the loads are evaluated; updates :attr:`s`."""
+        frames at the old s) and the poses p_c, A_c, s_c at which the loads are evaluated; updates :attr:`s`.
+        ``vw_prev``: the body velocities (v, w) (7,3) at the last step's start: the poses are then predicted with
+        :func:`mid_step_rates` (else with the constant rates v, w)."""
         mbs = self.m.mbs
         sd = mbs.systemData
         cur = self._exu.ConfigurationType.Current
@@ -319,7 +321,8 @@ class VehicleSimulation:
         s_new, p_c, A_c, s_c = e(7), e((7, 3)), e((7, 3, 3)), e(7)
         cl = self._cl
         _prestep_nb.step_state(q, qt, A_flat, self._ref_pos, self._i_pos, self._i_rot, self.s, cl.lo, 1.0 / cl.ds,
-                               cl.n_max, cl.r, cl.A, cl.dr, cl.dA, tau, p, A, v, w, r_T, A_T, s_new, p_c, A_c, s_c)
+                               cl.n_max, cl.r, cl.A, cl.dr, cl.dA, tau, p, A, v, w, r_T, A_T, s_new, p_c, A_c, s_c,
+                               *(vw_prev if vw_prev is not None else (v, w)), 0.0 if vw_prev is None else 1.0)
         self.s = s_new
         return p, A, v, w, A_T, p_c, A_c, s_c
 
@@ -356,19 +359,21 @@ class VehicleSimulation:
         # a negative damping of the stiff flange-contact geometry (module docstring)
         mid = self.midpoint and not settling
         tau = 0.5 * self._h if mid else 0.0
+        # with the accelerations of the last step (mid): the mean position and the mid-step orientation, where the
+        # linearization springs centred there add ~nothing to the frozen loads on average (mid_step_rates)
         if self.fast_forces:  # states, centreline and mid-step poses in one compiled call
-            p, A, v, w, A_T, p_c, A_c, s_c = self._step_state(tau)
+            p, A, v, w, A_T, p_c, A_c, s_c = self._step_state(tau, self._vw_prev if mid else None)
+            if mid:
+                self._vw_prev = (v, w)  # fresh arrays of this step, never modified
         else:
             p, A, v, w = self.read_states()
             _, A_T = self._update_s(p)
             p_c, A_c, s_c = advance_pose(p, A, v, w, A_T, self.s, tau) if mid else (p, A, self.s)
-        if mid:
-            # with the accelerations of the last step: the mean position and the mid-step orientation, where the
-            # linearization springs centred there add ~nothing to the frozen loads on average (mid_step_rates)
-            if self._vw_prev is not None:
-                v_e, w_e = mid_step_rates(v, w, self._vw_prev)
-                p_c, A_c, s_c = advance_pose(p, A, v_e, w_e, A_T, self.s, tau, self.fast_forces)
-            self._vw_prev = (v.copy(), w.copy())
+            if mid:
+                if self._vw_prev is not None:
+                    v_e, w_e = mid_step_rates(v, w, self._vw_prev)
+                    p_c, A_c, s_c = advance_pose(p, A, v_e, w_e, A_T, self.s, tau)
+                self._vw_prev = (v.copy(), w.copy())
         # the track mode is asked while settling too, for the rail as it is at the start of the run (t = 0): a
         # FlexibleTrack provider holding the static rail deflection lets the car settle on the deflected track
         # (the coupled start, settle_coupled)

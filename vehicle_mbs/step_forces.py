@@ -83,6 +83,7 @@ class StepForces:
         self._prm[_prestep_nb.P_BSK] = bs.stiffness
         self._prm[_prestep_nb.P_BSC] = bs.clearance
         self._no_rail_v = np.zeros((4, NSLOT, 3))
+        self._no_xi = np.zeros((4, 3))
         self._HERTZ_EXP = np.full((4, NSLOT), 1.5)  # a batch without n_exp: Hertz patches
 
     def terms(self, p, A, v, w, batch, rs, settling: bool, fast: bool, h_bias: float | None = None,
@@ -101,9 +102,8 @@ class StepForces:
         the resultants)."""
         hb = self.lin.dt if h_bias is None else h_bias
         fn = np.asarray(batch.f_normal_W, np.float64)
-        fn_s = fn if settling else spring_normals(fn, xi_W)
         if not fast:
-            return self.numpy(p, A, v, w, batch, rs, settling, hb, fn_s)
+            return self.numpy(p, A, v, w, batch, rs, settling, hb, fn if settling else spring_normals(fn, xi_W))
         lin = self.lin
         act = np.asarray(batch.active, dtype=bool)
         v_rail = rail_velocities(batch, rs)
@@ -116,6 +116,7 @@ class StepForces:
         prm[_prestep_nb.P_R0] = lin.r0
         prm[_prestep_nb.P_SETTLE] = 1.0 if settling else 0.0
         prm[_prestep_nb.P_RAILV] = 0.0 if v_rail is None else 1.0
+        prm[_prestep_nb.P_XI] = 0.0 if xi_W is None else 1.0  # the kernel drops fn's track-tangent components
         K_new = lin._K_set.copy()
         upd = np.empty(8, dtype=np.bool_)
         pts = np.empty((8, 3))
@@ -126,11 +127,12 @@ class StepForces:
         f8 = np.float64  # any PointBatch-like (lists, float32) -> what the kernel is compiled for; no copy if so
         _prestep_nb.prestep_forces(
             p, A, v, w, act, np.asarray(batch.penetration, f8), self._HERTZ_EXP if ne is None else np.asarray(ne, f8),
-            fn_s,
+            fn,
             np.asarray(batch.p_wheel_W, f8), self._no_rail_v if v_rail is None else v_rail, np.asarray(batch.a, f8),
             np.asarray(batch.b, f8), np.asarray(batch.rolling_radius, f8), np.asarray(batch.force_W, f8),
             np.asarray(batch.moment_W, f8), lin._marker_local2, lin._lg, lin._c11_tab, self._bs_car, self._bs_bogie,
-            self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1])
+            self._c_lin, self._c_rot, prm, K_new, upd, pts, d, om_rel, FT[0], FT[1],
+            self._no_xi if xi_W is None else np.asarray(xi_W, f8))
         return FT, upd, K_new, pts, d, om_rel
 
     def numpy(self, p, A, v, w, batch, rs, settling: bool, h_bias: float, fn_spring: np.ndarray | None = None):
