@@ -179,6 +179,83 @@ def extraction_run(dt: float, sim_time: float | None, s_start: float | None, sam
             if "derailment" in ex.info else ""}
 
 
+#: what :func:`split_run` times: (module, attribute, label) of every function of the vehicle step worth a line
+_SPLIT = (
+    ("vehicle_mbs.simulation", "VehicleSimulation._prestep", "pre-step (everything exudyn calls back into)"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._step_state", "  states: exudyn reads + compiled state kernel"),
+    ("contact.conformal", "evaluate", "  contact (contact.conformal.evaluate), of which:"),
+    ("contact._kernels", "pipeline_patches", "    compiled search, strips, patches"),
+    ("contact._polach_numba", "fused_strips", "    compiled force laws (strip-wise tangential)"),
+    ("contact._kernels", "assemble_slots", "    compiled slot assembly"),
+    ("contact.conformal", "_rigid_expansions", "    rail expansions (renewals every 5 cm)"),
+    ("contact.wheelset", "ContactBatch", "    the ContactBatch object"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._force_terms", "  frozen loads: compiled force kernel + arguments"),
+    ("vehicle_mbs.linearization", "ContactLinearization.apply_springs", "  exudyn: spring offsets, stiffnesses"),
+    ("vehicle_mbs.linearization", "ContactLinearization.apply_spin_dampers", "  exudyn: spin dampers"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._set_loads", "  exudyn: load vectors"),
+    ("vehicle_mbs.outputs", "IntervalAccumulator.add", "  records: compiled running sums"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._make_output", "  records: finishing a record (every 2nd step)"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._check_derailment", "  records: derailment check"),
+    ("cosim.adapters", "VehicleAdapter._sample", "  extraction: the step's load sample (cosim)"),
+    ("cosim.adapters", "VehicleAdapter._loads", "extraction: stacking a chunk's samples (cosim)"),
+)
+
+
+def split_run(sim_time: float, s_start: float, dt: float = 5e-4) -> None:
+    """The CPU time of every part of the extraction's vehicle step (``--split``): each function of :data:`_SPLIT`
+    wrapped with a CPU-time counter (``time.thread_time``, ~1 us per call added), ``sim_time`` s from
+    ``s_start`` m; prints per step (run and settling steps together) each part's CPU time and the calls per
+    step, exudyn's integration as the solver's CPU time outside the pre-step."""
+    import importlib
+    from collections import defaultdict
+
+    acc, cnt = defaultdict(float), defaultdict(int)
+    clk = time.thread_time
+    undo = []
+
+    def wrap(owner, name, label):
+        f = getattr(owner, name)
+
+        def g(*a, **k):
+            t0 = clk()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[label] += clk() - t0
+                cnt[label] += 1
+
+        setattr(owner, name, g)
+        undo.append((owner, name, f))
+
+    extraction_run(dt, 0.01, s_start)  # warm-up: numba's cached kernels load at their first call
+    for mod, attr, label in _SPLIT:
+        owner = importlib.import_module(mod)
+        *path, name = attr.split(".")
+        for part in path:
+            owner = getattr(owner, part)
+        wrap(owner, name, label)
+    from vehicle_mbs.simulation import VehicleSimulation
+
+    wrap(VehicleSimulation, "_solve_steps", "_solve")
+    c0 = time.process_time()
+    try:
+        r = extraction_run(dt, sim_time, s_start)
+    finally:
+        for owner, name, f in reversed(undo):
+            setattr(owner, name, f)
+    cpu = time.process_time() - c0
+    n = r["steps"] + r["settle"]["steps"]
+    print(f"\nCPU split of the extraction's vehicle step (dt = {dt * 1e3:g} ms, {r['steps']} run + "
+          f"{r['settle']['steps']} settling steps from s = {s_start:g} m; whole process {1e6 * cpu / n:.0f} us CPU "
+          "per step):")
+    solve = acc.pop("_solve")
+    pre = acc[_SPLIT[0][2]]
+    print(f"   {'exudyn integration (solver outside the pre-step)':52s} {1e6 * (solve - pre) / n:7.1f} us")
+    for _, _, label in _SPLIT:
+        if cnt[label]:
+            print(f"   {label:52s} {1e6 * acc[label] / n:7.1f} us  ({cnt[label] / n:.2f} calls per step)")
+
+
 def baseline_exudyn(n_steps: int, dt: float, empty_prestep: bool = False) -> float:
     """Wall time per step (s) of the same exudyn model with constant loads and no pre-step function (or, with
     ``empty_prestep``, a Python pre-step function that returns at once)."""
@@ -340,6 +417,8 @@ def main() -> None:
     ap.add_argument("--full", action="store_true",
                     help="the whole line from the scenario's start (85.8 s simulated) instead of the stretch")
     ap.add_argument("--skip-accuracy", action="store_true")
+    ap.add_argument("--split", action="store_true",
+                    help="only the CPU split of the step by function (--sim-time s from --s-start)")
     ap.add_argument("--skip-speed", action="store_true", help="only the accuracy studies")
     ap.add_argument("--curve-time", type=float, default=6.0, help="simulated seconds of each curve-study run")
     ap.add_argument("--curve-dts", type=float, nargs="+", default=[5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3],
@@ -353,6 +432,11 @@ def main() -> None:
     NORMAL_MODEL = args.normal_model
     import os
     import resource
+
+    if args.split:
+        print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        split_run(args.sim_time, args.s_start)
+        return
 
     print(f"Vehicle alone on the rigid case-study track ({SCENARIO.name}: Manchester car, Iberian gauge, 60 km/h, "
           f"{NORMAL_MODEL} normal contact); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

@@ -344,55 +344,64 @@ class RigidRailTable:
     kept for the last MAX_BLOCKS blocks.
 
     The rigid-track path of :func:`evaluate` takes a renewed expansion from here, centred on the grid section
-    nearest the wheelset's (at most DS / 2 = 5 mm away) instead of exactly on it: the expansion is a second-order
+    nearest the wheelset's (at most DS / 2 = 1 cm away) instead of exactly on it: the expansion is a second-order
     Taylor series used within ``contact.wheelset.REUSE_DIST`` (5 cm) of its centre, so moving the centre by DS / 2
-    changes the rail surface it describes by the third-order term only (d3r/ds3 (5.5 cm)^3 / 6, ~1e-9 m on the
-    case-study transitions)."""
+    changes the rail surface it describes by the third-order term only (d3r/ds3 (6 cm)^3 / 6, ~1e-9 m on the
+    case-study transitions). The table covers the last MAX_BLOCKS NB DS = 82 m of track used (the car's four
+    wheelsets share it), so every section is evaluated once per pass: ~3 sections per 0.5 ms step at 60 km/h."""
 
-    DS = 0.01
-    NB = 128
-    MAX_BLOCKS = 48
+    DS = 0.02
+    NB = 256
+    MAX_BLOCKS = 16
 
     def __init__(self, geometry):
         self.geometry = geometry
-        self.lo = float(geometry.s_begin)
+        self.lo, self.hi = float(geometry.s_begin), float(geometry.s_end)
         self.k_max = int(np.floor((float(geometry.s_end) - self.lo) / self.DS))
-        self._blocks: OrderedDict = OrderedDict()
+        self._slots: OrderedDict = OrderedDict()  # block -> its slot in the arrays below (least recent first)
+        nb, mb = self.NB, self.MAX_BLOCKS
+        # per rail side and slot: the NB sections' expansions (RailExpansion's fields, section axis second)
+        self._R = np.empty((2, mb, nb, 3, 3))
+        self._A = np.empty((2, mb, nb, 3, 3, 3))
+        self._cen = np.empty((2, mb, nb, 3))
+        self._s0 = np.empty((2, mb, nb))
+        self._sr = np.empty((2, mb, nb))
 
-    def _block(self, b: int):
-        blk = self._blocks.get(b)
-        if blk is None:
-            from .surfaces import rigid_expansion
+    def _slot(self, b: int) -> int:
+        slot = self._slots.get(b)
+        if slot is not None:
+            self._slots.move_to_end(b)
+            return slot
+        from .surfaces import STENCIL_H, rigid_expansion
 
-            k = b * self.NB + np.arange(self.NB)
-            s0 = self.lo + np.minimum(k, self.k_max) * self.DS
-            blk = tuple(rigid_expansion(self.geometry, side, s0) for side in (0, 1))
-            self._blocks[b] = blk
-            if len(self._blocks) > self.MAX_BLOCKS:
-                self._blocks.popitem(last=False)
-        else:
-            self._blocks.move_to_end(b)
-        return blk
+        slot = len(self._slots) if len(self._slots) < self.MAX_BLOCKS else self._slots.popitem(last=False)[1]
+        k = b * self.NB + np.arange(self.NB)
+        # the stencil s0 +- STENCIL_H stays on the track (the first and last sections' centres move inwards)
+        s0 = np.clip(self.lo + k * self.DS, self.lo + STENCIL_H, self.hi - STENCIL_H)
+        for side in (0, 1):
+            e = rigid_expansion(self.geometry, side, s0)
+            self._R[side, slot] = e.R.transpose(1, 0, 2)
+            self._A[side, slot] = e.A.transpose(1, 0, 2, 3)
+            self._cen[side, slot] = e.centroid
+            self._s0[side, slot] = e.s0
+            self._sr[side, slot] = e.s_rail
+        self._slots[b] = slot
+        return slot
 
     def expansions(self, s0: np.ndarray) -> tuple:
         """The two rails' expansions (RailExpansion, n sections) about the grid sections nearest s0 (n,) m."""
         from .surfaces import RailExpansion
 
         k = np.clip(np.rint((np.asarray(s0, dtype=float) - self.lo) / self.DS).astype(np.int64), 0, self.k_max)
+        b, j = np.divmod(k, self.NB)
+        slot = np.array([self._slot(int(x)) for x in b.tolist()])
         n = k.shape[0]
         out = []
         for side in (0, 1):
-            R, A = np.empty((3, n, 3)), np.empty((3, n, 3, 3))
-            cen, s_0, s_r = np.empty((n, 3)), np.empty(n), np.empty(n)
-            for i in range(n):
-                b, j = divmod(int(k[i]), self.NB)
-                e = self._block(b)[side]
-                R[:, i] = e.R[:, j]
-                A[:, i] = e.A[:, j]
-                cen[i] = e.centroid[j]
-                s_0[i] = e.s0[j]
-                s_r[i] = e.s_rail[j]
-            out.append(RailExpansion(s_0, R, A, cen, s_r, np.zeros((n, 3)), np.zeros((n, 3))))
+            R = np.ascontiguousarray(self._R[side, slot, j].transpose(1, 0, 2))
+            A = np.ascontiguousarray(self._A[side, slot, j].transpose(1, 0, 2, 3))
+            out.append(RailExpansion(self._s0[side, slot, j], R, A, self._cen[side, slot, j], self._sr[side, slot, j],
+                                     np.zeros((n, 3)), np.zeros((n, 3))))
         return tuple(out)
 
 
@@ -430,7 +439,7 @@ def evaluate(model, geometry, p_S, A_S, v_S, w_S, s_hint, rail_state=None, warm:
     """The conformal model for m wheelsets (contact.wheelset.evaluate_arrays with ``normal_model =
     "conformal"``): returns (ContactBatch with 2 NPATCH slots per wheelset, PatchWarm). Arrays as evaluate_arrays.
 
-    On a rigid track (rail_state None) renewed rail expansions come from :func:`rigid_table` (centred on a 1 cm
+    On a rigid track (rail_state None) renewed rail expansions come from :func:`rigid_table` (centred on a 2 cm
     grid of sections); with a rail state from ``contact.wheelset._prepare_expansions`` (centred on the wheelset)."""
     cst = _constants(model)
     _polach_numba, ContactBatch, _forces, _prepare_expansions = cst.modules
