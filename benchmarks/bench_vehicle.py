@@ -90,8 +90,24 @@ Tried on 2026-12-17 (evening) and not kept:
   below the h omega <= 2 that the contact springs' stiffness cap assumes: it would need a lower cap and a new
   accuracy study.
 
+exudyn's own step, measured 2026-12-21 (issue 16) on the frozen-load baseline model (CPU time, minimum of 6 x
+2000 steps, load average 12): 92 us per step with the defaults, 89 with
+``explicitIntegration.computeMassMatrixInversePerBody``, 89 with ``reuseConstantMassMatrix`` (already exudyn's
+default), 90 with both: no gain beyond noise. The solver is explicit (no Newton iterations, no discontinuous
+iterations, the pre-step function is called exactly once per step: ``timing["steps"]`` = steps); restarting it for
+every 10 ms chunk costs ~7 us per chunk (InitializeSolverInitialConditions 1 us, the state copy 6 us). Sending
+per step 8 spring offsets, 8 load vectors, 4 damper offsets and 8 6x6 stiffnesses costs 39 us inside the
+pre-step and nothing in exudyn's step. What bounds exudyn: RK44's 4 right-hand sides of 7 bodies and ~30
+generic connectors (~22 us each); an explicit method with fewer stages is outside the contact springs' stability
+(RK33 above), so getting past ~90 us per step needs fewer exudyn objects (e.g. the 8 contact springs and 4 spin
+dampers as one user-defined compiled connector) or the bodies integrated in the compiled step itself. In the full
+run exudyn's part is ~2x the baseline (the Python pre-step between its steps evicts its caches).
+
+``--split`` prints instead the CPU time per step of every part of the extraction's vehicle step (each function
+wrapped with a CPU-time counter, :func:`split_run`): the table in benchmarks/README.md.
+
 Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 6] [--s-start 170] [--full] [--skip-accuracy]
-[--skip-speed] [--curve-time 6] [--curve-dts 5e-5 1e-4 ...] [--sampling midpoint|start]
+[--skip-speed] [--split] [--curve-time 6] [--curve-dts 5e-5 1e-4 ...] [--sampling midpoint|start]
 [--normal-model conformal|hertz]`` (the curve study's 0.05 ms run takes ~10 minutes on an idle core).
 """
 
@@ -233,7 +249,8 @@ def split_run(sim_time: float, s_start: float, dt: float = 5e-4) -> None:
         *path, name = attr.split(".")
         for part in path:
             owner = getattr(owner, part)
-        wrap(owner, name, label)
+        if hasattr(owner, name):  # (an older version of the code may lack a part)
+            wrap(owner, name, label)
     from vehicle_mbs.simulation import VehicleSimulation
 
     wrap(VehicleSimulation, "_solve_steps", "_solve")

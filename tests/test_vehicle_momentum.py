@@ -115,8 +115,11 @@ def _linearization():
     return ContactLinearization(built, load_vehicle_config("manchester_passenger_iberian"), 5e-4), built.mbs
 
 
-def test_springs_sent_have_no_stiffness_along_the_track_as_it_turns():
+@pytest.mark.parametrize("fast", [True, False])
+def test_springs_sent_have_no_stiffness_along_the_track_as_it_turns(fast):
+    """Both the compiled projection (vehicle_mbs._prestep_nb.project_springs) and the numpy loop."""
     lin, mbs = _linearization()
+    lin.fast = fast
     rng = np.random.default_rng(5)
     n = _unit(rng.normal(size=(8, 3)))
     K = 1e9 * n[:, :, None] * n[:, None, :]

@@ -27,11 +27,14 @@ F = M_tot (k_p e + k_i int e dt) + M_tot g sin(grade), e = V_ref - xi_c . v_cb (
 
 Per-step work in Python: exudyn's two coordinate vectors and seven rotation matrices are read (bit for bit the
 per-node outputs, :meth:`VehicleSimulation.read_states`), one compiled call turns them into the body states, the
-centreline arc lengths and the mid-step poses (:func:`vehicle_mbs._prestep_nb.step_state`), the contact package
-is called on stacked arrays, one compiled call gives every frozen load and linearization parameter
-(:func:`vehicle_mbs._prestep_nb.prestep_forces`), exudyn gets only the loads and damping values that changed, and
-one compiled call adds the step to the open record's running sums (:class:`vehicle_mbs.outputs.
-IntervalAccumulator`). With ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition runs instead
+centreline arc lengths and the mid-step poses (:func:`vehicle_mbs._prestep_nb.step_state`, with the mid-step
+rates), the contact package is called on stacked arrays, one compiled call gives every frozen load and
+linearization parameter (:func:`vehicle_mbs._prestep_nb.prestep_forces`, with the springs' track-tangent
+projection), one more the stiffnesses to send as the track turns (:func:`vehicle_mbs._prestep_nb.project_springs`),
+exudyn gets only the loads and damping values that changed, and one compiled call adds the step to the open
+record's running sums (:class:`vehicle_mbs.outputs.IntervalAccumulator`). ``benchmarks/bench_vehicle.py --split``
+prints the CPU time of each of these parts (figures: benchmarks/README.md).
+With ``fast_forces = False`` or ``RAILCOSIM_NUMBA=0`` the numpy composition runs instead
 (bit for bit the arithmetic of the earlier per-op code; the kernels agree with it to round-off, the states and
 records bit for bit). What is left per step besides exudyn's integration and the contact are those exudyn calls
 (~35 per step: 2 coordinate reads, 7 rotation matrices, 8 spring offsets, 4 + 4 spin-damper values, ~9 load
