@@ -18,7 +18,7 @@ from contact.surfaces import STENCIL_H, rigid_expansion
 
 
 def _suburban():
-    from track_fe.geometry import DATA_DIR, TrackGeometry, load_geometry_toml
+    from track_fe.geometry.track_geometry import DATA_DIR, TrackGeometry, load_geometry_toml
 
     return TrackGeometry.from_config(load_geometry_toml(DATA_DIR / "geometry_suburban.toml"))
 
