@@ -90,8 +90,24 @@ Tried on 2026-12-17 (evening) and not kept:
   below the h omega <= 2 that the contact springs' stiffness cap assumes: it would need a lower cap and a new
   accuracy study.
 
+exudyn's own step, measured 2026-12-21 (issue 16) on the frozen-load baseline model (CPU time, minimum of 6 x
+2000 steps, load average 12): 92 us per step with the defaults, 89 with
+``explicitIntegration.computeMassMatrixInversePerBody``, 89 with ``reuseConstantMassMatrix`` (already exudyn's
+default), 90 with both: no gain beyond noise. The solver is explicit (no Newton iterations, no discontinuous
+iterations, the pre-step function is called exactly once per step: ``timing["steps"]`` = steps); restarting it for
+every 10 ms chunk costs ~7 us per chunk (InitializeSolverInitialConditions 1 us, the state copy 6 us). Sending
+per step 8 spring offsets, 8 load vectors, 4 damper offsets and 8 6x6 stiffnesses costs 39 us inside the
+pre-step and nothing in exudyn's step. What bounds exudyn: RK44's 4 right-hand sides of 7 bodies and ~30
+generic connectors (~22 us each); an explicit method with fewer stages is outside the contact springs' stability
+(RK33 above), so getting past ~90 us per step needs fewer exudyn objects (e.g. the 8 contact springs and 4 spin
+dampers as one user-defined compiled connector) or the bodies integrated in the compiled step itself. In the full
+run exudyn's part is ~2x the baseline (the Python pre-step between its steps evicts its caches).
+
+``--split`` prints instead the CPU time per step of every part of the extraction's vehicle step (each function
+wrapped with a CPU-time counter, :func:`split_run`): the table in benchmarks/README.md.
+
 Usage: ``.venv/bin/python benchmarks/bench_vehicle.py [--sim-time 6] [--s-start 170] [--full] [--skip-accuracy]
-[--skip-speed] [--curve-time 6] [--curve-dts 5e-5 1e-4 ...] [--sampling midpoint|start]
+[--skip-speed] [--split] [--curve-time 6] [--curve-dts 5e-5 1e-4 ...] [--sampling midpoint|start]
 [--normal-model conformal|hertz]`` (the curve study's 0.05 ms run takes ~10 minutes on an idle core).
 """
 
@@ -177,6 +193,84 @@ def extraction_run(dt: float, sim_time: float | None, s_start: float | None, sam
             "contact": tm["contact"], "prestep": tm["prestep"], "advance": ex.wall["vehicle"],
             "logging": ex.wall["logging"], "settle": settle, "note": f" (stopped: {ex.info['derailment']})"
             if "derailment" in ex.info else ""}
+
+
+#: what :func:`split_run` times: (module, attribute, label) of every function of the vehicle step worth a line
+_SPLIT = (
+    ("vehicle_mbs.simulation", "VehicleSimulation._prestep", "pre-step (everything exudyn calls back into)"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._step_state", "  states: exudyn reads + compiled state kernel"),
+    ("contact.conformal", "evaluate", "  contact (contact.conformal.evaluate), of which:"),
+    ("contact._kernels", "pipeline_patches", "    compiled search, strips, patches"),
+    ("contact._polach_numba", "fused_strips", "    compiled force laws (strip-wise tangential)"),
+    ("contact._kernels", "assemble_slots", "    compiled slot assembly"),
+    ("contact.conformal", "_rigid_expansions", "    rail expansions (renewals every 5 cm)"),
+    ("contact.wheelset", "ContactBatch", "    the ContactBatch object"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._force_terms", "  frozen loads: compiled force kernel + arguments"),
+    ("vehicle_mbs.linearization", "ContactLinearization.apply_springs", "  exudyn: spring offsets, stiffnesses"),
+    ("vehicle_mbs.linearization", "ContactLinearization.apply_spin_dampers", "  exudyn: spin dampers"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._set_loads", "  exudyn: load vectors"),
+    ("vehicle_mbs.outputs", "IntervalAccumulator.add", "  records: compiled running sums"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._make_output", "  records: finishing a record (every 2nd step)"),
+    ("vehicle_mbs.simulation", "VehicleSimulation._check_derailment", "  records: derailment check"),
+    ("cosim.adapters", "VehicleAdapter._sample", "  extraction: the step's load sample (cosim)"),
+    ("cosim.adapters", "VehicleAdapter._loads", "extraction: stacking a chunk's samples (cosim)"),
+)
+
+
+def split_run(sim_time: float, s_start: float, dt: float = 5e-4) -> None:
+    """The CPU time of every part of the extraction's vehicle step (``--split``): each function of :data:`_SPLIT`
+    wrapped with a CPU-time counter (``time.thread_time``, ~1 us per call added), ``sim_time`` s from
+    ``s_start`` m; prints per step (run and settling steps together) each part's CPU time and the calls per
+    step, exudyn's integration as the solver's CPU time outside the pre-step."""
+    import importlib
+    from collections import defaultdict
+
+    acc, cnt = defaultdict(float), defaultdict(int)
+    clk = time.thread_time
+    undo = []
+
+    def wrap(owner, name, label):
+        f = getattr(owner, name)
+
+        def g(*a, **k):
+            t0 = clk()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[label] += clk() - t0
+                cnt[label] += 1
+
+        setattr(owner, name, g)
+        undo.append((owner, name, f))
+
+    extraction_run(dt, 0.01, s_start)  # warm-up: numba's cached kernels load at their first call
+    for mod, attr, label in _SPLIT:
+        owner = importlib.import_module(mod)
+        *path, name = attr.split(".")
+        for part in path:
+            owner = getattr(owner, part)
+        if hasattr(owner, name):  # (an older version of the code may lack a part)
+            wrap(owner, name, label)
+    from vehicle_mbs.simulation import VehicleSimulation
+
+    wrap(VehicleSimulation, "_solve_steps", "_solve")
+    c0 = time.process_time()
+    try:
+        r = extraction_run(dt, sim_time, s_start)
+    finally:
+        for owner, name, f in reversed(undo):
+            setattr(owner, name, f)
+    cpu = time.process_time() - c0
+    n = r["steps"] + r["settle"]["steps"]
+    print(f"\nCPU split of the extraction's vehicle step (dt = {dt * 1e3:g} ms, {r['steps']} run + "
+          f"{r['settle']['steps']} settling steps from s = {s_start:g} m; whole process {1e6 * cpu / n:.0f} us CPU "
+          "per step):")
+    solve = acc.pop("_solve")
+    pre = acc[_SPLIT[0][2]]
+    print(f"   {'exudyn integration (solver outside the pre-step)':52s} {1e6 * (solve - pre) / n:7.1f} us")
+    for _, _, label in _SPLIT:
+        if cnt[label]:
+            print(f"   {label:52s} {1e6 * acc[label] / n:7.1f} us  ({cnt[label] / n:.2f} calls per step)")
 
 
 def baseline_exudyn(n_steps: int, dt: float, empty_prestep: bool = False) -> float:
@@ -340,6 +434,8 @@ def main() -> None:
     ap.add_argument("--full", action="store_true",
                     help="the whole line from the scenario's start (85.8 s simulated) instead of the stretch")
     ap.add_argument("--skip-accuracy", action="store_true")
+    ap.add_argument("--split", action="store_true",
+                    help="only the CPU split of the step by function (--sim-time s from --s-start)")
     ap.add_argument("--skip-speed", action="store_true", help="only the accuracy studies")
     ap.add_argument("--curve-time", type=float, default=6.0, help="simulated seconds of each curve-study run")
     ap.add_argument("--curve-dts", type=float, nargs="+", default=[5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3],
@@ -353,6 +449,11 @@ def main() -> None:
     NORMAL_MODEL = args.normal_model
     import os
     import resource
+
+    if args.split:
+        print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        split_run(args.sim_time, args.s_start)
+        return
 
     print(f"Vehicle alone on the rigid case-study track ({SCENARIO.name}: Manchester car, Iberian gauge, 60 km/h, "
           f"{NORMAL_MODEL} normal contact); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
