@@ -116,6 +116,9 @@ class FieldProvider:
 
     def __init__(self):
         self.field: RailStateField | None = None
+        #: the vehicle's interface model (``[cosim.coupling] interface_model``): ``delta(side, s_rail (n,), t) ->
+        #: (du (n,3) m, dv (n,3) m/s)`` added to the field's rail displacement and velocity, or None
+        self.delta = None
 
     def is_undeformed(self) -> bool:
         """No field (the rigid-track extraction, the first settling round): every rail state is None."""
@@ -125,6 +128,9 @@ class FieldProvider:
         if self.field is None:
             return None
         u, th, du, dth = self.field.at_one(side, s_rail, t)
+        if self.delta is not None:
+            a, b = self.delta(int(side), np.array([float(s_rail)]), t)
+            u, du = u + a[0], du + b[0]
         return _RailSection(side, float(s_rail), u, th, du, dth)
 
     def rail_states(self, side: int, s_rail: np.ndarray, t: float):
@@ -135,6 +141,9 @@ class FieldProvider:
             z = np.zeros((s_rail.shape[0], 3))
             return z, z, z, z
         out = field.at_side(int(side), s_rail, t)
+        if self.delta is not None:
+            a, b = self.delta(int(side), np.asarray(s_rail, dtype=float), t)
+            return out[0] + a, out[1], out[2] + b, out[3]
         return out[0], out[1], out[2], out[3]
 
 
@@ -196,6 +205,11 @@ class VehicleAdapter:
         #: interface_jacobians; needs :attr:`dampers`)
         self.jacobians = False
         self._centroids = None
+        #: the local model of the rail under each wheel (``[cosim.coupling] interface_model``,
+        #: :mod:`cosim.interface_model`), set from the track's kernel by :meth:`set_interface_kernel`
+        self.interface = None
+        self._held = None  # the rail state field of the last macro step (interface model)
+        self._wheel_s = None  # (2, 4) rail arc lengths of the wheelsets per side (m), for the model's wheels
         self.settle_info: dict = {}
         if not sim.settled:
             if static_track is None:
@@ -282,7 +296,8 @@ class VehicleAdapter:
             for sd in (0, 1):
                 m = side == sd
                 if m.any():
-                    st[m] = field.at_side(sd, s_i[m], t_q).transpose(1, 0, 2)
+                    # the provider's state: the field's, plus the interface model's motion when there is one
+                    st[m] = np.stack(self.provider.rail_states(sd, s_i[m], t_q)).transpose(1, 0, 2)
             u, th, du, dth = st[:, 0], st[:, 1], st[:, 2], st[:, 3]
             if self._centroids is None:
                 from track_fe.geometry.centroid_table import CentroidTable
@@ -316,6 +331,58 @@ class VehicleAdapter:
         # at rest no damper acts (v_ref = v_rail = 0); its c_W is kept so that every sample has the same arrays
         return self._loads([self.t], [(s, p, f, a) + tuple(smp[4:])])
 
+    # ------------------------------------------------------------------------------ the interface model
+    def set_interface_kernel(self, H: np.ndarray, Hv: np.ndarray, dt_track: float) -> None:
+        """Start the local model of the rail under each wheel (:mod:`cosim.interface_model`) from the track's
+        impulse response at a contact point ``H, Hv (L,3,3)`` (m/N, m/(s N), one lag per track step ``dt_track``
+        s, which must be the vehicle step) and the settled loads (as if they had always acted)."""
+        from .interface_model import InterfaceModel
+
+        if abs(float(dt_track) - self.dt) > 1e-9 * self.dt:
+            raise CosimError(f"interface_model: the track step {float(dt_track):g} s must equal the vehicle step "
+                             f"{self.dt:g} s (cosim.track_dt, vehicle.solver.dt)")
+        model = InterfaceModel(H, Hv, 8)
+        F, K, C = self._wheel_sums(self.initial_loads())
+        model.start(F)
+        model.K, model.C = K, C
+        model.remember(self.t)
+        self.interface = model
+        self._update_wheel_s()
+        self.provider.delta = self._model_delta
+
+    @staticmethod
+    def _wheel_sums(loads: ContactLoads, i: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per wheel (8) the force on the rail (8,3) N, contact stiffness and damper (8,3,3) N/m, N s/m: the sums
+        over its patches of sample ``i`` (inactive patches carry zeros)."""
+        F, K, C = np.zeros((8, 3)), np.zeros((8, 3, 3)), np.zeros((8, 3, 3))
+        act = loads.active[i]
+        np.add.at(F, loads.wheel, np.where(act[:, None], loads.f_W[i], 0.0))
+        if loads.k_W is not None:
+            np.add.at(K, loads.wheel, np.where(act[:, None, None], loads.k_W[i], 0.0))
+        if loads.c_W is not None:
+            np.add.at(C, loads.wheel, np.where(act[:, None, None], loads.c_W[i], 0.0))
+        return F, K, C
+
+    def _wheel_rail(self, field: RailStateField, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The field's rail centroid displacement and velocity (8,3) (m, m/s) abreast of each wheel at ``t``."""
+        u, v = np.zeros((8, 3)), np.zeros((8, 3))
+        for sd in (0, 1):
+            out = field.at_side(sd, self._wheel_s[sd], t)
+            u[sd::2], v[sd::2] = out[0], out[2]
+        return u, v
+
+    def _update_wheel_s(self) -> None:
+        s_ws = np.asarray(self.sim.s[3:], float)
+        self._wheel_s = np.stack([np.asarray(self.sim.s_rail(sd, s_ws), float) for sd in (0, 1)])
+
+    def _model_delta(self, side: int, s_rail: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The interface model's rail motion since the last exchange at the points ``s_rail (n,)`` of rail
+        ``side``: that of the nearest wheel on the rail (wheelsets are 2.5 m apart, a wheel's points cm)."""
+        du, dv = self.interface.predict(t)
+        ws = np.argmin(np.abs(s_rail[:, None] - self._wheel_s[side][None, :]), axis=1)
+        wheel = 2 * ws + side
+        return du[wheel], dv[wheel]
+
     def stations(self, horizon: float) -> Stations:
         sim = self.sim
         s_ws = np.asarray(sim.s[3:], float)
@@ -338,6 +405,22 @@ class VehicleAdapter:
         self.provider.field = rail
         t0, dt = self.t, self.dt
         m = self.sample_every
+        model = self.interface
+        if model is not None:
+            if m != 1 or not self.jacobians:
+                raise CosimError("interface_model needs one load sample per vehicle step and the stiffness Jacobians")
+            # ``rail`` holds the track's state at its time (now; a macro step ago when pipelined): the model's
+            # motion counts from its own state then
+            second = getattr(rail, "second", None)
+            self._update_wheel_s()
+            old, ref_old = self._held, (model.ref, model.refv)
+            model.mark_exchange(None if second is None else float(second.t))
+            if old is not None and rail is not None:
+                # the seen rail at the wheels jumps by the change of (held state - model reference)
+                b_old, b_new = self._wheel_rail(old, t0), self._wheel_rail(rail, t0)
+                model.exchange_jump(b_new[0] - b_old[0] - (model.ref - ref_old[0]),
+                                    b_new[1] - b_old[1] - (model.refv - ref_old[1]))
+            self._held = rail
         ts, samples, n = [], [], [0]
         acc = self._acc
 
@@ -346,7 +429,16 @@ class VehicleAdapter:
             n[0] += 1
             if m == 1:
                 ts.append(t)
-                samples.append(self._sample(sim.last_batch, t))
+                smp = self._sample(sim.last_batch, t)
+                samples.append(smp)
+                if model is not None:
+                    F, K, C = np.zeros((8, 3)), np.zeros((8, 3, 3)), np.zeros((8, 3, 3))
+                    np.add.at(F, _SLOT_WHEEL, smp[2])
+                    np.add.at(C, _SLOT_WHEEL, smp[4])
+                    np.add.at(K, _SLOT_WHEEL, smp[6])
+                    if model._pred is None:  # no contact read the rail this step (no active point)
+                        model.predict(t + (0.5 * dt if getattr(self.sim, "midpoint", False) else 0.0))
+                    model.commit(F, K, C)
                 return
             sums = self._sums if not self.dampers else None
             if round(t / dt) % m == 0:
@@ -377,16 +469,21 @@ class VehicleAdapter:
         if not ts:
             raise CosimError(f"vehicle: advance to {t_end} s from {t0} s gave no load sample (dt = {dt} s, "
                              f"{n[0]} steps, a sample every {m} steps)")
+        if model is not None:
+            model.remember(self.t)
         return self._loads(ts, samples)
 
     def checkpoint(self):
-        return (self.sim.checkpoint(), list(self._acc), None if self._sums is None else self._sums.state())
+        return (self.sim.checkpoint(), list(self._acc), None if self._sums is None else self._sums.state(),
+                None if self.interface is None else self.interface.state())
 
     def restore(self, cp) -> None:
         self.sim.restore(cp[0])
         self._acc[:] = cp[1]
         if self._sums is not None and cp[2] is not None:
             self._sums.set_state(cp[2])
+        if self.interface is not None and cp[3] is not None:
+            self.interface.set_state(cp[3])
 
     def observe(self) -> dict[str, np.ndarray]:
         """The last vehicle record (interval means, vehicle_mbs.outputs): body states, wheel Q, Y, Y/Q and flange
@@ -448,6 +545,40 @@ class TrackAdapter:
                                      *(stiff if stiff is not None else (None, None)))
 
         self.sim.step_to(t_end, at)
+
+    def interface_kernel(self, loads: ContactLoads, taps: int) -> dict[str, np.ndarray]:
+        """The bare track's discrete impulse response at a contact point, for the vehicle's interface model
+        (:mod:`cosim.interface_model`): ``interface_kernel_u``, ``interface_kernel_v`` (taps,3,3) = the rail material
+        point displacement (m/N) and velocity (m/(s N)) at the point j = 0 ... taps - 1 track steps after the step
+        whose end load is a unit force along each axis (column) there, the track otherwise unloaded and at rest;
+        ``interface_kernel_dt`` (1,) s the track step. The point: the first active point of the last sample of
+        ``loads`` (a wheel's tread patch), which stands for every wheel (the track is uniform along the line; the
+        wheel's place in the sleeper bay is not followed). Costs 3 x taps track steps; the track must be
+        started afresh afterwards (:meth:`start`)."""
+        from track_fe.simulation import RailLoads
+
+        act = np.flatnonzero(loads.active[-1])
+        if act.size == 0:
+            raise CosimError("interface_kernel: no active contact point in the loads")
+        i = int(act[0])
+        side, s = np.array([loads.side[i]]), np.array([loads.s_rail[-1, i]])
+        p = loads.p_contact_W[-1, i][None]
+        sim = self.sim
+        arm = p[0] - sim.centroid(side, s)[0]
+        on = np.ones(1, bool)
+        zero = RailLoads.trusted(side, s, p, np.zeros((1, 3)), on)
+        H, Hv = np.zeros((taps, 3, 3)), np.zeros((taps, 3, 3))
+        for d in range(3):
+            f = np.zeros((1, 3))
+            f[0, d] = 1.0
+            unit = RailLoads.trusted(side, s, p, f, on)
+            sim.start(zero, t0=0.0)
+            for j in range(taps):
+                sim.step(unit if j == 0 else zero)
+                st = sim.rail_state(int(side[0]), float(s[0]))
+                H[j, :, d] = st.u_W + np.cross(st.theta_W, arm)
+                Hv[j, :, d] = st.v_W + np.cross(st.omega_W, arm)
+        return {"interface_kernel_u": H, "interface_kernel_v": Hv, "interface_kernel_dt": np.array([self.dt])}
 
     def rail_state(self, stations: Stations) -> RailStates:
         r = self.sim.rail_state(stations.side, stations.s_rail)

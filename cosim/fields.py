@@ -229,14 +229,23 @@ def _lerp(h: ContactLoads, ia: int, ib: int, w: float):
 class LoadField:
     """Contact loads as a function of time from the samples of ``history`` (m >= 1, increasing t)."""
 
-    def __init__(self, history: ContactLoads, extrapolation: Extrapolation = "linear"):
+    def __init__(self, history: ContactLoads, extrapolation: Extrapolation = "linear", offset: float = 0.0):
+        """``offset`` (s, >= 0): a sample labelled t applies at t + offset (the track's ``[cosim.coupling]
+        load_timing = "end"``: the vehicle labels a sample with its step's start, offset = the vehicle step)."""
         self.h, self.extrapolation = history, extrapolation
+        self.offset = float(offset)
 
     def _locate(self, t: float) -> tuple[int, float | None]:
         """(i, None): sample i is used exactly (t equals a sample time, precedes the first, or lies beyond the last
         with constant extrapolation); (i, w): the blend of samples i - 1 and i with weight w (s)."""
         h = self.h
         ts = h.t
+        if self.offset:
+            t = t - self.offset
+            # the sample grid's own times (round-off of t - offset would blend two samples)
+            j = int(np.argmin(np.abs(ts - t)))
+            if abs(ts[j] - t) <= 1e-9 * max(1.0, abs(t)):
+                t = float(ts[j])
         i = int(np.searchsorted(ts, t, side="left"))
         if i < h.m and ts[i] == t:
             return i, None

@@ -57,7 +57,9 @@ __all__ = ["CouplingSettings", "CouplingResult", "drive_vehicle", "serve_track",
 class CouplingSettings:
     """Coupling scheme settings (TOML table ``[cosim]``)."""
 
-    scheme: Literal["gauss-seidel", "jacobi", "implicit"] = param("gauss-seidel", "-", "coupling scheme")
+    scheme: Literal["gauss-seidel", "jacobi", "implicit", "pipelined"] = param(
+        "gauss-seidel", "-", "coupling scheme (pipelined: Gauss-Seidel's messages with the vehicle one macro step "
+        "ahead of the track, both computing at once; needs interface_jacobians, cosim/README.md)")
     macro_step: float = param(1e-3, "s", "macro (exchange) step, an integer multiple of the vehicle step", gt=0.0)
     duration: float = param(1.0, "s", "simulated time of the coupled run after the start", gt=0.0)
     extrapolation: Literal["constant", "linear"] = param("linear", "-", "explicit predictor of the peer's signal")
@@ -82,6 +84,35 @@ class CouplingSettings:
                                       "implicitly (the rail-on-contact mode leaves the exchange: Gauss-Seidel "
                                       "at 0.5 ms without iterations, with extrapolation = \"constant\" on the "
                                       "real car, cosim/README.md); needs contact_dampers")
+    load_timing: Literal["start", "end"] = param("start", "-", "when the track applies a vehicle step's load "
+                                                 "sample: \"end\" of that vehicle step (as a macro step of one "
+                                                 "vehicle step does, for every macro step), or \"start\" (the "
+                                                 "sample's label: at macro steps of n > 1 vehicle steps the first "
+                                                 "sample of each macro step is skipped and the others applied one "
+                                                 "vehicle step earlier than at n = 1)")
+    interface_model: bool = param(False, "-", "Gauss-Seidel with interface_jacobians: the vehicle integrates a "
+                                  "local model of the rail under each wheel (the track's discrete impulse response "
+                                  "at a contact point, sent once at the start, with the wheel's contact stiffness "
+                                  "and dampers implicit in each vehicle step), so that within the macro step the "
+                                  "wheel sees the rail yield; the exchanged rail state corrects what the model "
+                                  "misses (cosim/README.md, \"Interface Jacobians\")")
+    interface_taps: int = param(100, "-", "interface_model: length of the impulse response kept, in track steps",
+                                ge=1, le=2000)
+
+    def __post_init__(self) -> None:
+        if self.load_timing == "end" and not self.substep_loads:
+            raise ConfigError("cosim.coupling.load_timing = \"end\" needs substep_loads = true (the track takes the "
+                              "vehicle step from the spacing of the load samples)")
+        if self.interface_model and not (self.interface_jacobians and self.scheme in ("gauss-seidel", "pipelined")):
+            raise ConfigError("cosim.coupling.interface_model = true needs interface_jacobians = true and scheme = "
+                              f"\"gauss-seidel\" or \"pipelined\" (got interface_jacobians = "
+                              f"{self.interface_jacobians}, scheme = {self.scheme!r}): the vehicle's model of the "
+                              "rail is the other half of the track's stiffness Jacobians, corrected by the track's "
+                              "reply to the loads the vehicle sent")
+        if self.scheme == "pipelined" and not self.interface_jacobians:
+            raise ConfigError("cosim.coupling.scheme = \"pipelined\" needs interface_jacobians = true (and "
+                              "interface_model = true to be accurate): the vehicle runs a macro step ahead of the "
+                              "track's latest state")
 
     def setup(self) -> dict[str, Any]:
         """What both sides must agree on at the handshake."""
@@ -151,6 +182,7 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
         # the stations must cover the wheels while the data are used: the next step (Gauss-Seidel, implicit), the
         # step after it (Jacobi); implicit stations are also interpolated from the previous sample (predictor)
         horizon = H if settings.scheme == "gauss-seidel" else 2 * H
+        pipelined = settings.scheme == "pipelined"
         loads = vehicle.initial_loads()
         stations = vehicle.stations(horizon)
         channel.send(loads_message(loads, stations, 0))
@@ -162,6 +194,12 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
             hasattr(vehicle, "set_compliance")
         if take_g and "compliance_W" in obs0:
             vehicle.set_compliance(obs0["compliance_W"])
+        if settings.interface_model:
+            if "interface_kernel_u" not in obs0 or not hasattr(vehicle, "set_interface_kernel"):
+                raise CosimError("interface_model = true: the track sent no interface kernel, or the vehicle "
+                                 f"({type(vehicle).__name__}) has no interface model")
+            vehicle.set_interface_kernel(obs0["interface_kernel_u"], obs0["interface_kernel_v"],
+                                         float(obs0["interface_kernel_dt"][0]))
         res.wall["startup"] = time.perf_counter() - wall0  # handshake + the track's start (static solve)
         accel = make_accelerator(settings.acceleration, settings.omega0, settings.reuse) \
             if settings.scheme == "implicit" else None
@@ -170,7 +208,30 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
             t_next = t0 + (k + 1) * H
             w = {"vehicle": 0.0, "exchange": 0.0, "track": 0.0}
             residual_hist: list[float] = []
-            if settings.scheme != "implicit":
+            if pipelined:
+                # the vehicle runs one macro step ahead: it advances on the track's state of the step before (held,
+                # plus its interface model's motion since then) while the track integrates the loads it sent last;
+                # then it sends these loads and takes the track's answer to the previous ones
+                c = time.perf_counter()
+                out = vehicle.advance(t_next, RailStateField(None, r_last, "constant"))
+                w["vehicle"] += time.perf_counter() - c
+                send = out if settings.substep_loads else out.sample(-1)
+                st_used = vehicle.stations(horizon)
+                c = time.perf_counter()
+                channel.send(loads_message(send, st_used, k + 1))
+                if k > 0:
+                    msg = channel.expect(Kind.RAIL_STATE, k, 0)
+                    r_new, obs = parse_rail_state(msg)
+                    w["track"] += float(msg.meta.get("wall_track", 0.0))
+                else:
+                    r_new, obs = r_last, obs0
+                if k == n_steps - 1:  # the last answer: the track's state at the end of the run
+                    msg = channel.expect(Kind.RAIL_STATE, k + 1, 0)
+                    r_new, obs = parse_rail_state(msg)
+                    w["track"] += float(msg.meta.get("wall_track", 0.0))
+                w["exchange"] += time.perf_counter() - c
+                iters = 1
+            elif settings.scheme != "implicit":
                 field_ = RailStateField(r_prev, r_last, settings.extrapolation)
                 c = time.perf_counter()
                 out = vehicle.advance(t_next, field_)
@@ -222,7 +283,8 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
                     if settings.on_no_convergence == "error":
                         raise CosimError(text + "; reduce cosim.macro_step or raise cosim.max_iter")
                     warnings.warn(text, RuntimeWarning, stacklevel=2)
-            w["exchange"] = max(0.0, w["exchange"] - w["track"]) if settings.scheme != "jacobi" else w["exchange"]
+            if settings.scheme not in ("jacobi", "pipelined"):  # there the wait for the peer overlaps its work
+                w["exchange"] = max(0.0, w["exchange"] - w["track"])
             r_prev, r_last = r_last, r_new
             res.steps, res.t_end = k + 1, t_next
             res.iterations.append(iters)
@@ -268,16 +330,25 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
         loads0, stations = parse_loads(msg)
         t0 = float(loads0.t[-1])
         c = time.perf_counter()
+        kernel = None
+        if settings.interface_model:  # before the start: the kernel's runs restart the track
+            make_kernel = getattr(track, "interface_kernel", None)
+            if make_kernel is None:
+                raise CosimError(f"track: interface_model = true, but {type(track).__name__} has no interface_kernel")
+            kernel = make_kernel(loads0, settings.interface_taps)
         track.start(loads0)
         wall = time.perf_counter() - c
 
         compliance = getattr(track, "compliance", None) if settings.interface_jacobians else None
 
-        def reply(step: int, it: int, wall_s: float, loads: ContactLoads | None = None) -> None:
+        def reply(step: int, it: int, wall_s: float, loads: ContactLoads | None = None, first: dict | None = None
+                  ) -> None:
             # the rail state at the stations (equation 10 with rates) and the observations are track work too:
             # counted in wall_track, so that the vehicle's "exchange" is the transport and codec only
             c = time.perf_counter()
             extra = track.observe() if observe else None
+            if first:
+                extra = {**(extra or {}), **first}
             if compliance is not None and loads is not None:
                 G = compliance(loads)  # the condensed compliance at the contact points (interface Jacobians)
                 if G is not None:
@@ -287,7 +358,18 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
             wall_s += time.perf_counter() - c
             channel.send(rail_state_message(rail, step, it, extra, {"wall_track": wall_s}))
 
-        reply(0, 0, wall, loads0)
+        vstep = [H]  # the vehicle step (s): the spacing of the load samples of the last LOADS with several
+
+        def offset(loads: ContactLoads) -> float:
+            # load_timing = "end": a sample applies at the end of its vehicle step (the label is its start); the
+            # vehicle step is the samples' spacing (substep_loads, checked by CouplingSettings)
+            if settings.load_timing != "end":
+                return 0.0
+            if loads.m > 1:
+                vstep[0] = float(loads.t[-1] - loads.t[-2])
+            return vstep[0]
+
+        reply(0, 0, wall, loads0, kernel)
         accepted_tail: ContactLoads = loads0.sample(-1)  # last load sample of the last accepted step
         prev_tail: ContactLoads | None = None
         step = 0
@@ -301,7 +383,7 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
                 hist = accepted_tail if prev_tail is None or prev_tail.t[-1] >= accepted_tail.t[-1] \
                     else ContactLoads.concat([prev_tail, accepted_tail])
                 c = time.perf_counter()
-                track.advance(t0 + (step + 1) * H, LoadField(hist, settings.extrapolation))
+                track.advance(t0 + (step + 1) * H, LoadField(hist, settings.extrapolation, offset(hist)))
                 wall = time.perf_counter() - c
                 reply(step + 1, 0, wall, accepted_tail)
                 msg = channel.recv()
@@ -311,6 +393,7 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
                 if msg.kind != Kind.LOADS or msg.step != step + 1:
                     raise CosimError(f"track: expected LOADS of step {step + 1}, got {msg.kind.name} {msg.step}")
                 new, stations = parse_loads(msg)
+                offset(new)  # remember the vehicle step
                 prev_tail, accepted_tail = accepted_tail, new.sample(-1)
                 step += 1
         cp = None
@@ -339,7 +422,7 @@ def serve_track(track, channel: Channel, settings: CouplingSettings, scen_hash: 
             last_loads = new
             c = time.perf_counter()
             hist = new if accepted_tail.t[-1] >= new.t[0] else ContactLoads.concat([accepted_tail, new])
-            track.advance(t0 + step * H, LoadField(hist, "constant"))
+            track.advance(t0 + step * H, LoadField(hist, "constant", offset(new)))
             reply(step, msg.iter, time.perf_counter() - c, new)
     except BaseException as exc:
         channel.fail(exc)

@@ -8,6 +8,7 @@ import pytest
 
 from cosim.runner import run_inprocess
 from cosim.schemes import CouplingSettings
+from cosim.signals import ContactLoads
 from cosim.toy import ToyParams, ToyTrack, ToyVehicle, monolithic
 
 #: the toy of tests/test_cosim_schemes.py (coupled modes near 66 and 109 Hz)
@@ -118,3 +119,60 @@ def test_load_field_blends_the_stiffness_like_the_force():
     np.testing.assert_allclose(k, (1 - w) * L.k_W[1] + w * L.k_W[2], rtol=1e-12)
     np.testing.assert_allclose(u, (1 - w) * L.u_ref_W[1] + w * L.u_ref_W[2], rtol=1e-12)
     assert fld.at(tq).k_W.shape == (1, 4, 3, 3)
+
+
+def test_pipelined_vehicle_runs_a_macro_step_ahead_of_the_track():
+    """scheme = "pipelined": the vehicle advances step k+1 on the track's state of t_{k-1} (held, one macro step
+    old) while the track integrates the loads of step k; the track itself gets every step's own loads, as with
+    Gauss-Seidel, and the run ends with the track's state at the last step."""
+    from cosim.toy import Events
+
+    ev = Events()
+    v, t = ToyVehicle(STIFF, ev, jacobians=True), ToyTrack(STIFF, ev)
+    H = 1e-4
+    res = run_inprocess(v, t, CouplingSettings(scheme="pipelined", macro_step=H, duration=4 * H,
+                                               interface_jacobians=True, extrapolation="constant"),
+                        keep_states=True)
+    adv = [e for e in ev.items if e[1] == "advance"]
+    veh = [e for e in adv if e[0] == "vehicle"]
+    trk = [e for e in adv if e[0] == "track"]
+    assert len(veh) == len(trk) == 4
+    for k in range(4):
+        assert veh[k][2] == pytest.approx((k + 1) * H) and trk[k][2] == pytest.approx((k + 1) * H)
+        assert veh[k][3] == pytest.approx(max(k - 1, 0) * H)  # the rail state the vehicle holds
+        assert trk[k][3] == pytest.approx((k + 1) * H)  # the track has the step's own loads
+    assert res.rail_states[-1].t == pytest.approx(4 * H)
+
+
+@pytest.mark.parametrize("kw, words", [
+    ({"interface_model": True}, "interface_jacobians = true"),
+    ({"interface_model": True, "interface_jacobians": True, "scheme": "jacobi"}, "pipelined"),
+    ({"scheme": "pipelined"}, "interface_jacobians = true"),
+    ({"load_timing": "end", "substep_loads": False}, "substep_loads"),
+])
+def test_new_coupling_keys_are_checked(kw, words):
+    from railcore.strict import ConfigError, from_mapping
+
+    with pytest.raises(ConfigError, match=words):
+        CouplingSettings(**kw)
+    with pytest.raises(ConfigError):
+        from_mapping(CouplingSettings, {"interface_taps": 0}, "cosim.coupling")
+    with pytest.raises(ConfigError):
+        from_mapping(CouplingSettings, {"load_timing": "middle"}, "cosim.coupling")
+
+
+def test_load_field_offset_applies_a_sample_at_the_end_of_its_vehicle_step():
+    """load_timing = "end": the sample labelled t (its vehicle step's start) is what the track applies at t + dt."""
+    from cosim.fields import LoadField
+
+    dt = 1e-4
+    f = np.zeros((3, 1, 3))
+    f[:, 0, 2] = [1.0, 2.0, 3.0]
+    L = ContactLoads(np.array([0.0, dt, 2 * dt]) + 0.3, [0], [0], np.zeros((3, 1)), np.zeros((3, 1, 3)), f,
+                     np.ones((3, 1), bool))
+    plain, end = LoadField(L, "constant"), LoadField(L, "constant", offset=dt)
+    for j in range(3):
+        t = 0.3 + (j + 1) * dt
+        assert end.arrays_at(t)[2][0, 2] == f[j, 0, 2]  # bitwise the sample, no blend from round-off
+    assert plain.arrays_at(0.3 + dt)[2][0, 2] == 2.0
+    assert end.arrays_at(0.3 + 9 * dt)[2][0, 2] == 3.0  # held after the last
