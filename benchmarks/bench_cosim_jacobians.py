@@ -1,6 +1,7 @@
 """Macro-step cost of the coupled real run with the interface Jacobians (issue 17): Gauss-Seidel (vehicle, then
-track) against Jacobi (vehicle and track at the same time, one OS process each = both cores), next to today's
-explicit Gauss-Seidel at 0.1 ms measured in the same run as the baseline.
+track; with and without the vehicle's interface model) against the pipelined scheme and Jacobi (vehicle and track
+at the same time, one OS process each = both cores), next to today's explicit Gauss-Seidel at 0.1 ms measured in
+the same run as the baseline.
 
 Each case is one coupled run of suburban-short from s = 330 m (every axle in the R = 300 m curve), vehicle step
 0.1 ms, track step 0.1 ms, two processes over zenoh (the track in a child process), log written from a third
@@ -28,12 +29,14 @@ from railcore.strict import load_toml
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _case(H: float, scheme: str, jac: bool) -> RealCase:
+def _case(H: float, scheme: str, jac: bool, model: bool = False) -> RealCase:
     doc = load_toml(ROOT / "scenarios" / "suburban-short.toml")
     doc["vehicle"]["run"] = {"s_start": 330.0, "s_end": 585.0}
     doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
     doc["cosim"]["observation_points"] = []
     doc["cosim"]["coupling"].update({"macro_step": H, "scheme": scheme, "interface_jacobians": jac})
+    if model:  # the vehicle's interface model (cosim.interface_model), with the loads timed as at 0.1 ms
+        doc["cosim"]["coupling"].update({"interface_model": True, "load_timing": "end", "extrapolation": "constant"})
     return RealCase(doc, str(ROOT / "scenarios"), cosim_section_from_mapping(doc["cosim"]))
 
 
@@ -43,13 +46,15 @@ def main() -> None:
     ap.add_argument("--macro", type=float, default=5e-4, help="macro step of the Jacobian cases (s)")
     ap.add_argument("--transport", default="zenoh", choices=("zenoh", "inprocess"))
     a = ap.parse_args()
-    cases = [("baseline: gauss-seidel, explicit", 1e-4, "gauss-seidel", False),
-             ("gauss-seidel + jacobians", a.macro, "gauss-seidel", True),
-             ("jacobi + jacobians (both cores)", a.macro, "jacobi", True)]
+    cases = [("baseline: gauss-seidel, explicit", 1e-4, "gauss-seidel", False, False),
+             ("gauss-seidel + jacobians", a.macro, "gauss-seidel", True, False),
+             ("gauss-seidel + jacobians + model", a.macro, "gauss-seidel", True, True),
+             ("pipelined + jacobians + model (both)", a.macro, "pipelined", True, True),
+             ("jacobi + jacobians (both cores)", a.macro, "jacobi", True, False)]
     rows = []
-    for name, H, scheme, jac in cases:
+    for name, H, scheme, jac, model in cases:
         with tempfile.TemporaryDirectory() as tmp:
-            res = run_coupled(_case(H, scheme, jac), tmp, transport=a.transport, duration=a.duration,
+            res = run_coupled(_case(H, scheme, jac, model), tmp, transport=a.transport, duration=a.duration,
                               progress=False)
         r = res.info["result"]
         n = max(r.steps, 1)

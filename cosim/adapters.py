@@ -147,6 +147,13 @@ class FieldProvider:
         return out[0], out[1], out[2], out[3]
 
 
+def _zz_only(H: np.ndarray) -> np.ndarray:
+    """(L,3,3) with every entry but [:, 2, 2] zero (the vertical response to the vertical force)."""
+    out = np.zeros_like(np.asarray(H, dtype=float))
+    out[:, 2, 2] = np.asarray(H, dtype=float)[:, 2, 2]
+    return out
+
+
 def static_rail_field(track: TrackAdapter, stations: Stations) -> RailStateField:
     """The started ``track``'s static state (the rail deflection under the loads given to ``start``, velocities
     zero) at ``stations``, as a time-constant :class:`~cosim.fields.RailStateField` (what the coupled run's first
@@ -332,11 +339,19 @@ class VehicleAdapter:
         return self._loads([self.t], [(s, p, f, a) + tuple(smp[4:])])
 
     # ------------------------------------------------------------------------------ the interface model
-    def set_interface_kernel(self, H: np.ndarray, Hv: np.ndarray, dt_track: float) -> None:
+    def set_interface_kernel(self, H: np.ndarray, Hv: np.ndarray, dt_track: float,
+                             directions: str = "vertical") -> None:
         """Start the local model of the rail under each wheel (:mod:`cosim.interface_model`) from the track's
         impulse response at a contact point ``H, Hv (L,3,3)`` (m/N, m/(s N), one lag per track step ``dt_track``
-        s, which must be the vehicle step) and the settled loads (as if they had always acted)."""
+        s, which must be the vehicle step) and the settled loads (as if they had always acted). ``directions``
+        "vertical": only the world-z response to the z force is kept (the model then moves the rail vertically
+        only); "all": the full 3x3 response."""
         from .interface_model import InterfaceModel
+
+        if directions == "vertical":
+            H, Hv = _zz_only(H), _zz_only(Hv)
+        elif directions != "all":
+            raise CosimError(f"interface_directions = {directions!r}: use 'vertical' or 'all'")
 
         if abs(float(dt_track) - self.dt) > 1e-9 * self.dt:
             raise CosimError(f"interface_model: the track step {float(dt_track):g} s must equal the vehicle step "

@@ -61,11 +61,15 @@ class InterfaceModel:
         self.dg = np.zeros((self.n, 3))   # wheel-driven force increment of the last step (N)
         self.K = np.zeros((self.n, 3, 3))  # the wheels' contact stiffness (N/m) and damper (N s/m), last step
         self.C = np.zeros((self.n, 3, 3))
-        self._pred: tuple | None = None   # (t, u (n,3), v (n,3)) of the current step
+        self._pred: tuple | None = None   # (t, u, v, u - ref, v - refv), each (n,3), of the current step
         self._marks: dict = {}            # run time (s) -> (w, wv) at the last macro-step ends
         self.jump = np.zeros((self.n, 3))  # the seen rail's jump at the last exchange (m, m/s), until the next step
         self.jumpv = np.zeros((self.n, 3))
         self.started = False
+        #: predict the step's force with the last step's wheel-driven increment dg (IM2; False: dg = 0)
+        self.increment = True
+        #: the contact dampers C act on the model's rail velocity (False: C = 0 in IM2)
+        self.dampers = True
 
     # ------------------------------------------------------------------------------------------------ state
     def _conv(self, F: np.ndarray, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -122,25 +126,26 @@ class InterfaceModel:
         """The rail point displacement and velocity deviations ``(n,3)`` (m, m/s) the contact of the step read at
         run time ``t`` (s) sees on top of the held exchanged state (IM2; computed once per step)."""
         if self._pred is not None and abs(self._pred[0] - t) <= 1e-9:
-            return self._pred[1], self._pred[2]
+            return self._pred[3], self._pred[4]
         P, Pv = self._conv(self.F[:-1], 1)
         A, Av = 0.5 * (self.w + P), 0.5 * (self.wv + Pv)
-        K, C = self.K, self.C
+        K, C = self.K, (self.C if self.dampers else np.zeros_like(self.C))
         M = np.eye(3)[None] + 0.5 * (K @ self.H[0] + C @ self.Hv[0])
-        rhs = self.F[0] + self.dg - np.einsum("wab,wb->wa", K, A - self.u_prev + self.jump) \
+        rhs = self.F[0] + (self.dg if self.increment else 0.0) \
+            - np.einsum("wab,wb->wa", K, A - self.u_prev + self.jump) \
             - np.einsum("wab,wb->wa", C, Av - self.v_prev + self.jumpv)
         Fn = np.linalg.solve(M, rhs[..., None])[..., 0]
         u = A + 0.5 * np.einsum("ab,wb->wa", self.H[0], Fn)
         v = Av + 0.5 * np.einsum("ab,wb->wa", self.Hv[0], Fn)
-        self._pred = (float(t), u, v)
-        return u - self.ref, v - self.refv
+        self._pred = (float(t), u, v, u - self.ref, v - self.refv)
+        return self._pred[3], self._pred[4]
 
     def commit(self, F: np.ndarray, K: np.ndarray, C: np.ndarray) -> None:
         """The step's actual wheel forces on the rail ``F (n,3)`` N and the wheels' contact stiffness ``K`` and
         damper ``C (n,3,3)`` (N/m, N s/m): advance the model by one step (IM1)."""
         if self._pred is None:
             raise RuntimeError("InterfaceModel.commit without predict (the contact did not read the rail)")
-        _, u, v = self._pred
+        u, v = self._pred[1], self._pred[2]
         F = np.asarray(F, dtype=float).reshape(self.n, 3)
         K = np.asarray(K, dtype=float).reshape(self.n, 3, 3)
         C = np.asarray(C, dtype=float).reshape(self.n, 3, 3)

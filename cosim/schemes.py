@@ -96,6 +96,13 @@ class CouplingSettings:
                                   "and dampers implicit in each vehicle step), so that within the macro step the "
                                   "wheel sees the rail yield; the exchanged rail state corrects what the model "
                                   "misses (cosim/README.md, \"Interface Jacobians\")")
+    interface_directions: Literal["vertical", "all"] = param(
+        "vertical", "-", "interface_model: the rail directions the model carries (vertical: world z only, the wheel "
+        "load's; all: the 3x3 response, which drove the lateral creep forces into a limit cycle on the real car)")
+    interface_increment: bool = param(True, "-", "interface_model: predict each step's force with the last step's "
+                                      "wheel-driven increment (false: hold it; only the rail's own motion enters)")
+    interface_dampers: bool = param(True, "-", "interface_model: the wheels' contact dampers c_W act on the model's "
+                                    "rail velocity implicitly (false: the contact stiffness k_W only)")
     interface_taps: int = param(100, "-", "interface_model: length of the impulse response kept, in track steps",
                                 ge=1, le=2000)
 
@@ -199,7 +206,9 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
                 raise CosimError("interface_model = true: the track sent no interface kernel, or the vehicle "
                                  f"({type(vehicle).__name__}) has no interface model")
             vehicle.set_interface_kernel(obs0["interface_kernel_u"], obs0["interface_kernel_v"],
-                                         float(obs0["interface_kernel_dt"][0]))
+                                         float(obs0["interface_kernel_dt"][0]), settings.interface_directions)
+            vehicle.interface.increment = settings.interface_increment
+            vehicle.interface.dampers = settings.interface_dampers
         res.wall["startup"] = time.perf_counter() - wall0  # handshake + the track's start (static solve)
         accel = make_accelerator(settings.acceleration, settings.omega0, settings.reuse) \
             if settings.scheme == "implicit" else None

@@ -74,6 +74,9 @@ def _with_model(g, F0, held=False):
     out = []
     for n, gn in enumerate(g):
         du, dv = im.predict(n * H_STEP)
+        again = im.predict(n * H_STEP)  # the contact and the loads read the same step's rail several times
+        np.testing.assert_array_equal(again[0], du)
+        np.testing.assert_array_equal(again[1], dv)
         if held:
             du, dv = np.zeros((1, 3)), np.zeros((1, 3))
         u, v = u_eq + du[0], dv[0]  # the held exchanged state: the equilibrium at rest
