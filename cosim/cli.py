@@ -122,7 +122,7 @@ def register(subparsers) -> None:
     p.add_argument("scenario")
     p.add_argument("--out", default="runs/cosim")
     p.add_argument("--transport", choices=("zenoh", "inprocess"), default=None)
-    p.add_argument("--scheme", choices=("gauss-seidel", "jacobi", "implicit"), default=None)
+    p.add_argument("--scheme", choices=("gauss-seidel", "jacobi", "implicit", "pipelined"), default=None)
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_clear_errors(_cosim))

@@ -13,11 +13,14 @@
     scene = false                  # true: the Foxglove scene topics (cosim.scene) in the run's log too
 
     [cosim.coupling]               # cosim.schemes.CouplingSettings
-    scheme = "gauss-seidel"        # gauss-seidel | jacobi | implicit
+    scheme = "gauss-seidel"        # gauss-seidel | jacobi | implicit | pipelined
     macro_step = 1.0e-3            # s, integer multiple of the vehicle step
     acceleration = "iqn-ils"       # implicit: none | constant | aitken | iqn-ils
     interface_jacobians = false    # true: the track integrates the contact stiffness implicitly (cosim/README.md;
                                    # with extrapolation = "constant" on the real car, Gauss-Seidel at 0.5 ms)
+    interface_model = false        # true (with interface_jacobians, Gauss-Seidel): the vehicle integrates a local
+                                   # model of the rail under each wheel (cosim.interface_model)
+    load_timing = "start"          # "end": the track applies a vehicle step's load at the step's end
 
     [cosim.zenoh]                  # cosim.transport_zenoh.ZenohSettings (default: loopback peers)
 """

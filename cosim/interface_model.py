@@ -19,9 +19,12 @@ at the start, :meth:`cosim.adapters.TrackAdapter.interface_kernel`: the bare tra
 
     (I + (K H_0 + C Hv_0) / 2) F_n = F_{n-1} + dg - K (A_n - u_{n-1}) - C (Av_n - v_{n-1})                  (IM2)
 
-``A_n = (w_n + P_n) / 2``, ``P_n = sum_{j>=1} H_j F_{n-j}`` (Av, Pv likewise), ``dg`` the wheel-driven force
-increment of the last step (``F_n - F_{n-1} + K (u_n - u_{n-1}) + C (v_n - v_{n-1})``, held: the wheel's motion,
-smooth) and ``u_{n-1}``, ``v_{n-1}`` the rail state the last step's contact saw. The solution gives the rail the
+``A_n = (w_n + P_n) / 2``, ``P_n = sum_{j>=1} H_j F_{n-j}`` (Av, Pv likewise), ``u_{n-1}``, ``v_{n-1}`` the rail
+state the last step's contact saw and ``dg`` zero by default (``interface_increment = true``: the wheel-driven
+force increment of the last step, ``F_n - F_{n-1} + K (u_n - u_{n-1}) + C (v_n - v_{n-1})``, held; exact for an
+input linear in time, tests/test_cosim_interface_model.py, but on the real car, where the creep forces saturate
+and the flange patches switch, it fed each step's prediction error into the next and drove the lateral forces
+into an oscillation). The solution gives the rail the
 contact sees, ``u = A_n + H_0 F_n / 2``: the stiff contact is implicit in the vehicle step as it is in the track's
 step, and its predictor is consistent with what the track integrates. After the step the model takes the force the
 contact actually produced (IM1). The wheel sees the held rail state of the last exchange plus the model's motion
@@ -67,7 +70,7 @@ class InterfaceModel:
         self.jumpv = np.zeros((self.n, 3))
         self.started = False
         #: predict the step's force with the last step's wheel-driven increment dg (IM2; False: dg = 0)
-        self.increment = True
+        self.increment = False
         #: the contact dampers C act on the model's rail velocity (False: C = 0 in IM2)
         self.dampers = True
 

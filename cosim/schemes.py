@@ -28,7 +28,13 @@ Interface Jacobians (``interface_jacobians``, cosim/README.md): the loads carry 
 the rail displacement ``u_ref_W`` they were evaluated with, which the track integrates implicitly (the stiff
 rail-on-contact mode leaves the exchange); with Gauss-Seidel the track's reply also carries its condensed
 compliance at the contact (``obs.compliance_W``), handed to a vehicle that has ``set_compliance`` (the toy; not
-the real car yet). Both explicit schemes keep their order (second with linear extrapolation).
+the real car yet). Both explicit schemes keep their order (second with linear extrapolation). With
+``interface_model`` the track's first reply carries its impulse response at a contact point, and the vehicle
+integrates a local model of the rail under each wheel with it (:mod:`cosim.interface_model`), corrected by every
+reply. ``pipelined``: Gauss-Seidel's messages with the vehicle one macro step ahead (it advances step k+1 on the
+track's state of t_{k-1} while the track integrates the loads of step k; both compute at once); it diverges on the
+real car (cosim/README.md). ``load_timing = "end"``: the track applies each load sample at the end of its vehicle
+step (the vehicle labels it with the start).
 """
 
 from __future__ import annotations
@@ -97,10 +103,11 @@ class CouplingSettings:
                                   "wheel sees the rail yield; the exchanged rail state corrects what the model "
                                   "misses (cosim/README.md, \"Interface Jacobians\")")
     interface_directions: Literal["vertical", "all"] = param(
-        "vertical", "-", "interface_model: the rail directions the model carries (vertical: world z only, the wheel "
-        "load's; all: the 3x3 response, which drove the lateral creep forces into a limit cycle on the real car)")
-    interface_increment: bool = param(True, "-", "interface_model: predict each step's force with the last step's "
-                                      "wheel-driven increment (false: hold it; only the rail's own motion enters)")
+        "all", "-", "interface_model: the rail directions the model carries (all: the 3x3 response at the contact "
+        "point; vertical: world z only, which left the flange-contact episodes of the curve as they were)")
+    interface_increment: bool = param(False, "-", "interface_model: predict each step's force with the last "
+                                      "step's wheel-driven increment too (true drove the lateral creep forces into "
+                                      "an oscillation on the real car; false: only the rail's own motion enters)")
     interface_dampers: bool = param(True, "-", "interface_model: the wheels' contact dampers c_W act on the model's "
                                     "rail velocity implicitly (false: the contact stiffness k_W only)")
     interface_taps: int = param(100, "-", "interface_model: length of the impulse response kept, in track steps",

@@ -63,13 +63,14 @@ def _oracle(g, F0):
     return out
 
 
-def _with_model(g, F0, held=False):
+def _with_model(g, F0, held=False, increment=True):
     """The vehicle's side: the force from the rail the model predicts (or the held rail), then committed."""
     K, C = _contact()
     H, Hv = _kernel(400)
     im = InterfaceModel(H, Hv, n=1)
     im.start(F0[None])
     im.K, im.C = K[None], C[None]
+    im.increment = increment
     u_eq = F0 / KS
     out = []
     for n, gn in enumerate(g):
@@ -117,15 +118,18 @@ def test_linear_input_reproduces_the_monolithic_coupled_steps():
     assert np.abs(F_mod - F_ref).max() < 2e-2 * np.abs(F_ref - F_ref[0]).max()
 
 
-def test_smooth_input_second_order_and_held_rail_far_off():
+def test_smooth_input_close_and_held_rail_far_off():
+    """A 150 Hz input: with the increment the force is within 3 % of its swing, without it (the default, the wheel's
+    motion not predicted) within 5 %, the held rail (no model) far outside."""
     F0, g = _input("sine")
-    ref, mod, held = _oracle(g, F0), _with_model(g, F0), _with_model(g, F0, held=True)
+    ref = _oracle(g, F0)
     F_ref = np.array([x[2] for x in ref])
-    e_mod = np.abs(np.array([x[2] for x in mod]) - F_ref).max()
-    e_held = np.abs(np.array([x[2] for x in held]) - F_ref).max()
     amp = np.abs(F_ref - F_ref[0]).max()
-    assert e_mod < 0.05 * amp
-    assert e_held > 10 * e_mod
+    err = {k: np.abs(np.array([x[2] for x in _with_model(g, F0, **kw)]) - F_ref).max() / amp
+           for k, kw in (("inc", {}), ("hold", {"increment": False}), ("held", {"held": True}))}
+    assert err["inc"] < 0.03
+    assert err["hold"] < 0.05
+    assert err["held"] > 0.9
 
 
 @pytest.mark.parametrize("bad", [np.zeros((3, 3)), np.full((2, 3, 3), np.nan)])
