@@ -570,7 +570,7 @@ class TrackAdapter:
         ``loads`` (a wheel's tread patch), which stands for every wheel (the track is uniform along the line; the
         wheel's place in the sleeper bay is not followed). Costs 3 x taps track steps; the track must be
         started afresh afterwards (:meth:`start`)."""
-        from track_fe.simulation import RailLoads
+        from track_fe.loads.rail_loads import RailLoads
 
         act = np.flatnonzero(loads.active[-1])
         if act.size == 0:

@@ -1,7 +1,7 @@
 """The vehicle side of the interface Jacobians: a local model of the rail under each wheel (issue 17).
 
 With the interface Jacobians the track integrates the contact stiffness ``k_W`` and dampers ``c_W`` of every
-contact patch implicitly (:mod:`track_fe.contact_damping`), i.e. it sees the wheel through the input
+contact patch implicitly (:mod:`track_fe.dynamics.contact_damping`), i.e. it sees the wheel through the input
 ``g = f_W + k_W u_ref_W + c_W v_ref_W`` that depends on the rail only to second order. The vehicle, holding the
 last exchanged rail state over a Gauss-Seidel macro step, would see a rigid rail within the step (the stiff
 rail-on-contact mode, ~1 kHz, then jumps at every exchange: the macro-step sawtooth of cosim/README.md). Here the
