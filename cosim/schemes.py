@@ -239,8 +239,8 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
                     msg = channel.expect(Kind.RAIL_STATE, k, 0)
                     r_new, obs = parse_rail_state(msg)
                     w["track"] += float(msg.meta.get("wall_track", 0.0))
-                else:
-                    r_new, obs = r_last, obs0
+                else:  # the track's start state again (its observations without the start's interface kernel)
+                    r_new, obs = r_last, {n: v for n, v in obs0.items() if not n.startswith("interface_kernel")}
                 if k == n_steps - 1:  # the last answer: the track's state at the end of the run
                     msg = channel.expect(Kind.RAIL_STATE, k + 1, 0)
                     r_new, obs = parse_rail_state(msg)
