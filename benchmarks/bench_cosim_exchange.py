@@ -1,6 +1,8 @@
 """Cost of one macro-step exchange through zenoh between two processes, next to a bare zenoh query measured in
 the same run, and (unless --no-real) the real-time factor split of a short coupled run of the real vehicle and
-FE track (vehicle, contact, track, exchange, logging).
+FE track: the macro-step cost split (vehicle, contact, track, exchange, logging) and the real-time factor with
+the scenario's exchange settings (the whole-line run's: Gauss-Seidel at 0.5 ms with the interface Jacobians), next
+to the explicit exchange at 0.1 ms as the same-run baseline.
 
 One exchange = the vehicle encodes and sends a LOADS message (16 contact points x 2 vehicle steps, 88 rail-state
 stations requested), the track process decodes and checks it, builds and sends a RAIL_STATE reply at the 88
@@ -73,7 +75,8 @@ congestion control DROP, batching off, a unix-socket endpoint; and one receive t
 (``ZENOH_RUNTIME='(rx: (worker_threads: 1))'``, process-wide, not a session setting): three back-to-back pairs
 at load ~2, exchange 554-603 vs 598-633 us, raw frames 223-244 vs 245-267 us, within the noise.
 
-Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--dampers] [--zenoh KEY=VALUE]``
+Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--duration 0.05] [--no-baseline]
+[--dampers] [--zenoh KEY=VALUE]``
 (``--dampers``: LOADS also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by
 default; ``--zenoh``: a ``[cosim.zenoh]`` setting for both processes, repeatable, e.g. ``--zenoh lowlatency=false``)
 """
@@ -255,21 +258,36 @@ def codec_cost(n: int = 400, repeat: int = 5) -> float:
     return best
 
 
-def real_split(duration: float) -> dict:
-    from cosim.adapters import RealCase
-    from cosim.config import cosim_section_from_mapping
-    from cosim.modes import run_coupled
-    from railcore.strict import load_toml
-
-    doc = load_toml("scenarios/suburban-short.toml")
-    doc["vehicle"] = {"run": {"s_start": 200.0}, "solver": {"settle_time": 0.5, "dt": 1e-4}}
-    doc["cosim"] = {"observation_points": [205.0], "track_dt": 1e-4, "coupling": {"macro_step": 1e-4}}
-    case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
+def real_split(duration: float, baseline: bool = True) -> list[tuple[str, dict, float]]:
+    """Short coupled runs of suburban-short from s = 200 m over zenoh: the scenario's own exchange (its [cosim] and
+    [cosim.coupling] settings and [run] coupled_vehicle_dt, what the whole-line run uses) and, with
+    ``baseline``, the explicit exchange at 0.1 ms (vehicle, track and macro step 0.1 ms, no Jacobians: the
+    coupled run before issue 17) in the same run. Returns [(name, scenarios.runner.coupled_cost figures, H)]."""
+    import dataclasses
     import tempfile
 
-    with tempfile.TemporaryDirectory() as tmp:
-        res = run_coupled(case, tmp, transport="zenoh", scheme="gauss-seidel", duration=duration, progress=False)
-    return res.wall
+    from cosim.config import cosim_section_from_mapping
+    from cosim.modes import run_coupled
+    from scenarios.config import load_scenario
+    from scenarios.runner import coupled_case, coupled_cost
+
+    case, _, _ = coupled_case(load_scenario("scenarios/suburban-short.toml"), 200.0)
+    case.doc["cosim"]["observation_points"] = [205.0]
+    cases = [("scenario's exchange", case)]
+    if baseline:
+        doc = {**case.doc, "vehicle": {**case.doc["vehicle"], "solver": {**case.doc["vehicle"].get("solver", {}),
+                                                                           "dt": 1e-4}},
+               "cosim": {**case.doc["cosim"], "track_dt": 1e-4,
+                         "coupling": {**case.doc["cosim"].get("coupling", {}), "macro_step": 1e-4,
+                                      "interface_jacobians": False, "extrapolation": "linear"}}}
+        cases.append(("baseline: explicit, 0.1 ms", dataclasses.replace(case, doc=doc)))
+    out = []
+    for name, c in cases:
+        c = dataclasses.replace(c, cosim=cosim_section_from_mapping(c.doc["cosim"]))
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_coupled(c, tmp, transport="zenoh", duration=duration, progress=False)
+        out.append((name, coupled_cost(res, duration), c.cosim.coupling.macro_step))
+    return out
 
 
 def main() -> None:
@@ -277,7 +295,8 @@ def main() -> None:
     ap.add_argument("--serve", type=int, default=0)
     ap.add_argument("--n", type=int, default=2000)
     ap.add_argument("--no-real", action="store_true")
-    ap.add_argument("--duration", type=float, default=0.05)
+    ap.add_argument("--duration", type=float, default=0.05, help="simulated time of the real coupled runs (s)")
+    ap.add_argument("--no-baseline", action="store_true", help="real runs: skip the explicit 0.1 ms baseline")
     ap.add_argument("--dampers", action="store_true", help="LOADS with the optional contact dampers c_W, v_ref_W")
     ap.add_argument("--no-auth", action="store_true", help="unauthenticated zenoh messages (baseline of the MAC's "
                     "cost; real runs are always authenticated)")
@@ -307,13 +326,15 @@ def main() -> None:
           f"{100 * a / e[0]:.1f} % of the exchange median ({'off: --no-auth' if args.no_auth else 'on'} in the "
           "exchange above)")
     if not args.no_real:
-        w = real_split(args.duration)
-        sim = args.duration
-        print(f"coupled real run (Gauss-Seidel, H = dt_vehicle = dt_track = 1e-4 s, {sim} s simulated, zenoh):")
-        for k in ("vehicle", "contact", "track", "exchange", "logging", "total"):
-            print(f"  {k:9s} {w[k]:7.2f} s wall   real-time factor {w[k] / sim:7.1f}")
-        print(f"  logging share of the run: {100 * w['logging'] / w['total']:.2f} % (goal <= 5 %)")
-        print("  (contact is part of vehicle; exchange = waiting for the track minus its reported compute time)")
+        rows = real_split(args.duration, baseline=not args.no_baseline)
+        print(f"coupled real run (suburban-short from 200 m, {args.duration} s simulated, zenoh, two processes); "
+              "per macro step (ms), real-time factor of the loop:")
+        base = rows[-1][1]["real_time_factor"]
+        for name, c, H in rows:
+            split = "  ".join(f"{k} {v:.3f}" for k, v in c["macro_step_cost_ms"].items())
+            print(f"  {name:28s} H = {H * 1e3:4.2g} ms: {split}   RTF {c['real_time_factor']:7.1f} "
+                  f"({c['real_time_factor'] / base:.2f} x the last row)")
+        print("  (exchange = waiting for the track minus its reported compute time: transport and codec)")
 
 
 if __name__ == "__main__":

@@ -172,13 +172,14 @@ def _residual(x_new: RailStates, x_old: RailStates, floor: float) -> float:
     return float(du / max(float(np.linalg.norm(x_new.u_W.ravel())), floor))
 
 
-def _progress(enabled: bool, total: float, desc: str):
-    if not enabled:
-        return None
-    from tqdm import tqdm
+def _progress(enabled: bool, total: float, desc: str, vehicle=None):
+    """The run's progress bar (:mod:`cosim.progress`: simulated time, the car's position, wall s per simulated s,
+    ETA) or None."""
+    from .progress import sim_progress
 
-    return tqdm(total=total, desc=desc, unit="s sim", bar_format="{l_bar}{bar}| {n:.4f}/{total:.4f} s "
-                "[{elapsed}<{remaining}, {rate_fmt}]")
+    sim = getattr(vehicle, "sim", None)
+    position = (lambda: float(sim.s[0])) if sim is not None and hasattr(sim, "s") else None
+    return sim_progress(enabled, total, desc, position)
 
 
 def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_hash: str, recorder=None,
@@ -219,7 +220,7 @@ def drive_vehicle(vehicle, channel: Channel, settings: CouplingSettings, scen_ha
         res.wall["startup"] = time.perf_counter() - wall0  # handshake + the track's start (static solve)
         accel = make_accelerator(settings.acceleration, settings.omega0, settings.reuse) \
             if settings.scheme == "implicit" else None
-        bar = _progress(progress, n_steps * H, f"cosim {settings.scheme}")
+        bar = _progress(progress, n_steps * H, f"cosim {settings.scheme}", vehicle)
         for k in range(n_steps):
             t_next = t0 + (k + 1) * H
             w = {"vehicle": 0.0, "exchange": 0.0, "track": 0.0}

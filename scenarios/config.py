@@ -36,11 +36,13 @@ class RunConfig:
                                     "vehicle run, extracted loads on the FE track), coupled (co-simulation)")
     progress: bool = param(True, "-", "show progress bars")
     coupled_s_start: float | None = param(None, "m", "car-body centre arc length where the coupled run starts "
-                                          "(default: [vehicle.run] s_start); its length is [cosim] duration",
-                                          ge=0.0)
+                                          "(default: [vehicle.run] s_start); it runs for [cosim] duration, or "
+                                          "(duration 0) to the end of the vehicle run: by default the coupled run "
+                                          "covers the realistic loading's whole range", ge=0.0)
     coupled_vehicle_dt: float | None = param(None, "s", "vehicle time step of the coupled run (default: "
-                                             "[vehicle.solver] dt); the explicit exchange with the stiff "
-                                             "rail-contact mode needs about 1e-4 s", gt=0.0)
+                                             "[vehicle.solver] dt); one vehicle step per macro step with the "
+                                             "interface Jacobians (0.5 ms), about 1e-4 s with the plain explicit "
+                                             "exchange", gt=0.0)
 
     def __post_init__(self) -> None:
         if not self.modes:

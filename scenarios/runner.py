@@ -8,7 +8,8 @@ Layout of ``out_dir``::
                   realistic.mcap, CSV, PNG, VTK series
     coupled/      the co-simulation of vehicle and FE track: cosim.mcap
     report/       figures 10-13 and the summary tables, regenerated from the MCAP logs alone
-    run_summary.json   wall time of every analysis next to its simulated time
+    run_summary.json   wall time of every analysis next to its simulated time; for the coupled run also its
+                       stretch, real-time factor and macro-step cost split (:func:`coupled_cost`)
 
 Every analysis writes one MCAP log holding the contact loads on the rails (``/cosim/loads``) and the rail
 displacements at the observation points (``/track/observation``); :mod:`scenarios.report` reads only those logs.
@@ -141,27 +142,95 @@ def _run_realistic(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> 
     return r
 
 
-def _run_coupled(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
+def coupled_range(scn: Scenario) -> tuple[float, float]:
+    """(s_start (m), duration (s)) of the scenario's coupled run: from ``[run] coupled_s_start`` (default: the
+    vehicle run's ``[vehicle.run] s_start``) for ``[cosim] duration`` s, or, when that is 0 (the default), to the
+    end of the vehicle run (``[vehicle.run] t_end``, else ``s_end``, else the front axle 5 m before the end of the
+    line): by default the coupled run covers the realistic loading's whole vehicle run. ConfigError (naming the
+    fields) if that range is empty or leaves the track."""
+    from vehicle_mbs.config import track_end_for_car
+
+    cfg = scn.section("vehicle")
+    run = cfg.run
+    s0 = float(run.s_start if scn.run.coupled_s_start is None else scn.run.coupled_s_start)
+    s_max = track_end_for_car(cfg, scn.section("track").build_geometry())
+    duration = float(scn.section("cosim").duration) if "cosim" in scn.sections else 0.0
+    if duration <= 0.0:
+        if run.t_end is not None and scn.run.coupled_s_start is None:
+            duration = float(run.t_end)
+        else:
+            s1 = float(run.s_end) if run.s_end is not None else s_max
+            duration = (s1 - s0) / float(run.speed)
+    if duration <= 0.0:
+        raise ConfigError(f"{scn.path}: the coupled run from run.coupled_s_start = {s0:g} m has no length (the "
+                          f"vehicle run ends at {s0 + duration * float(run.speed):g} m): start it before the end "
+                          "of the vehicle run, or set cosim.duration (s) > 0.")
+    s_end = s0 + duration * float(run.speed)
+    if s_end > s_max + 1e-6:
+        raise ConfigError(f"{scn.path}: the coupled run from {s0:g} m for {duration:g} s at {float(run.speed):g} m/s "
+                          f"ends at {s_end:g} m, beyond the last car position on the track ({s_max:g} m): shorten "
+                          "cosim.duration or move run.coupled_s_start back.")
+    return s0, duration
+
+
+def coupled_case(scn: Scenario, s_start: float | None = None):
+    """The :class:`cosim.adapters.RealCase` of the scenario's coupled run: its vehicle from ``s_start`` (m, default
+    :func:`coupled_range`'s) with the ``[run] coupled_vehicle_dt`` step. Returns (case, s_start (m), duration (s)
+    of :func:`coupled_range`)."""
     import copy
 
     from cosim.adapters import case_from_scenario
-    from cosim.modes import run_coupled
 
     case = case_from_scenario(scn.path)
-    if scn.run.coupled_s_start is not None or scn.run.coupled_vehicle_dt is not None:
-        # the coupled run is the expensive one: it may cover a chosen stretch (e.g. around an observation point)
-        # with the small vehicle step its explicit exchange needs
+    s0, duration = coupled_range(scn)
+    if s_start is not None:
+        s0 = float(s_start)
+    if s0 != float(scn.section("vehicle").run.s_start) or scn.run.coupled_vehicle_dt is not None:
+        # the coupled run may cover a chosen stretch (e.g. around an observation point) and use its own vehicle
+        # step (one vehicle step per macro step with the interface Jacobians)
         doc = copy.deepcopy(case.doc)
         veh = doc.setdefault("vehicle", {})
-        if scn.run.coupled_s_start is not None:
-            veh.setdefault("run", {})["s_start"] = scn.run.coupled_s_start
-            veh["run"].pop("s_end", None)
+        if s0 != float(scn.section("vehicle").run.s_start):
+            veh.setdefault("run", {})["s_start"] = s0
+            veh["run"].pop("s_end", None)  # the length is the run's duration (coupled_range)
+            veh["run"].pop("t_end", None)
         if scn.run.coupled_vehicle_dt is not None:
             veh.setdefault("solver", {})["dt"] = scn.run.coupled_vehicle_dt
         case = dataclasses.replace(case, doc=doc)
-    res = run_coupled(case, out, progress=progress, log_meta=log_meta)
-    sim_time = float(case.cosim.duration) if case.cosim.duration > 0 else _vehicle_run_time(scn)
-    return {"files": dict(res.files), "simulated_time": sim_time, "wall_split": dict(res.wall)}
+    return case, s0, duration
+
+
+def _run_coupled(scn: Scenario, out: Path, progress: bool, log_meta: dict) -> dict:
+    from cosim.modes import run_coupled
+
+    case, s0, duration = coupled_case(scn)
+    res = run_coupled(case, out, progress=progress, log_meta=log_meta, duration=duration)
+    return {"files": dict(res.files), "simulated_time": duration, "s_start": s0,
+            "s_end": s0 + duration * float(scn.section("vehicle").run.speed), "wall_split": dict(res.wall),
+            **coupled_cost(res, duration)}
+
+
+def coupled_cost(res, duration: float) -> dict:
+    """The cost figures of a coupled run (``cosim.modes.run_coupled``'s :class:`~cosim.modes.ModeResult`) for
+    ``run_summary.json``: ``real_time_factor`` (wall of the coupled loop / simulated time, -), ``macro_steps``,
+    ``macro_step_s`` (s) and ``macro_step_cost_ms``, the mean wall time per macro step (ms) split into vehicle
+    (its dynamics without the contact), contact (the wheel-rail contact evaluation), track (the FE track's
+    compute, as it reports it), exchange (transport and codec of both messages, waiting), logging (the records
+    handed to the log process) and other (the rest of the loop: progress, stations, bookkeeping), and
+    ``setup_s`` (settling, the track's start, process start-up: wall outside the loop)."""
+    w = res.wall
+    r = res.info.get("result")
+    n = max(int(getattr(r, "steps", 0) or 0), 1)
+    loop = float(w.get("total", 0.0)) - float(w.get("startup", 0.0))
+    contact = float(w.get("contact", 0.0))
+    parts = {"vehicle": float(w.get("vehicle", 0.0)) - contact, "contact": contact,
+             "track": float(w.get("track", 0.0)), "exchange": float(w.get("exchange", 0.0)),
+             "logging": float(w.get("logging", 0.0))}
+    parts["other"] = max(0.0, loop - sum(parts.values()))
+    return {"real_time_factor": loop / duration if duration > 0 else None, "macro_steps": n,
+            "macro_step_s": duration / n, "loop_wall_s": loop,
+            "macro_step_cost_ms": {k: 1e3 * v / n for k, v in parts.items()},
+            "setup_s": float(w.get("setup", 0.0)) + float(w.get("startup", 0.0))}
 
 
 MODE_RUNNERS = {"simplified": _run_simplified, "realistic": _run_realistic, "coupled": _run_coupled}
@@ -239,9 +308,8 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
     for m in modes:
         if m not in MODE_RUNNERS:
             raise ConfigError(f"analysis {m!r} is unknown; choose from {', '.join(MODE_RUNNERS)}.")
-    if "coupled" in modes and scn.run.coupled_s_start is not None and scn.section("cosim").duration <= 0:
-        raise ConfigError(f"{scn.path}: run.coupled_s_start is set, so the coupled run needs its length: set "
-                          f"cosim.duration (s) > 0.")
+    if "coupled" in modes:
+        coupled_range(scn)  # the coupled stretch lies on the track (ConfigError otherwise, before any output)
     preflight(scn, modes)
     out = Path(out_dir) if out_dir is not None else Path("runs") / scn.name
     run_id = prepare_output(out, scn, modes)
@@ -270,6 +338,8 @@ def run_scenario(path, out_dir=None, only=None, progress=True, report=True) -> d
             entry = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
                      "traceback": traceback.format_exc(limit=8)}
         entry["wall_time_s"] = time.perf_counter() - t0
+        if entry.get("simulated_time"):  # the whole analysis (set-up included) against its simulated time
+            entry["wall_per_simulated"] = entry["wall_time_s"] / entry["simulated_time"]
         summary["modes"][m] = entry
     if report:
         t0 = time.perf_counter()
@@ -335,7 +405,14 @@ class Derailed(RuntimeError):
 
 def _log_table(summary: dict) -> None:
     """The run's summary table, one INFO record per line (the command line prints them on stdout)."""
-    log.info(f"{'analysis':<12} {'status':<8} {'simulated (s)':>14} {'wall (s)':>10}")
+    log.info(f"{'analysis':<12} {'status':<8} {'simulated (s)':>14} {'wall (s)':>10} {'wall/simulated':>15}")
     for m, e in summary["modes"].items():
         sim = e.get("simulated_time")
-        log.info(f"{m:<12} {e['status']:<8} {sim if sim is None else round(sim, 2)!s:>14} {e['wall_time_s']:>10.1f}")
+        ratio = e.get("wall_per_simulated")
+        log.info(f"{m:<12} {e['status']:<8} {sim if sim is None else round(sim, 2)!s:>14} {e['wall_time_s']:>10.1f} "
+                 f"{'' if ratio is None else f'{ratio:.1f}':>15}")
+    c = summary["modes"].get("coupled", {})
+    if c.get("macro_step_cost_ms"):
+        split = ", ".join(f"{k} {v:.2f}" for k, v in c["macro_step_cost_ms"].items())
+        log.info(f"coupled: {c['macro_steps']} macro steps of {1e3 * c['macro_step_s']:.3g} ms, real-time factor "
+                 f"{c['real_time_factor']:.1f} (the loop; set-up {c['setup_s']:.0f} s); per macro step (ms): {split}")

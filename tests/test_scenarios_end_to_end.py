@@ -51,6 +51,29 @@ def test_every_output_is_present(run):
     assert list((out / "realistic" / "vtk").glob("*.vtu")), "no VTK frames of the realistic run"
 
 
+def test_the_coupled_run_covers_the_whole_window_and_reports_its_cost(run):
+    out, summary, scn = run
+    c = summary["modes"]["coupled"]
+    run_cfg = scn.section("vehicle").run
+    # the whole vehicle run of the realistic loading (165-585 m at 60 km/h), not a piece of it
+    assert c["s_start"] == run_cfg.s_start and c["s_end"] == pytest.approx(run_cfg.s_end)
+    assert c["simulated_time"] == pytest.approx((run_cfg.s_end - run_cfg.s_start) / run_cfg.speed)
+    H = scn.section("cosim").coupling.macro_step
+    assert c["macro_steps"] == round(c["simulated_time"] / H)
+    split = c["macro_step_cost_ms"]
+    assert set(split) == {"vehicle", "contact", "track", "exchange", "logging", "other"}
+    assert all(v >= 0.0 for v in split.values())
+    assert sum(split.values()) * 1e-3 * c["macro_steps"] == pytest.approx(c["loop_wall_s"], rel=1e-9)
+    assert c["real_time_factor"] == pytest.approx(c["loop_wall_s"] / c["simulated_time"])
+    assert c["wall_per_simulated"] == pytest.approx(c["wall_time_s"] / c["simulated_time"])
+    forces, disps, _ = _records(run)
+    f = forces["coupled"]
+    # every wheel's loads from the start of the window to its end, and both observation points passed
+    assert f.s_wheel.min() < run_cfg.s_start - 9.0 and f.s_wheel.max() > run_cfg.s_end + 9.0
+    d = disps["coupled"]
+    assert np.all(np.abs(d.vertical).max(axis=0) > 0.1e-3), "a car passing loads every observed rail"
+
+
 def _records(run):
     out, _, scn = run
     geometry = scn.section("track").build_geometry()
