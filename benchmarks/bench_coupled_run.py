@@ -10,7 +10,9 @@ settling, process start, static solve apart), the mean cost per macro step split
 contact (the wheel-rail contact evaluation), track (the FE track's compute as it reports it), exchange (transport
 and codec), logging (records handed to the log process) and other; the log's size per simulated second; then the
 baseline: the vehicle alone on the rigid track (``cosim.modes.extract``, same step, same stretch, its load history
-logged) and the ratio of the two real-time factors; the load average before and after.
+logged) and the ratio of the two real-time factors; the peak resident memory of the vehicle's process and of its
+largest child (the track process), to see that it does not grow with the length of the run; the load average
+before and after.
 
     PYTHONPATH=. python benchmarks/bench_coupled_run.py [SCENARIO] [--duration 5] [--s-start 330] [--no-baseline]
         [--transport inprocess] [--out DIR]
@@ -62,6 +64,11 @@ def main() -> None:
         print(f"coupled: {c['macro_steps']} macro steps, loop {c['loop_wall_s']:.1f} s wall, real-time factor "
               f"{c['real_time_factor']:.2f} (set-up {c['setup_s']:.1f} s, whole {wall:.1f} s = "
               f"{wall / duration:.2f} x simulated); log {size / 1e6 / duration:.2f} MB per simulated s")
+        import resource
+
+        rss = [resource.getrusage(w).ru_maxrss / 1024 for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+        print(f"  peak resident memory: this process (vehicle) {rss[0]:.0f} MB, its largest child (the track or "
+              f"the log writer) {rss[1]:.0f} MB")
         split = c["macro_step_cost_ms"]
         total = sum(split.values())
         print("  per macro step (ms): " + "  ".join(f"{k} {v:.3f} ({100 * v / total:.0f} %)"

@@ -62,12 +62,13 @@ class SimProgress:
         if n1 > n0 and w1 > w0:
             parts.append(f"{(w1 - w0) / (n1 - n0):.1f} s wall/s sim")
         self.bar.set_postfix_str(", ".join(parts), refresh=False)
-        step = round(min(self._n, self.total) - self._shown, 6)
-        if step > 0:
-            self.bar.update(step)
-            self._shown += step
-        else:
-            self.bar.refresh()
+        shown = round(min(self._n, self.total), 6)
+        if shown > self._shown:
+            # tqdm adds the increments up; its n is then set to the rounded total shown (no drift past the end)
+            self.bar.n = self._shown
+            self.bar.update(shown - self._shown)
+            self.bar.n = self._shown = shown
+        self.bar.refresh()
 
     def close(self) -> None:
         self._redraw(time.perf_counter())

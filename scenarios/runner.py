@@ -148,18 +148,21 @@ def coupled_range(scn: Scenario) -> tuple[float, float]:
     end of the vehicle run (``[vehicle.run] t_end``, else ``s_end``, else the front axle 5 m before the end of the
     line): by default the coupled run covers the realistic loading's whole vehicle run. ConfigError (naming the
     fields) if that range is empty or leaves the track."""
-    from vehicle_mbs.config import track_end_for_car
+    from vehicle_mbs.config import car_half_length, track_end_for_car
 
     cfg = scn.section("vehicle")
     run = cfg.run
     s0 = float(run.s_start if scn.run.coupled_s_start is None else scn.run.coupled_s_start)
-    s_max = track_end_for_car(cfg, scn.section("track").build_geometry())
+    geometry = scn.section("track").build_geometry()
+    # the vehicle file's own bound for run.s_end (the leading axle on the track), and a default run's end
+    s_max = float(getattr(geometry, "s_end", geometry.length)) - car_half_length(cfg.vehicle)
+    s_default = track_end_for_car(cfg, geometry)
     duration = float(scn.section("cosim").duration) if "cosim" in scn.sections else 0.0
     if duration <= 0.0:
         if run.t_end is not None and scn.run.coupled_s_start is None:
             duration = float(run.t_end)
         else:
-            s1 = float(run.s_end) if run.s_end is not None else s_max
+            s1 = float(run.s_end) if run.s_end is not None else s_default
             duration = (s1 - s0) / float(run.speed)
     if duration <= 0.0:
         raise ConfigError(f"{scn.path}: the coupled run from run.coupled_s_start = {s0:g} m has no length (the "
@@ -168,7 +171,8 @@ def coupled_range(scn: Scenario) -> tuple[float, float]:
     s_end = s0 + duration * float(run.speed)
     if s_end > s_max + 1e-6:
         raise ConfigError(f"{scn.path}: the coupled run from {s0:g} m for {duration:g} s at {float(run.speed):g} m/s "
-                          f"ends at {s_end:g} m, beyond the last car position on the track ({s_max:g} m): shorten "
+                          f"ends at {s_end:g} m, beyond the last car position on the track ({s_max:g} m, the leading axle at the "
+                          "end): shorten "
                           "cosim.duration or move run.coupled_s_start back.")
     return s0, duration
 

@@ -16,9 +16,9 @@ MASS = 44482.0  # kg, the Manchester car (32000 + 2 x 2615 + 4 x 1813), scenario
 
 def test_coupled_run_starts_in_static_equilibrium(tmp_path):
     doc = load_toml("scenarios/suburban-short.toml")  # car centre at s = 165 m: every axle on the straight
-    doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4  # the coupled run's vehicle step ([run] coupled_vehicle_dt)
+    doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4  # 0.1 ms vehicle steps: 200 load samples in 20 ms
     doc["cosim"]["observation_points"] = []
-    case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
+    case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))  # the scenario's exchange
     res = run_coupled(case, tmp_path, transport="inprocess", duration=0.02, progress=False, log_process=False)
     L = loads_history(read_log(res.files["cosim_mcap"]))
     assert L.m >= 190 and L.t[-1] > 0.019
@@ -44,6 +44,10 @@ def test_coupled_creep_forces_are_smooth_with_the_contact_dampers(tmp_path):
     doc["vehicle"]["run"] = {"s_start": 330.0, "s_end": 585.0}  # every axle in the curve
     doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
     doc["cosim"]["observation_points"] = []
+    # the explicit exchange at 0.1 ms steps this test is about (the scenario's own runs Gauss-Seidel at 0.5 ms with
+    # the interface Jacobians), with its rate of the dampers' records (every 5 ms)
+    doc["cosim"].update({"track_dt": 1e-4, "log_every": 50})
+    doc["cosim"]["coupling"].update({"macro_step": 1e-4, "interface_jacobians": False, "extrapolation": "linear"})
     case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
     res = run_coupled(case, tmp_path, transport="inprocess", duration=0.03, progress=False, log_process=False)
     log = read_log(res.files["cosim_mcap"])

@@ -26,6 +26,7 @@ def _run(tmp_path, H, jac):
     doc["vehicle"].setdefault("solver", {})["dt"] = 1e-4
     doc["cosim"]["observation_points"] = []
     doc["cosim"]["log_every"] = 1
+    doc["cosim"]["track_dt"] = 1e-4  # the track at 0.1 ms in both runs (the reference's step)
     # with the Jacobians the vehicle holds the last rail state over the macro step (linear extrapolation of a rail
     # whose ~1 kHz mode the 2 kHz exchange aliases drove a macro-step sawtooth of +-8 kN, cosim/README.md)
     doc["cosim"]["coupling"].update({"macro_step": H, "interface_jacobians": jac,

@@ -25,7 +25,8 @@ through cosim's ``TrackAdapter`` / ``FieldProvider`` nor the compiled reader of 
   stays right (the loads are the car's weight either way), as it should.
 
 The run: scenarios/suburban-short.toml with every axle on the straight (car centre at 165 m), 20 ms coupled at the
-shipped 0.1 ms macro step, in-process transport.
+explicit 0.1 ms macro step (pinned: the scenario now ships 0.5 ms with the interface
+Jacobians), in-process transport.
 """
 
 from pathlib import Path
@@ -93,6 +94,10 @@ def soft_run(tmp_path_factory):
     doc["cosim"]["log_every"] = 20  # rail states every 2 ms (the test's instants), whatever the demo logs
     # the soft track's static start takes longer than the stiff one's; on a busy machine more than the default 60 s
     doc["cosim"]["coupling"].update({"timeout": 900.0, "connect_timeout": 900.0})
+    # the explicit exchange at 0.1 ms this test was written for (the scenario's own is Gauss-Seidel at 0.5 ms with
+    # the interface Jacobians): vehicle, track and macro step 0.1 ms
+    doc["cosim"]["track_dt"] = 1e-4
+    doc["cosim"]["coupling"].update({"macro_step": 1e-4, "interface_jacobians": False, "extrapolation": "linear"})
     case = RealCase(doc, "scenarios", cosim_section_from_mapping(doc["cosim"]))
     out = tmp_path_factory.mktemp("soft")
     res = run_coupled(case, out, transport="inprocess", duration=0.02, progress=False, log_process=False)

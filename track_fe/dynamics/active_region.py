@@ -313,7 +313,19 @@ class ActiveRegionIntegrator:
         u, v, a = self._transfer(state, new)  # before replacing self.region: it reads the old region's buffers
         self.region = new
         self.info["moves"] += 1
-        f_r = self._region_load(state.load, new.lo, new.hi) if state.load is not None else np.zeros(new.hi - new.lo)
+        # the load applied at t_n (the next step's f_n) moves with the state: the old region's vector, not the
+        # load recomputed from ``state.load``, which lacks the implicit contact terms -D_c v_n - K_c u_n of a step
+        # with dampers (with the interface stiffness that is ~k_n u, some 500 kN per wheel: recomputing it kicked
+        # the rail at every move, 0.9 m/s). Without dampers the two are the same numbers (bitwise).
+        f_r = np.zeros(new.hi - new.lo)
+        if state.f_r is not None:
+            a0, a1 = max(state.lo, new.lo), min(state.hi, new.hi)
+            if a1 > a0:
+                f_r[a0 - new.lo : a1 - new.lo] = state.f_r[a0 - state.lo : a1 - state.lo]
+            if state.load is not None:
+                self._region_load(state.load, new.lo, new.hi)  # a load the new region does not hold is an error
+        elif state.load is not None:
+            f_r = self._region_load(state.load, new.lo, new.hi)
         return ActiveState(state.t, new.lo, new.hi, self.n, u, v, a, f_r, state.load, self._buffers(new))
 
     def _transfer(self, state: ActiveState, new: _Region) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -273,8 +273,9 @@ class TrackSimulation:
         f = self.nodal_load(loads_eff) if nodal is None or damper is not None else nodal
         impl = self.integrator.impl
         if isinstance(impl, ActiveRegionIntegrator) and not np.any(f.values != 0.0):
-            # no force: let the region follow the (unloaded) contact points, else keep it
-            rng = self._points_range(loads_next) or self._s_range
+            # no force: let the region follow the (unloaded) contact points, else keep it; a sample without any
+            # active point (all wheels off the rails for a step: its slots' positions are not contact points) keeps it
+            rng = (self._points_range(loads_next) if loads_next.active.any() else None) or self._s_range
             state = impl.step(state, f, s_range=rng, damper=damper)
             self._s_range = rng
         else:
