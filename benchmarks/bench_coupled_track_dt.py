@@ -10,7 +10,9 @@ held over the step, the dampers and the stiffness integrated implicitly against 
 each step of ``--dts``; the first replay at the coupled run's own step must reproduce the run's logged
 observation (printed: a check that the replay is the run). Printed per track step: the largest difference of the
 vertical and the lateral rail displacement at the observation point (both rails) from the finest step's, relative
-to the finest step's peak, and the track's wall time per simulated second.
+to the finest step's peak, and the track's wall time per simulated second; once for the samples as sent (what the
+coupled track integrates) and once for their forces alone (dampers and stiffness stripped: the plain "same
+loads", where the stiff contact spring does not tie the rail to the coupled run's rail displacement u_ref_W).
 
     PYTHONPATH=. python benchmarks/bench_coupled_track_dt.py [SCENARIO] [--s-start 165] [--duration 2]
         [--dts 5e-4,2.5e-4,1e-4] [--point 180]
@@ -43,14 +45,25 @@ class _Keep:
         self.obs.append(np.stack([track_obs["vertical"], track_obs["lateral"]]))
 
 
-def replay(case, dt: float, loads0, steps: list, H: float) -> tuple[np.ndarray, float]:
+def _forces_only(loads):
+    """The samples without their implicit terms (dampers, stiffness): the forces ``f_W`` as given."""
+    from cosim.signals import ContactLoads
+
+    return ContactLoads(loads.t, loads.side, loads.wheel, loads.s_rail, loads.p_contact_W, loads.f_W, loads.active,
+                        patch=loads.patch)
+
+
+def replay(case, dt: float, loads0, steps: list, H: float, forces_only: bool = False) -> tuple[np.ndarray, float]:
     """The track at step ``dt`` (s) under the coupled run's samples: (observations (k, 2, p, 2) m: vertical /
-    lateral at the points, both rails, at every macro-step end; track wall time s)."""
+    lateral at the points, both rails, at every macro-step end; track wall time s). ``forces_only``: the samples'
+    forces alone, without the dampers and the interface stiffness."""
     from cosim.adapters import build_track
     from cosim.fields import LoadField
     from cosim.signals import ContactLoads
 
     tr = build_track(case, dt)
+    if forces_only:
+        loads0, steps = _forces_only(loads0), [_forces_only(x) for x in steps]
     tr.start(loads0)
     t0 = float(loads0.t[-1])
     tail = loads0.sample(-1)
@@ -96,23 +109,27 @@ def main() -> None:
     run_inprocess(veh, build_track(case), settings, "bench", keep)
     print(f"coupled run: {len(keep.loads)} macro steps, {time.perf_counter() - c:.1f} s wall")
     logged = np.array(keep.obs)
-    res = {}
-    for dt in dts:
-        obs, wall = replay(case, dt, loads0, keep.loads, H)
-        res[dt] = (obs, wall)
-        if abs(dt - case.cosim.track_dt) < 1e-12:
-            d = np.abs(obs - logged).max()
-            print(f"  replay at the run's own step {dt * 1e3:g} ms against the run's observations: max difference "
-                  f"{d:.3e} m")
-    ref = res[dts[-1]][0]
-    print(f"  {'track step':>10s} {'vertical':>10s} {'lateral':>10s} {'track wall / s sim':>19s}   (max |u - u_ref| / "
-          f"max |u_ref| at {point:g} m, both rails; u_ref: {dts[-1] * 1e3:g} ms)")
-    for dt in dts:
-        obs, wall = res[dt]
-        err = [np.abs(obs[:, q] - ref[:, q]).max() / np.abs(ref[:, q]).max() for q in (0, 1)]
-        print(f"  {dt * 1e3:8.3g} ms {100 * err[0]:9.3f} % {100 * err[1]:9.3f} % {wall / a.duration:19.2f}")
-    print(f"  peaks of u_ref: vertical {np.abs(ref[:, 0]).max() * 1e3:.4f} mm, lateral "
-          f"{np.abs(ref[:, 1]).max() * 1e3:.4f} mm; load average at the end {os.getloadavg()[0]:.2f}")
+    for forces_only in (False, True):
+        res = {}
+        for dt in dts:
+            obs, wall = replay(case, dt, loads0, keep.loads, H, forces_only)
+            res[dt] = (obs, wall)
+            if not forces_only and abs(dt - case.cosim.track_dt) < 1e-12:
+                d = np.abs(obs - logged).max()
+                print(f"  replay at the run's own step {dt * 1e3:g} ms against the run's observations: max "
+                      f"difference {d:.3e} m")
+        ref = res[dts[-1]][0]
+        print("  the samples' forces alone (no dampers, no interface stiffness):" if forces_only else
+              "  the samples as sent (forces, dampers c_W, interface stiffness k_W; as the coupled track):")
+        print(f"  {'track step':>10s} {'vertical':>10s} {'lateral':>10s} {'track wall / s sim':>19s}   (max |u - "
+              f"u_ref| / max |u_ref| at {point:g} m, both rails; u_ref: {dts[-1] * 1e3:g} ms)")
+        for dt in dts:
+            obs, wall = res[dt]
+            err = [np.abs(obs[:, q] - ref[:, q]).max() / np.abs(ref[:, q]).max() for q in (0, 1)]
+            print(f"  {dt * 1e3:8.3g} ms {100 * err[0]:9.3f} % {100 * err[1]:9.3f} % {wall / a.duration:19.2f}")
+        print(f"  peaks of u_ref: vertical {np.abs(ref[:, 0]).max() * 1e3:.4f} mm, lateral "
+              f"{np.abs(ref[:, 1]).max() * 1e3:.4f} mm")
+    print(f"  load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
