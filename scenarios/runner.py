@@ -171,9 +171,8 @@ def coupled_range(scn: Scenario) -> tuple[float, float]:
     s_end = s0 + duration * float(run.speed)
     if s_end > s_max + 1e-6:
         raise ConfigError(f"{scn.path}: the coupled run from {s0:g} m for {duration:g} s at {float(run.speed):g} m/s "
-                          f"ends at {s_end:g} m, beyond the last car position on the track ({s_max:g} m, the leading axle at the "
-                          "end): shorten "
-                          "cosim.duration or move run.coupled_s_start back.")
+                          f"ends at {s_end:g} m, beyond the last car position on the track ({s_max:g} m, the leading "
+                          "axle at the end): shorten cosim.duration or move run.coupled_s_start back.")
     return s0, duration
 
 

@@ -5,7 +5,7 @@ A region move must carry the load applied at t_n over, the implicit terms -D_c v
 interface stiffness that term is ~k_n u ~ 500 kN per wheel); recomputed from the load sample alone it kicked the
 rail at every move (0.9 m/s in the coupled suburban run). Oracle: the full-length trapezoidal solution
 (``method = "full"``) under the same load samples, computed here; the active region's own accuracy against it is
-~1e-4 of the peak with the default margins (track_fe.integration)."""
+~1e-4 of the peak with the default margins (track_fe.dynamics.integration)."""
 
 import dataclasses
 from pathlib import Path
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from track_fe.config import load_track_config
-from track_fe.integration import IntegrationConfig
-from track_fe.rail_loads import RailLoads
-from track_fe.simulation import TrackSimulation
+from track_fe.dynamics.integration import IntegrationConfig
+from track_fe.loads.rail_loads import RailLoads
+from track_fe.loads.simulation import TrackSimulation
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 5e-4  # s, the coupled run's track step
