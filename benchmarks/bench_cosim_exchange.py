@@ -77,7 +77,9 @@ at load ~2, exchange 554-603 vs 598-633 us, raw frames 223-244 vs 245-267 us, wi
 
 Run: ``.venv/bin/python benchmarks/bench_cosim_exchange.py [--n 2000] [--no-real] [--duration 0.05] [--no-baseline]
 [--dampers] [--zenoh KEY=VALUE]``
-(``--dampers``: LOADS also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by
+(the real runs: use ``--duration 0.5`` or more; a 0.05 s run of 100 macro steps is dominated by the first steps'
+one-time costs, e.g. 300 ms per macro step of the vehicle at load 10 on 2026-12-21 22:45; ``--dampers``: LOADS
+also carries the optional contact dampers c_W, v_ref_W that the coupled run now sends by
 default; ``--zenoh``: a ``[cosim.zenoh]`` setting for both processes, repeatable, e.g. ``--zenoh lowlatency=false``)
 """
 
