@@ -48,15 +48,11 @@ def model_geo():
     return model, straight_track(model, 1.435, "1/40")
 
 
-@pytest.mark.parametrize("y, dz, psi", [(0.0, 1e-3, 0.0), (0.004, 5e-4, 0.003), (-0.006, 2e-3, -0.005),
-                                        (0.007, 3e-3, 0.008), (0.002, 4e-3, -0.008)])
-def test_scan_clearance_bound_is_below_the_true_3d_clearance(model_geo, y, dz, psi):
-    """The bound that lets scans be skipped must never exceed the true distance between the flange set (3D
-    surface of revolution, yawed) and the rail, found here by brute force with a k-d tree."""
-    from scipy.spatial import cKDTree
-
+def _candidates(model_geo, y, dz, psi):
+    """The packed scan candidates of one wheelset at s = 10 m, lateral shift y (m), height dz (m) above rail
+    contact and yaw psi (rad): (model, p (1,3), A (3,3), rail expansions, cf, ci)."""
     from contact.search import pack_candidates
-    from contact.surfaces import axle_frame, rigid_expansion
+    from contact.surfaces import rigid_expansion
 
     model, geo = model_geo
     zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
@@ -65,6 +61,19 @@ def test_scan_clearance_bound_is_below_the_true_3d_clearance(model_geo, y, dz, p
     p = np.array([[10.0, y, zc + model.r0 + dz]])
     exps = tuple(rigid_expansion(geo, side, np.array([10.0])) for side in (0, 1))
     cf, ci = pack_candidates(model.pack, p, A[None], model.L, model.r0, exps)
+    return model, p, A, exps, cf, ci
+
+
+@pytest.mark.parametrize("y, dz, psi", [(0.0, 1e-3, 0.0), (0.004, 5e-4, 0.003), (-0.006, 2e-3, -0.005),
+                                        (0.007, 3e-3, 0.008), (0.002, 4e-3, -0.008)])
+def test_scan_clearance_bound_is_below_the_true_3d_clearance(model_geo, y, dz, psi):
+    """The bound that lets scans be skipped must never exceed the true distance between the flange set (3D
+    surface of revolution, yawed) and the rail, found here by brute force with a k-d tree."""
+    from scipy.spatial import cKDTree
+
+    from contact.surfaces import axle_frame
+
+    model, p, A, exps, cf, ci = _candidates(model_geo, y, dz, psi)
     pk = model.pack
     ex, ey, ez = (v[0] for v in axle_frame(A[None]))
     for side in (0, 1):
@@ -93,17 +102,9 @@ def test_scan_clearance_bound_is_below_the_true_3d_clearance(model_geo, y, dz, p
                                         (0.008, 2e-3, 0.006)])
 def test_vectorized_scan_equals_the_scalar_loop(model_geo, y, dz, psi):
     from contact._scan_np import scan_np
-    from contact.search import pack_candidates
-    from contact.surfaces import rigid_expansion
 
     scalar = getattr(K, "_scan_scalar", None) or getattr(K._scan, "py_func", K._scan)
-    model, geo = model_geo
-    zc = geo.rail(0, np.array([10.0])).r_head_W[0, 2]
-    c, s = np.cos(psi), np.sin(psi)
-    A = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    p = np.array([[10.0, y, zc + model.r0 + dz]])
-    exps = tuple(rigid_expansion(geo, side, np.array([10.0])) for side in (0, 1))
-    cf, ci = pack_candidates(model.pack, p, A[None], model.L, model.r0, exps)
+    model, p, A, exps, cf, ci = _candidates(model_geo, y, dz, psi)
     pk = model.pack
     for j in range(4):
         res = []

@@ -173,17 +173,24 @@ while True:
 """
 
 
-def test_sigkilled_writer_leaves_a_readable_file(tmp_path):
-    path = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(path)], stdout=subprocess.PIPE, text=True)
+def _kill_writer_after(script: str, path, t_kill: float) -> float:
+    """Run ``script`` (a writer printing its simulated time) on ``path``, SIGKILL it once it printed ``t_kill`` (s)
+    or after 60 s, and return the last time it printed (s)."""
+    proc = subprocess.Popen([sys.executable, "-c", script, str(path)], stdout=subprocess.PIPE, text=True)
     last = 0.0
     deadline = time.monotonic() + 60
-    while last < 0.8 and time.monotonic() < deadline:
+    while last < t_kill and time.monotonic() < deadline:
         line = proc.stdout.readline()
         if line:
             last = float(line)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    return last
+
+
+def test_sigkilled_writer_leaves_a_readable_file(tmp_path):
+    path = tmp_path / "killed.mcap"
+    last = _kill_writer_after(WRITER, path, 0.8)
     log = read_log(path)
     assert not log.complete
     ts = [m["t"] for m in log.topic("/cosim/timing")]
@@ -209,15 +216,7 @@ while True:
 
 def test_process_writer_finishes_the_file_when_its_parent_is_killed(tmp_path):
     path = tmp_path / "proc.mcap"
-    proc = subprocess.Popen([sys.executable, "-c", PROC_WRITER, str(path)], stdout=subprocess.PIPE, text=True)
-    last = 0.0
-    deadline = time.monotonic() + 60
-    while last < 0.3 and time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if line:
-            last = float(line)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    last = _kill_writer_after(PROC_WRITER, path, 0.3)
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline:  # the logger child closes the file within ~0.5 s
         if path.exists() and path.read_bytes()[-8:] == bytes([137, 77, 67, 65, 80, 48, 13, 10]) and \

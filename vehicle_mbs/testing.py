@@ -20,19 +20,13 @@ import numpy as np
 __all__ = ["ArcGeometry", "SimpleRailPose", "PlaceholderPoint", "PlaceholderWheelRail"]
 
 
-def _rx(a: np.ndarray) -> np.ndarray:
+def _rotation(a: np.ndarray, axis: int) -> np.ndarray:
+    """Rotations by the angles ``a`` (rad, any shape) about the coordinate axis ``axis`` (0 x, 2 z): (..., 3, 3)."""
     c, s = np.cos(a), np.sin(a)
+    i, j = [k for k in range(3) if k != axis]
     out = np.zeros(np.shape(a) + (3, 3))
-    out[..., 0, 0] = 1.0
-    out[..., 1, 1], out[..., 1, 2], out[..., 2, 1], out[..., 2, 2] = c, -s, s, c
-    return out
-
-
-def _rz(a: np.ndarray) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(np.shape(a) + (3, 3))
-    out[..., 2, 2] = 1.0
-    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., axis, axis] = 1.0
+    out[..., i, i], out[..., i, j], out[..., j, i], out[..., j, j] = c, -s, s, c
     return out
 
 
@@ -82,7 +76,7 @@ class ArcGeometry:
         else:
             r = np.stack([np.sin(th) / k, (1 - np.cos(th)) / k, np.zeros_like(s)], axis=-1)
         phi = math.asin(self.h_value / self.D)
-        A = _rz(th) @ _rx(np.full_like(s, phi))
+        A = _rotation(th, 2) @ _rotation(np.full_like(s, phi), 0)
         return r, A
 
     def rail(self, side: int, s, *, irregular: bool = True) -> SimpleRailPose:
@@ -92,7 +86,7 @@ class ArcGeometry:
         y = sign * self.D / 2
         r_head = r_c + A[..., :, 1] * y
         # rail top turned towards the track centre: left rail rolled by +incl about xi, right by -incl
-        A_r = A @ _rx(np.full_like(s, sign * self.inclination))
+        A_r = A @ _rotation(np.full_like(s, sign * self.inclination), 0)
         r_cent = r_head - A_r[..., :, 2] * self.centroid_depth
         s_rail = s * (1 - self.kappa_value * y)
         dr = A[..., :, 0] * (1 - self.kappa_value * y)
