@@ -31,7 +31,7 @@ def main() -> None:
     from cosim.adapters import RealCase
     from cosim.config import cosim_section_from_mapping
     from cosim.modes import extract
-    from cosim.scene import write_scene
+    from cosim.scene_file import write_scene
     from railcore.strict import load_toml
 
     doc = load_toml(REPO / "scenarios/suburban-short.toml")

@@ -90,7 +90,8 @@ def _plot(args) -> int:
 
 
 def _scene(args) -> int:
-    from .scene import SceneSettings, write_scene
+    from .scene import SceneSettings
+    from .scene_file import write_scene
 
     cfg = SceneSettings(rate=args.rate, rail_scale=args.rail_scale, force_scale=args.force_scale)
     info = write_scene(args.log, args.out, cfg)

@@ -1,9 +1,9 @@
 """The run as a Foxglove 3D scene: car body, bogies, wheelsets, rails, contact patches and forces (issue 19).
 
 Written with Foxglove's well-known schemas (``foxglove_schemas_protobuf``, protobuf encoding) into MCAP by
-``railcosim scene LOG.mcap --out scene.mcap`` (:func:`write_scene`, from any railcosim log) or during a run
-(``[cosim] scene = true``: :class:`SceneStream` is fed by the log writer, the scene topics land in the run's own
-log). Open either file in Foxglove with ``docs/foxglove-layout.json``.
+``railcosim scene LOG.mcap --out scene.mcap`` (:func:`cosim.scene_file.write_scene`, from any railcosim log) or
+during a run (``[cosim] scene = true``: :class:`SceneStream` is fed by the log writer, the scene topics land in the
+run's own log). Open either file in Foxglove with ``docs/foxglove-layout.json``.
 
 Topics (log time = simulated time, ns; every frame ``rate`` Hz, default 50):
 
@@ -53,32 +53,27 @@ import time
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = [
-    "BODY_FRAMES",
-    "SCENE_TOPICS",
-    "SceneGeometry",
-    "SceneSettings",
-    "SceneStream",
-    "body_sizes",
-    "nadal_colour",
-    "wheel_forces",
-    "write_scene",
-]
+from .scene_geometry import (
+    AXLE_DIAMETER,
+    BODY_FRAMES,
+    WHEEL_WIDTH,
+    SceneGeometry,
+    nadal_colour,
+    quaternion_xyzw,
+    wheel_forces,
+    x_axis_to,
+)
+from .scene_messages import FoxgloveMessages
 
-#: child frames of ``track`` in /tf, in the order of the vehicle's bodies (vehicle_mbs.model.BODY_NAMES)
-BODY_FRAMES = ("car_body", "bogie_front", "bogie_rear", "wheelset_1", "wheelset_2", "wheelset_3", "wheelset_4")
+__all__ = ["SCENE_TOPICS", "SceneSettings", "SceneStream"]
+
 SCENE_TOPICS = ("/tf", "/scene/track", "/scene/rails", "/scene/vehicle", "/scene/contact", "/scene/labels",
                 "/plot/wheels",
                 "/plot/rail", "/plot/observation")
-
-#: display-only dimensions that a vehicle file does not hold (m): wheel width (S1002 wheels are 135 mm wide),
-#: axle diameter, bogie frame height, sleeper width
-WHEEL_WIDTH, AXLE_DIAMETER, BOGIE_HEIGHT, SLEEPER_WIDTH = 0.135, 0.18, 0.30, 0.25
 
 
 @dataclass(frozen=True)
@@ -104,218 +99,6 @@ class SceneSettings:
                 raise ConfigError(f"scene {name} = {v!r} must be a finite number > 0.")
 
 
-def body_sizes(vehicle) -> dict[str, Any]:
-    """Display sizes (m) of the bodies from a ``vehicle_mbs.config.VehicleParams`` (each box centred on the body's
-    CG, the body frame's origin):
-
-    * car body box: length 2 (bogie_semi_spacing + semi_wheelbase + wheel_radius), width
-      2 secondary_lateral_semi_spacing + 0.8, from secondary_height above the rail up to 2 cg_height -
-      secondary_height (symmetric about the CG);
-    * bogie frame box: length 2 (semi_wheelbase + wheel_radius), width 2 primary_lateral_semi_spacing, height
-      BOGIE_HEIGHT;
-    * wheelset: two wheels (cylinders of radius wheel_radius, WHEEL_WIDTH wide, inner faces at +-
-      flange_back_spacing / 2) and the axle (AXLE_DIAMETER, flange_back_spacing long).
-    """
-    lay, ws = vehicle.layout, vehicle.wheelset
-    cb = vehicle.car_body
-    h_car = max(2.0 * (cb.cg_height - lay.secondary_height), 0.5)
-    return {"car_body": (2 * (lay.bogie_semi_spacing + lay.semi_wheelbase + ws.wheel_radius),
-                         2 * lay.secondary_lateral_semi_spacing + 0.8, h_car),
-            "bogie": (2 * (lay.semi_wheelbase + ws.wheel_radius), 2 * lay.primary_lateral_semi_spacing,
-                      BOGIE_HEIGHT),
-            "wheel_radius": ws.wheel_radius, "wheel_y": 0.5 * ws.flange_back_spacing + 0.5 * WHEEL_WIDTH,
-            "axle_length": ws.flange_back_spacing,
-            "cg_height": {"car_body": cb.cg_height, "bogie": vehicle.bogie.cg_height, "wheelset": ws.wheel_radius},
-            "semi_spacing": lay.bogie_semi_spacing, "semi_wheelbase": lay.semi_wheelbase}
-
-
-def nadal_colour(yq: float, limit: float) -> tuple[float, float, float, float]:
-    """RGBA for a wheel's Y/Q: green at 0, yellow at half Nadal's ``limit``, red at the limit, magenta above."""
-    x = yq / limit if limit > 0 else 0.0
-    if not math.isfinite(x):
-        x = 0.0
-    if x > 1.0:
-        return (1.0, 0.0, 1.0, 1.0)
-    x = max(x, 0.0)
-    return (min(1.0, 2 * x), min(1.0, 2 * (1 - x)), 0.0, 1.0)
-
-
-def _quat(R: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quaternions x, y, z, w of rotation matrices R (..., 3, 3) (Shepperd's method: the largest of
-    w, x, y, z from the trace or a diagonal element, the others from the off-diagonal sums and differences;
-    numpy in one pass, ~100x cheaper than scipy's Rotation for the few matrices of a frame)."""
-    shp = R.shape[:-2]
-    R = R.reshape(-1, 3, 3)
-    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
-    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
-    s01, s02, s12 = R[:, 0, 1] + R[:, 1, 0], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 2] + R[:, 2, 1]
-    k = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], axis=1), axis=1)
-    r = 2.0 * np.sqrt(np.maximum(1.0 + np.choose(k, [m00 + m11 + m22, m00 - m11 - m22, m11 - m00 - m22,
-                                                     m22 - m00 - m11]), 1e-300))
-    q = np.empty((R.shape[0], 4))
-    q[:, 0] = np.choose(k, [d21 / r, r / 4, s01 / r, s02 / r])
-    q[:, 1] = np.choose(k, [d02 / r, s01 / r, r / 4, s12 / r])
-    q[:, 2] = np.choose(k, [d10 / r, s02 / r, s12 / r, r / 4])
-    q[:, 3] = np.choose(k, [r / 4, d21 / r, d02 / r, d10 / r])
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return q.reshape(*shp, 4)
-
-
-def _x_to(d: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n,3,3) turning +x onto the directions ``d`` (n,3) (an arrow points along its pose's
-    +x); the second column is horizontal-ish (z x d, or y x d for near-vertical d)."""
-    d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    a = np.where((np.abs(d[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0])
-    y = np.cross(a, d)
-    y /= np.linalg.norm(y, axis=1, keepdims=True)
-    return np.stack([d, y, np.cross(d, y)], axis=-1)
-
-
-@dataclass(frozen=True)
-class SceneGeometry:
-    """What the scene needs from the scenario: the ``TrackGeometry``, the sleeper stations (m) and sizes, the
-    vehicle's display sizes (:func:`body_sizes`) and Nadal's limit (-)."""
-
-    geometry: Any
-    sleeper_s: np.ndarray
-    sleeper_size: tuple[float, float, float]
-    sleeper_depth: float
-    sizes: dict
-    nadal: float
-
-    @classmethod
-    def from_scenario(cls, meta: Mapping[str, Any]) -> SceneGeometry:
-        """From a log's ``scenario`` metadata (``doc``, ``base_dir``; see the module docstring)."""
-        from railcore.strict import ConfigError
-        from track_fe.config import track_config_from_mapping
-        from track_fe.mesh.track_mesh import sleeper_stations
-        from vehicle_mbs.config import load_vehicle_config
-
-        doc = meta.get("doc") or {}
-        if "track" not in doc:
-            raise ConfigError("the log's scenario metadata has no [track] table: the scene needs the scenario the "
-                              "log was written from (logs of railcosim extract/track/cosim/run record it).")
-        base = Path(meta.get("base_dir") or ".")
-        tcfg = track_config_from_mapping(doc["track"], "track", base_dir=base)
-        geo = tcfg.build_geometry()
-        st = tcfg.structure
-        sl = sleeper_stations(st, float(geo.s_begin), float(geo.s_begin + geo.length))
-        sg = st.sleeper_geometry
-        vfile = Path((doc.get("vehicle") or {}).get("file", "manchester_passenger_iberian"))
-        if not vfile.is_absolute() and (base / vfile).is_file():
-            vfile = base / vfile
-        veh = load_vehicle_config(vfile).vehicle
-        return cls(geo, sl, (SLEEPER_WIDTH, sg.L, sg.height_at_rail_seat), sg.l_eff, body_sizes(veh),
-                   float(veh.nadal_limit))
-
-    def frame_at(self, s) -> tuple[np.ndarray, np.ndarray]:
-        """(r_c_W (n,3) m, A_track_W (n,3,3)) at centreline arc lengths ``s`` (n,) m."""
-        return self.geometry.centreline(np.atleast_1d(np.asarray(s, dtype=float)))
-
-    def s_of_rail(self, side: np.ndarray, s_rail: np.ndarray) -> np.ndarray:
-        """Centreline arc lengths (n,) m of rail arc lengths ``s_rail`` (n,) on rails ``side`` (n,), linear between
-        the geometry's table nodes (the rail/centreline length ratio varies by ~(D/2) dkappa/ds h^2 / 8 < 1e-4 m
-        within a node interval h: far below what a scene shows; clipped to the track)."""
-        geo = self.geometry
-        side = np.asarray(side)
-        return np.where(side == 0, np.interp(s_rail, geo.srail[0], geo.node_s),
-                        np.interp(s_rail, geo.srail[1], geo.node_s))
-
-
-def wheel_forces(sg: SceneGeometry, side, wheel, s_rail, f_W, active, n_wheels: int = 8):
-    """Q, Y, Y/Q (n_wheels,) (N, N, -) of one load sample (the module docstring's definitions) in the track frame at
-    each wheelset's arc length, taken as the mean centreline arc length of its active contact points (the vehicle
-    uses its wheelset body's): ``side``, ``wheel`` (n,) int (wheelset = wheel // 2), ``s_rail`` (n,) m, ``f_W``
-    (n,3) N on the rail, ``active`` (n,) bool."""
-    side, wheel = np.asarray(side, int), np.asarray(wheel, int)
-    act = np.asarray(active, bool)
-    f = np.asarray(f_W, float).reshape(-1, 3)
-    Q, Y = np.zeros(n_wheels), np.zeros(n_wheels)
-    if act.any():
-        ws = wheel[act] // 2
-        s_c = sg.s_of_rail(side[act], np.asarray(s_rail, float)[act])
-        n_ws = n_wheels // 2
-        cnt = np.bincount(ws, minlength=n_ws)
-        s_ws = np.bincount(ws, weights=s_c, minlength=n_ws) / np.maximum(cnt, 1)
-        used = np.flatnonzero(cnt)
-        _, A_u = sg.frame_at(s_ws[used])
-        A = np.empty((n_ws, 3, 3))
-        A[used] = A_u
-        fa, Aa = f[act], A[ws]
-        fz = np.einsum("ij,ij->i", fa, Aa[:, :, 2])
-        fy = np.einsum("ij,ij->i", fa, Aa[:, :, 1]) * np.where(side[act] == 0, 1.0, -1.0)
-        np.add.at(Q, wheel[act], -fz)
-        np.add.at(Y, wheel[act], fy)
-    YQ = np.divide(Y, Q, out=np.zeros(n_wheels), where=Q > 0)
-    return Q, Y, YQ
-
-
-def _pb():
-    """The foxglove protobuf classes (imported on first use: the package is needed only for scenes)."""
-    from foxglove_schemas_protobuf import (
-        ArrowPrimitive_pb2,
-        Color_pb2,
-        CubePrimitive_pb2,
-        CylinderPrimitive_pb2,
-        FrameTransform_pb2,
-        FrameTransforms_pb2,
-        LinePrimitive_pb2,
-        Point3_pb2,
-        Pose_pb2,
-        Quaternion_pb2,
-        SceneEntity_pb2,
-        SceneUpdate_pb2,
-        SpherePrimitive_pb2,
-        TextPrimitive_pb2,
-        Vector3_pb2,
-    )
-
-    return {"Arrow": ArrowPrimitive_pb2.ArrowPrimitive, "Color": Color_pb2.Color,
-            "Cube": CubePrimitive_pb2.CubePrimitive,
-            "Cylinder": CylinderPrimitive_pb2.CylinderPrimitive, "FT": FrameTransform_pb2.FrameTransform,
-            "FTs": FrameTransforms_pb2.FrameTransforms, "Line": LinePrimitive_pb2.LinePrimitive,
-            "P3": Point3_pb2.Point3, "Pose": Pose_pb2.Pose, "Q": Quaternion_pb2.Quaternion,
-            "Entity": SceneEntity_pb2.SceneEntity, "Update": SceneUpdate_pb2.SceneUpdate,
-            "Sphere": SpherePrimitive_pb2.SpherePrimitive, "Text": TextPrimitive_pb2.TextPrimitive,
-            "V3": Vector3_pb2.Vector3}
-
-
-class _Msgs:
-    """Small helpers building foxglove messages (poses, colours, entities)."""
-
-    def __init__(self):
-        self.pb = _pb()
-
-    def pose(self, p=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0, 1.0)):
-        pb = self.pb
-        return pb["Pose"](position=pb["V3"](x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                          orientation=pb["Q"](x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
-
-    def color(self, rgba):
-        return self.pb["Color"](r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-
-    def entity(self, t_ns: int, frame: str, eid: str, lifetime_ns: int = 0, frame_locked: bool = False):
-        e = self.pb["Entity"](frame_id=frame, id=eid, frame_locked=frame_locked)
-        e.timestamp.FromNanoseconds(t_ns)
-        if lifetime_ns:
-            e.lifetime.FromNanoseconds(lifetime_ns)
-        return e
-
-    def line(self, points: np.ndarray, rgba, thickness: float, kind: int = 0):
-        P3 = self.pb["P3"]
-        ln = self.pb["Line"](type=kind, thickness=thickness, scale_invariant=False, color=self.color(rgba),
-                             pose=self.pose())
-        ln.points.extend([P3(x=a, y=b, z=c) for a, b, c in np.asarray(points, float).tolist()])
-        return ln
-
-    def text(self, p, text: str, size: float = 14.0, rgba=(1.0, 1.0, 1.0, 1.0)):
-        return self.pb["Text"](pose=self.pose(p), billboard=True, font_size=size, scale_invariant=True,
-                               color=self.color(rgba), text=text)
-
-
-_TOPIC_ORDER = {"/cosim/loads": 0, "/cosim/rail_state": 1, "/track/observation": 2, "/vehicle/state": 3}
-
-
 class SceneStream:
     """Turns a run's log messages, fed in log-time order by :meth:`feed`, into scene messages.
 
@@ -327,7 +110,7 @@ class SceneStream:
     def __init__(self, sg: SceneGeometry, settings: SceneSettings | None = None, *, vehicle_states: bool = True):
         self.sg, self.cfg = sg, settings or SceneSettings()
         self.vehicle_states = vehicle_states
-        self.m = _Msgs()
+        self.m = FoxgloveMessages()
         # recent load samples and rail states (t s, data): a frame shows the ones at its vehicle state's time
         self._loads_buf: deque = deque(maxlen=1024)
         self._rail_buf: deque = deque(maxlen=16)
@@ -480,9 +263,9 @@ class SceneStream:
         out: list[tuple[str, float, Any]] = []
         # /tf: world -> track (at the car) -> bodies
         tfs = pb["FTs"]()
-        q_T = _quat(A_T)
+        q_T = quaternion_xyzw(A_T)
         rel_p = (p - r_T) @ A_T  # A_T^T (p - r_T), row-wise
-        q_b = _quat(np.einsum("ji,njk->nik", A_T, A))
+        q_b = quaternion_xyzw(np.einsum("ji,njk->nik", A_T, A))
         for parent, child, tr, q in [("world", "track", r_T, q_T)] + [
                 ("track", BODY_FRAMES[i], rel_p[i], q_b[i]) for i in range(7)]:
             ft = tfs.transforms.add(parent_frame_id=parent, child_frame_id=child)
@@ -523,7 +306,7 @@ class SceneStream:
         e2.CopyFrom(m.entity(t_ns, "world", "sleepers"))
         r, A = sg.frame_at(sg.sleeper_s)
         c = r - A[:, :, 2] * sg.sleeper_depth
-        q = _quat(A)
+        q = quaternion_xyzw(A)
         size = pb["V3"](x=sg.sleeper_size[0], y=sg.sleeper_size[1], z=sg.sleeper_size[2])
         col = m.color((0.55, 0.55, 0.5, 1.0))
         for ci, qi in zip(c.tolist(), q.tolist()):
@@ -633,12 +416,13 @@ class SceneStream:
         if js.size:
             d = f[js] / fn[js, None]
             Lh = fn[js] * cfg.force_scale
-            q_arrow = _quat(_x_to(d))
+            q_arrow = quaternion_xyzw(x_axis_to(d))
             patch = np.zeros(js.size, bool)
             if ab is not None:
                 nn = np.linalg.norm(nrm[js], axis=1)
                 patch = (ab[js].min(axis=1) > 0) & (nn > 0)
-                q_patch = _quat(_x_to(np.where(patch[:, None], nrm[js], d))[:, :, [1, 2, 0]])  # patch z: normal
+                # patch z: normal
+                q_patch = quaternion_xyzw(x_axis_to(np.where(patch[:, None], nrm[js], d))[:, :, [1, 2, 0]])
             for i, j in enumerate(js.tolist()):
                 col = m.color(nadal_colour(YQ[wheel[j]], sg.nadal))
                 e.arrows.append(pb["Arrow"](pose=m.pose(p[j] - Lh[i] * d[i], q_arrow[i]), shaft_length=0.8 * Lh[i],
@@ -657,55 +441,3 @@ class SceneStream:
                 e.texts.append(m.text(top, f"{w // 2 + 1}{'LR'[w % 2]} Y/Q {YQ[w]:.2f}  Q {Q[w] * 1e-3:.0f} kN", 11.0,
                                       nadal_colour(YQ[w], sg.nadal)))
         return up
-
-
-def _log_stream(log):
-    """(topic, t, data) of the messages a scene needs, in log-time order (loads before states at equal t)."""
-    items = []
-    for topic, rank in _TOPIC_ORDER.items():
-        for t_ns, msg in log.messages.get(topic, []):
-            items.append((t_ns, rank, topic, msg))
-    items.sort(key=lambda x: (x[0], x[1]))
-    for t_ns, _, topic, msg in items:
-        t = msg.get("t") if isinstance(msg, dict) else None  # the exact time the run logged (log time: ns)
-        yield topic, float(t) if isinstance(t, (int, float)) else t_ns * 1e-9, msg
-
-
-def write_scene(log_path, out_path, settings: SceneSettings | None = None, progress: bool = False) -> dict:
-    """``railcosim scene``: the scene of the log ``log_path`` into ``out_path`` (MCAP: the scene topics and the
-    source's metadata, plus ``scene`` metadata). Returns {"frames", "messages", "bytes", "vehicle_states"}."""
-    from railcore.strict import ConfigError
-
-    from .log import LogWriter
-    from .logread import read_log
-
-    log = read_log(log_path, topics=set(_TOPIC_ORDER))
-    if not log.messages.get("/cosim/loads"):
-        raise ConfigError(f"{log_path}: no /cosim/loads messages, nothing to show (is it a railcosim log?).")
-    cfg = settings or SceneSettings()
-    has_state = bool(log.messages.get("/vehicle/state"))
-    stream = SceneStream.from_scenario(log.scenario, cfg, vehicle_states=has_state)
-    out = Path(out_path)
-    tmp = out.with_name(out.name + ".part")  # a failed run never leaves a half-written scene under the name
-    n = 0
-    meta = {"scene": {"source": str(Path(log_path).resolve()), "rate_hz": repr(cfg.rate),
-                      "rail_scale": repr(cfg.rail_scale), "force_scale_m_per_N": repr(cfg.force_scale),
-                      "bodies_from": "/vehicle/state" if has_state else "/cosim/loads",
-                      "geometry_from": "scenario metadata"}}
-    for k, v in log.metadata.items():
-        if k not in ("scenario", "software"):
-            meta[k] = v
-    try:
-        with LogWriter(tmp, log.scenario, extra_metadata=meta) as w:
-            for topic, t, msg in _log_stream(log):
-                for tp, tt, m in stream.feed(topic, t, msg):
-                    if isinstance(m, dict):
-                        w.write(tp, tt, m)
-                    else:
-                        w.write_proto(tp, tt, m)
-                    n += 1
-        tmp.replace(out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return {"frames": stream.frames, "messages": n, "bytes": out.stat().st_size, "vehicle_states": has_state}

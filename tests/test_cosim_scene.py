@@ -12,13 +12,9 @@ import numpy as np
 import pytest
 
 from cosim.log import LogWriter
-from cosim.scene import (
-    BODY_FRAMES,
-    SCENE_TOPICS,
-    SceneGeometry,
-    SceneSettings,
-    write_scene,
-)
+from cosim.scene import SCENE_TOPICS, SceneSettings
+from cosim.scene_file import write_scene
+from cosim.scene_geometry import BODY_FRAMES, SceneGeometry
 from railcore.strict import ConfigError, load_toml
 
 pytest.importorskip("foxglove_schemas_protobuf")
@@ -383,15 +379,16 @@ def test_real_extract_run_with_the_scene_written_during_the_run(tmp_path):
 
 
 def test_quaternions_match_scipy_for_any_rotation():
-    """cosim.scene._quat against scipy's Rotation (the oracle), incl. the half turns a spinning wheelset passes."""
+    """cosim.scene_geometry.quaternion_xyzw against scipy's Rotation (the oracle), incl. the half turns a spinning
+    wheelset passes."""
     from scipy.spatial.transform import Rotation
 
-    from cosim.scene import _quat
+    from cosim.scene_geometry import quaternion_xyzw
 
     rng = np.random.default_rng(3)
     R = Rotation.random(2000, random_state=rng)
     half = Rotation.from_rotvec(np.pi * np.eye(3)) * Rotation.from_rotvec([[0, 0.01, 0], [0.01, 0, 0], [0, 0, 0]])
     for rot in (R, half, Rotation.from_rotvec(np.pi * np.eye(3)), Rotation.identity(3)):
-        q = _quat(rot.as_matrix())
+        q = quaternion_xyzw(rot.as_matrix())
         np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), rot.as_matrix(), atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
