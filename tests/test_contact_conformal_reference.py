@@ -14,7 +14,7 @@ left positive), no yaw, no roll, the wheelset lowered until the rigid interpenet
   and lateral extent [u_lo, u_hi] along the wheel profile arc u_w);
 * the reference: the exact frictionless half-space problem of the gap ``h(x, s) = g(s) - min g + A(s) x^2`` on the
   same strips (s = S_U, g = S_G, A = S_A; windows joined, the strips between windows marked far apart) pressed by the
-  same approach ``-min g`` (tests/halfspace_reference.py, nx = 64 cells along x, one cell per strip laterally).
+  same approach ``-min g`` (tests/halfspace_strips.py, nx = 64 cells along x, one cell per strip laterally).
 
 Both see identical geometry, so the differences are the fast model's approximations alone: the equivalent ellipse
 (B_eff from the interpenetration integral, A_eff the interpenetration-weighted mean, the lateral extent from the
@@ -87,7 +87,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from halfspace_reference import solve_given_rigid_penetration
+from halfspace_strips import solve_given_rigid_penetration
 
 from contact import _kernels as K
 from contact.conformal import ConformalParams, patch_summaries, wheel_strips

@@ -29,13 +29,11 @@ import pytest
 from halfspace_reference import (
     HalfSpaceOperator,
     centred_axis,
-    gap_from_strips,
     influence_coefficients,
     rectangle_displacement,
-    solve_given_rigid_penetration,
     solve_normal_contact,
-    solve_strips_given_load,
 )
+from halfspace_strips import gap_from_strips, solve_given_rigid_penetration, solve_strips_given_load
 from scipy.integrate import dblquad
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipk
