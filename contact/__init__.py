@@ -10,6 +10,7 @@ Entry points (import from the submodules; this package import stays light):
   ``evaluate_many`` / ``evaluate_arrays`` (the vehicle's API), ``ContactPoint``, ``WheelsetContact``, ``ContactBatch``,
   ``ContactWarm``
 * :mod:`contact.geometry_table` -- contact geometry functions and equivalent conicity (``railcosim contact-table``)
+* :mod:`contact.elastic_table` -- the elastic patches at a given wheel load (``railcosim contact-table --wheel-load``)
 * :mod:`contact.slots` -- the record layout every model writes (re-exported here and from ``contact.wheelset``):
   ``NPATCH`` patches per wheel, ``NSLOT = 2 * NPATCH`` slots per wheelset (slot k: side ``k // NPATCH``, patch
   ``k % NPATCH``), ``SLOT_SIDE``, ``SLOT_PATCH``, ``slot_index``, ``slot_name``, ``FLANGE_ANGLE``

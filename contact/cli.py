@@ -13,7 +13,7 @@ contact_table.csv, one row per lateral displacement (side = left / right):
   the crown, field side positive), ``angle_axle_<side>_rad`` (contact angle relative to the axle, i.e. in the
   wheelset frame), ``angle_track_<side>_rad`` (relative to the track plane), ``radius_<side>_m``, ``flange_<side>``,
   ``two_point_<side>``; ``delta_r_m``;
-* elastic contact of the conformal model under ``--wheel-load`` on each wheel (contact.geometry_table
+* elastic contact of the conformal model under ``--wheel-load`` on each wheel (contact.elastic_table
   .elastic_patches): ``elastic_z_m, elastic_roll_rad``; per side ``Q_<side>_N`` (vertical load reached),
   ``patches_<side>`` (number of patches), and per patch slot i = 0 .. NPATCH-1 (by decreasing normal load; empty
   slots nan) ``patch<i>_u_wheel_<side>_m``, ``patch<i>_u_rail_<side>_m``, ``patch<i>_angle_axle_<side>_rad``,
@@ -72,7 +72,8 @@ def _run(args) -> int:
 
     from . import _kernels as K
     from .conformal import ConformalParams
-    from .geometry_table import contact_table, elastic_patches, equivalent_conicity, straight_track
+    from .elastic_table import elastic_patches
+    from .geometry_table import contact_table, equivalent_conicity, straight_track
     from .wheelset import ContactConfig, WheelsetContactModel
 
     _check(args)
@@ -82,7 +83,7 @@ def _run(args) -> int:
         raise ConfigError(f"--amplitudes = {args.amplitudes!r}: give comma-separated numbers in m.") from None
     cfg = ContactConfig(wheel_profile=args.wheel, rail_profile=args.rail, rail_file_cant=args.rail_file_cant,
                         flange_back_spacing=args.flange_back, nominal_radius=args.r0, normal_model="conformal",
-                        conformal=ConformalParams(window_gap=2e-3))   # see geometry_table._conformal_model
+                        conformal=ConformalParams(window_gap=2e-3))   # see elastic_table._conformal_model
     model = WheelsetContactModel.from_config(cfg)
     geo = straight_track(model, args.gauge, args.inclination)
     n = int(round(args.y_max / args.dy))

@@ -1,5 +1,4 @@
-"""Contact geometry functions of a wheelset on a straight rail pair, the elastic patches at a given wheel load, and
-the equivalent conicity.
+"""Contact geometry functions of a wheelset on a straight rail pair (rigid contact) and the equivalent conicity.
 
 Rigid contact. For each lateral displacement ``y`` (m, wheelset to the left positive) and yaw ``psi`` (rad) the
 wheelset's height ``z`` and roll ``phi`` are solved so that *both* wheels just touch their rails: the largest
@@ -17,14 +16,7 @@ the rolling radius, whether the point lies on the flange (outside the tread set 
 ``delta_r = r_left - r_right`` with the wheelset roll. A second point of a wheel is reported when another local
 minimum of its strip gap is below ``two_point_gap`` (m).
 
-Elastic patches (:func:`elastic_patches`). The Manchester contact benchmark reports the contact of a wheelset
-carrying a vertical load on each wheel (10 kN); the conformal (semi-Hertzian) model of :mod:`contact.conformal`
-gives the patches of that elastic contact. From the rigid pose both wheels are lowered (the wheelset's height and
-roll) until the vertical (track-normal) component of each wheel's patch normal forces equals the wheel load: two
-1-D root finds, one per wheel lowering w_k, coupled only through the wheelset's roll (Gauss-Seidel over the
-wheels, bracketed root finds, until |Q_k - W| < 1e-4 W). The wheelset does not roll (no creepage, no
-tangential forces). Per patch (up to :data:`contact._kernels.NPATCH` per wheel): its load centre on the wheel and on
-the rail, its contact angle (axle and track frames), its normal load N (N) and vertical load (N).
+Elastic patches at a wheel load: :mod:`contact.elastic_table`.
 
 Equivalent conicity (EN 15302, linearization of the Delta-r function): for amplitude ``A`` the wheelset moves as
 ``y = A sin(theta)``; the equivalent conicity is the first-harmonic (sinusoidally weighted least-squares) slope of
@@ -39,7 +31,7 @@ grid and interpolated linearly; the integral uses 256-point Gauss-Legendre in th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -51,8 +43,8 @@ from .search import pack_candidates
 from .wheelset import WheelsetContactModel, _prepare
 
 __all__ = ["ContactGeometryRow", "solve_pose", "contact_table", "equivalent_conicity", "straight_track",
-           "gauge_point_offset", "wheel_closest_approach", "contact_angles", "ElasticPatch", "ElasticRow",
-           "elastic_patches"]
+           "gauge_point_offset", "wheel_closest_approach", "contact_angles", "wheelset_rotation", "MAX_DROP",
+           "APPROACH_STRIPS"]
 
 
 def straight_track(model: WheelsetContactModel, gauge: float, inclination: str | float, length: float = 20.0):
@@ -98,7 +90,8 @@ class ContactGeometryRow:
     angle_track: tuple[float, float] = (math.nan, math.nan)
 
 
-def _rot(psi: float, phi: float) -> np.ndarray:
+def wheelset_rotation(psi: float, phi: float) -> np.ndarray:
+    """A_S_W (3,3) of a wheelset with yaw psi and then roll phi (rad) on a straight track along x: Rz(psi) Rx(phi)."""
     cz, sz = math.cos(psi), math.sin(psi)
     cx, sx = math.cos(phi), math.sin(phi)
     Rz = np.array([[cz, -sz, 0.0], [sz, cz, 0.0], [0.0, 0.0, 1.0]])
@@ -112,14 +105,14 @@ def _rot(psi: float, phi: float) -> np.ndarray:
 MAX_DROP = 3e-3
 #: strips for the rigid closest approach: the conformal model's grid, walked down from every coarse local minimum
 #: with a gap below 2 mm (the gap can dip ~0.5 mm between two coarse samples 2 mm apart on the flange)
-_STRIPS = ConformalParams(window_gap=2e-3)
+APPROACH_STRIPS = ConformalParams(window_gap=2e-3)
 
 
 def _candidate_rows(model, geometry, s0, y, psi, z, phi):
     """Candidate rows (4, NF), (4, 4) of :func:`contact._kernels.pack` for the wheelset at (s0, y, z) (m) with yaw
     psi and roll phi (rad) on a straight track along x (the table's setting)."""
     p = np.array([[s0, y, z]])
-    A = _rot(psi, phi)[None]
+    A = wheelset_rotation(psi, phi)[None]
     _, exps, _ = _prepare(model, geometry, p, np.array([s0]), None, None)
     return pack_candidates(model.pack, p, A, model.L, model.r0, exps)
 
@@ -142,14 +135,14 @@ def wheel_closest_approach(model: WheelsetContactModel, cf: np.ndarray, ci: np.n
 
     j = 2 * side
     row = cf[j]
-    S = wheel_strips(row, model.pack, side, _STRIPS)
+    S = wheel_strips(row, model.pack, side, APPROACH_STRIPS)
     ok = S[:, K.S_OK] > 0.5
     if not ok.any():
         return -math.inf, None, False
     g = np.where(ok, S[:, K.S_G], np.inf)
     u = S[:, K.S_U]
     i = int(np.argmin(g))
-    h = _STRIPS.strip_spacing
+    h = APPROACH_STRIPS.strip_spacing
     if min(u[i] - model.pack.flange[side, 0], model.pack.tread[side, 1] - u[i]) < 0.5 * h:
         # the closest approach at an end of the wheel profile is no contact (the rail is beyond the wheel)
         return -math.inf, None, False
@@ -288,130 +281,6 @@ def contact_table(model: WheelsetContactModel, geometry, ys, psi: float = 0.0, s
                                        tuple(vals["flange"]), tuple(vals["two"]),
                                        vals["radius"][0] - vals["radius"][1], tuple(vals["angle_track"])))
     return rows
-
-
-@dataclass(frozen=True)
-class ElasticPatch:
-    """One elastic patch of the conformal model: u_wheel, u_rail (m, load centre on the wheel and on the rail, same
-    coordinates as :class:`ContactGeometryRow`), angle (rad, contact angle relative to the axle: in the wheelset
-    frame), angle_track (rad, relative to the track plane), N (N) normal load, Q (N) its vertical load (component of
-    the normal force along the track normal), a, b (m) semi-axes of its equivalent ellipse (a rolling direction)."""
-
-    u_wheel: float
-    u_rail: float
-    angle: float
-    angle_track: float
-    N: float
-    Q: float
-    a: float
-    b: float
-
-
-@dataclass(frozen=True)
-class ElasticRow:
-    """The elastic contact at one (y, psi) (m, rad) under the vertical wheel load ``wheel_load`` (N) on each wheel:
-    z (m) wheelset centre height over the rail heads' mean and phi (rad) roll at that load; Q (N) the vertical
-    load reached per side (0 left, 1 right); patches per side, sorted by decreasing normal load (at most
-    :data:`contact._kernels.NPATCH` each)."""
-
-    y: float
-    psi: float
-    wheel_load: float
-    z: float
-    phi: float
-    Q: tuple[float, float]
-    patches: tuple[tuple[ElasticPatch, ...], tuple[ElasticPatch, ...]]
-
-
-def _conformal_model(model: WheelsetContactModel) -> WheelsetContactModel:
-    """The model's profiles with the conformal normal model; its coarse pass looks at every coarse gap below 2 mm
-    (the default window_gap of 0.1 mm misses a yawed flange contact whose gap dips between two coarse samples:
-    at yaw 0.024 rad, y = 6.5 mm the left wheel had no patch at all)."""
-    cfg = model.config
-    if cfg.normal_model == "conformal" and cfg.conformal.window_gap >= _STRIPS.window_gap:
-        return model
-    return WheelsetContactModel.from_config(replace(cfg, normal_model="conformal", conformal=replace(
-        cfg.conformal, window_gap=max(cfg.conformal.window_gap, _STRIPS.window_gap))))
-
-
-def _elastic_eval(mc, geometry, s0, y, psi, z, phi, A_T):
-    """The conformal model at the pose (no rolling): the batch and the vertical load per side (N)."""
-    from .wheelset import evaluate_arrays
-
-    p = np.array([[s0, y, z]])
-    A = _rot(psi, phi)[None]
-    zero = np.zeros((1, 3))
-    batch, _ = evaluate_arrays(mc, geometry, p, A, zero, zero, np.array([s0]))
-    ns = K.NPATCH
-    up = batch.f_normal_W[0] @ A_T[:, 2]
-    act = batch.active[0]
-    Q = np.array([float(np.sum(np.where(act[k * ns:(k + 1) * ns], up[k * ns:(k + 1) * ns], 0.0))) for k in (0, 1)])
-    return batch, Q
-
-
-def elastic_patches(model: WheelsetContactModel, geometry, rows, wheel_load: float = 10e3, s0: float = 10.0,
-                    rtol: float = 1e-4) -> list[ElasticRow]:
-    """The elastic patches of the conformal model (:mod:`contact.conformal`) at the rigid poses ``rows``
-    (:func:`contact_table`, same geometry and s0 (m)) with the vertical load ``wheel_load`` (N) on each wheel.
-
-    Both wheels are lowered from the rigid pose by w_0, w_1 (m): z = z_rigid - (w_0 + w_1)/2, phi = phi_rigid -
-    (w_0 - w_1)/(2 e) (e half the lateral distance of the rail heads); Q_k, the track-normal component of side k's
-    patch normal forces, grows with w_k: Gauss-Seidel over the two wheels, each a bracketed root find of
-    Q_k(w_k) = W (scipy brentq on [0, w_hi], w_hi doubled until Q_k >= W), until |Q_k - W| < rtol W on both sides.
-    ``model``: any model of the profiles (a
-    conformal copy is made when its normal_model is not "conformal")."""
-    from scipy.optimize import brentq
-
-    if not (math.isfinite(wheel_load) and wheel_load > 0):
-        raise ConfigError(f"wheel_load = {wheel_load!r} N must be finite and > 0.")
-    mc = _conformal_model(model)
-    heads = [geometry.rail(k, np.array([s0])).r_head_W[0] for k in (0, 1)]
-    zc = 0.5 * (heads[0][2] + heads[1][2])
-    half = 0.5 * abs(heads[0][1] - heads[1][1])
-    _, A_T = geometry.centreline(np.array([s0]))
-    A_T = A_T[0]
-    ns = K.NPATCH
-    out = []
-    for r in rows:
-        w = np.zeros(2)
-
-        def at(w_, r=r):
-            z_ = r.z + zc - 0.5 * (w_[0] + w_[1])
-            phi_ = r.phi - (w_[0] - w_[1]) / (2 * half)
-            return z_, phi_, *_elastic_eval(mc, geometry, s0, r.y, r.psi, z_, phi_, A_T)
-
-        for _ in range(40):   # Gauss-Seidel over the two wheels, each a bracketed 1-D root find
-            for k in (0, 1):
-                def f(wk, k=k, w=w, at=at):
-                    w2 = w.copy()
-                    w2[k] = wk
-                    return at(w2)[3][k] - wheel_load
-                hi = max(2.0 * w[k], 1e-4)
-                while f(hi) < 0.0 and hi < MAX_DROP:
-                    hi *= 2.0
-                w[k] = brentq(f, 0.0, hi, xtol=1e-13, rtol=1e-12) if f(hi) >= 0.0 else hi
-            z, phi, batch, Q = at(w)
-            if np.all(np.abs(Q - wheel_load) < rtol * wheel_load):
-                break
-        else:
-            raise ConfigError(f"elastic contact at y = {r.y * 1e3:.2f} mm: the wheel loads {Q} N did not reach "
-                              f"{wheel_load:g} N (profiles that barely meet?).")
-        sides = []
-        for k, sig in ((0, 1.0), (1, -1.0)):
-            pats = []
-            for j in range(k * ns, (k + 1) * ns):
-                if not batch.active[0, j]:
-                    continue
-                n = batch.A_contact_W[0, j][:, 2]
-                tr = math.atan2(-sig * float(n @ A_T[:, 1]), float(n @ A_T[:, 2]))
-                pats.append(ElasticPatch(float(batch.u_wheel[0, j]), float(batch.u_rail[0, j]),
-                                         float(batch.contact_angle[0, j]), tr, float(batch.N[0, j]),
-                                         float(batch.f_normal_W[0, j] @ A_T[:, 2]), float(batch.a[0, j]),
-                                         float(batch.b[0, j])))
-            sides.append(tuple(sorted(pats, key=lambda p_: -p_.N)))
-        out.append(ElasticRow(r.y, r.psi, float(wheel_load), float(z - zc), float(phi), (float(Q[0]), float(Q[1])),
-                              (sides[0], sides[1])))
-    return out
 
 
 def equivalent_conicity(y_grid: np.ndarray, delta_r: np.ndarray, amplitudes) -> np.ndarray:

@@ -121,7 +121,7 @@ def test_table_at_the_flange_jump_does_not_fail(bench, bench_old_gauge, psi, y):
     contact (root or flank: the contact angle relative to the axle above 0.4 rad); the elastic contact there carries
     the 10 kN wheel load on both wheels (at yaw 0.024 rad the conformal model's default coarse window missed the
     yawed flange contact: no patch at all)."""
-    from contact.geometry_table import elastic_patches
+    from contact.elastic_table import elastic_patches
 
     for model, geo in (bench_old_gauge, bench):
         rows = contact_table(model, geo, [y - 2e-5, y, y + 2e-5], psi=psi)
@@ -142,7 +142,8 @@ def test_elastic_patches_carry_the_wheel_load(bench):
     (y = 3 mm, right wheel: a nearly circular Hertz contact) the conformal patch's normal load equals the Hertz
     model's at the same loaded pose (the conformal model reduces to Hertz on elliptic gaps) within 3 %."""
     from contact import _kernels as K
-    from contact.geometry_table import _rot, elastic_patches
+    from contact.elastic_table import elastic_patches
+    from contact.geometry_table import wheelset_rotation
     from contact.wheelset import evaluate_arrays
 
     model, geo = bench
@@ -163,7 +164,7 @@ def test_elastic_patches_carry_the_wheel_load(bench):
     zc = 0.5 * sum(geo.rail(k, np.array([10.0])).r_head_W[0, 2] for k in (0, 1))
     p = np.array([[10.0, 0.003, e3.z + zc]])
     zero = np.zeros((1, 3))
-    hb, _ = evaluate_arrays(model, geo, p, _rot(0.0, e3.phi)[None], zero, zero, np.array([10.0]))
+    hb, _ = evaluate_arrays(model, geo, p, wheelset_rotation(0.0, e3.phi)[None], zero, zero, np.array([10.0]))
     n_hertz = float(np.sum(hb.N[0, 2:4][hb.active[0, 2:4]]))       # right wheel: slots 2, 3 (tread, flange)
     assert len(e3.patches[1]) == 1
     assert abs(e3.patches[1][0].N - n_hertz) < 0.03 * n_hertz
@@ -173,7 +174,7 @@ def test_elastic_flange_patch_angle_frames(bench):
     """In flange contact (y = 9 mm, left wheel) the patch carries the wheel load at a steep angle; its vertical load
     is N cos(angle relative to the track) (the normal lies in the cross-section at zero yaw), and the angle to
     the axle differs from the one to the track by the wheelset roll."""
-    from contact.geometry_table import elastic_patches
+    from contact.elastic_table import elastic_patches
 
     model, geo = bench
     rows = contact_table(model, geo, [0.009])
