@@ -65,7 +65,7 @@ def _cosim(args) -> int:
 
 def _replay(args) -> int:
     from .tools import replay
-    from .transport_zenoh import ZenohSettings
+    from .zenoh_settings import ZenohSettings
 
     zs = ZenohSettings(port=args.port)
     n = replay(args.log, rate=args.rate, topics=args.topic or None, settings=zs, session=args.session,

@@ -22,7 +22,7 @@
                                    # model of the rail under each wheel (cosim.interface_model)
     load_timing = "start"          # "end": the track applies a vehicle step's load at the step's end
 
-    [cosim.zenoh]                  # cosim.transport_zenoh.ZenohSettings (default: loopback peers)
+    [cosim.zenoh]                  # cosim.zenoh_settings.ZenohSettings (default: loopback peers)
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from typing import Any, Literal
 from railcore.strict import ConfigError, from_mapping, param
 
 from .schemes import CouplingSettings
-from .transport_zenoh import ZenohSettings
+from .zenoh_settings import ZenohSettings
 
 __all__ = ["CosimConfig", "cosim_section_from_mapping"]
 

@@ -15,7 +15,7 @@ from railcore.safe_files import save_figure
 
 from .errors import CosimTimeout
 from .logread import completeness_warning, end_record, read_log
-from .transport_zenoh import DEFAULT_PORT, ZenohSettings, zenoh_config
+from .zenoh_settings import DEFAULT_PORT, ZenohSettings, zenoh_config
 
 __all__ = ["replay", "ReplayCollector", "inspect", "plot", "replay_key"]
 

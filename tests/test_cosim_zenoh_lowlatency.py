@@ -11,7 +11,8 @@ from cosim.errors import CosimTimeout, PeerLostError
 from cosim.runner import free_port, run_inprocess, run_two_process
 from cosim.schemes import CouplingSettings
 from cosim.toy import ToyParams, ToyTrack, ToyVehicle
-from cosim.transport_zenoh import FRAME_CHUNK, ZenohSettings, ZenohTransport, zenoh_config
+from cosim.transport_zenoh import FRAME_CHUNK, ZenohTransport
+from cosim.zenoh_settings import ZenohSettings, zenoh_config
 from railcore.strict import ConfigError, from_mapping
 
 P = ToyParams(k_c=2e7, dt_vehicle=1e-5, dt_track=1e-5)
