@@ -263,8 +263,8 @@ def assess_track(wheel_vertical=None, wheel_lateral=None, obs_vertical=None, obs
                  spring_peaks: dict | None = None) -> dict[str, float]:
     """Track quantities: the largest absolute rail displacement (m) under the wheels (arrays of any shape, NaN
     where a wheel carried no load) and at the observation points, and the largest pad and ballast forces (N) from
-    ``spring_peaks`` (``track_fe.analyses.recorded.SpringForcePeaks.summary()``: type -> axis -> N); NaN for what is not
-    given."""
+    ``spring_peaks`` (``track_fe.analyses.spring_forces.SpringForcePeaks.summary()``: type -> axis -> N); NaN for
+    what is not given."""
 
     def amax(a):
         if a is None:

@@ -1,4 +1,4 @@
-"""track_fe.analyses.recorded.SpringForcePeaks: pad and ballast forces of the FE track.
+"""track_fe.analyses.spring_forces.SpringForcePeaks: pad and ballast forces of the FE track.
 
 Oracles: (1) the assembled element matrices (track_fe.elements.matrices.spring_damper_matrices: the nodal forces
 K_e u_e + C_e v_e of each spring for a random state), (2) static equilibrium: under a vertical point load the pads
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from track_fe.analyses.recorded import SpringForcePeaks
+from track_fe.analyses.spring_forces import SpringForcePeaks
 from track_fe.config import track_config_from_mapping
 from track_fe.elements.matrices import spring_damper_matrices
 from track_fe.loads.rail_loads import RailLoads

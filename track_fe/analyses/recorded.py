@@ -6,7 +6,7 @@ A :class:`LoadHistory` holds the wheel-rail contact loads at ``m`` sample times 
 FE track (:class:`track_fe.loads.simulation.TrackSimulation`, the ``[track.integration]`` method and step) loaded by it,
 starting from the static equilibrium under the first sample, and records the rail displacements at observation
 points and under every wheel, and the peak forces of the pads and ballast springs near the wheels
-(:class:`SpringForcePeaks`, in ``summary["peak_spring_force_N"]``).
+(:class:`track_fe.analyses.spring_forces.SpringForcePeaks`, in ``summary["peak_spring_force_N"]``).
 
 Loads between samples (track step != sample step): **linear interpolation in time of each slot's quantities**
 (``s_rail``, ``p_contact_W``, ``f_W``; ``x0 + w (x1 - x0)``, w = (t - t_j) / (t_j+1 - t_j)), i.e. a contact point
@@ -28,7 +28,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 from tqdm import tqdm
@@ -36,6 +35,7 @@ from tqdm import tqdm
 from railcore.strict import ConfigError
 from track_fe.analyses.recorded_outputs import write_recorded_outputs
 from track_fe.analyses.simplified import vehicle_range, wheel_loads
+from track_fe.analyses.spring_forces import SpringForcePeaks
 from track_fe.dynamics.region_io import SparseLoad, _locate_flat, _rail_tables, gather_state, locate_points
 from track_fe.elements.shape import _local_N, point_state, shape_matrix_W
 from track_fe.geometry.centroid_table import CentroidTable
@@ -44,6 +44,7 @@ from track_fe.loads.rail_loads import RailLoads
 from track_fe.loads.simulation import TrackSimulation, vertical_lateral
 from track_fe.mesh.track_mesh import build_mesh
 
+#: SpringForcePeaks is re-exported (run_recorded records it; it lives in track_fe.analyses.spring_forces)
 __all__ = ["PAPER_OBSERVATION_POINTS", "RecordedResult", "SpringForcePeaks", "history_from_simplified",
            "run_recorded"]
 
@@ -164,72 +165,6 @@ class _RailReader:
         obs = (self._obs_coef @ qv[: self._q, :, None])[:, :, 0]  # (q,2)
         u = point_state(xi, L[fe], A[fe], qv[self._q:])[:, :3] * on[:, None]
         return (obs[:, 0], obs[:, 1]), (u[:, 2], np.sum(u * self._lat_e[fe], axis=1))
-
-
-class SpringForcePeaks:
-    """Running peak of the absolute forces (N) in the pads and ballast springs near the loaded wheels.
-
-    Force of spring e in its own frame (xi longitudinal, eta lateral, zeta vertical, ``mesh.spring_A_W``):
-    ``f_e = k_e (A_e^T (u_j - u_i)) + c_e (A_e^T (v_j - v_i))`` (translational part of the element of
-    :func:`track_fe.elements.matrices.spring_damper_matrices`, u and v the nodal displacements and velocities). At every
-    recorded step only the springs whose first node lies within ``margin`` m (centreline arc length) of the loaded
-    wheels' rail arc lengths are evaluated: the loads act there (``margin`` covers the rail-versus-centreline
-    arc-length offset of curves, ~0.9 m per 300 m of R = 300 m curve, and the load spreading over a few sleepers).
-    """
-
-    #: spring types probed (track_fe.mesh.track_mesh.ELEMENT_TYPES)
-    TYPES: ClassVar[dict[int, str]] = {2: "pad", 3: "ballast_below", 4: "ballast_between"}
-
-    def __init__(self, model, margin: float = 10.0):
-        mesh = model.mesh
-        ids = np.flatnonzero(np.isin(mesh.spring_type, list(self.TYPES)))
-        nodes = mesh.spring_nodes[ids]
-        order = np.argsort(mesh.node_s[nodes[:, 0]], kind="stable")
-        self.ids, nodes = ids[order], nodes[order]
-        self.s = mesh.node_s[nodes[:, 0]]
-        self.di, self.dj = model.dof_map[nodes[:, 0], :3], model.dof_map[nodes[:, 1], :3]
-        self.A = mesh.spring_A_W[self.ids]
-        self.k, self.c = mesh.spring_k[self.ids, :3], mesh.spring_c[self.ids, :3]
-        self.type = mesh.spring_type[self.ids]
-        self.margin = float(margin)
-        self.peak = np.zeros((self.ids.size, 3))
-
-    @staticmethod
-    def _take(x: np.ndarray, d: np.ndarray) -> np.ndarray:
-        return np.where(d >= 0, x[np.maximum(d, 0)], 0.0)
-
-    def record(self, state, s_loaded: np.ndarray) -> None:
-        """Update the peaks from ``state`` (u, v over the free DOFs) for wheels at rail arc lengths ``s_loaded``
-        (m, NaN for unloaded wheels)."""
-        s = np.asarray(s_loaded, float)
-        s = s[np.isfinite(s)]
-        if not s.size:
-            return
-        a = int(np.searchsorted(self.s, s.min() - self.margin, side="left"))
-        b = int(np.searchsorted(self.s, s.max() + self.margin, side="right"))
-        if b <= a:
-            return
-        sl = slice(a, b)
-        du = self._take(state.u, self.dj[sl]) - self._take(state.u, self.di[sl])
-        dv = self._take(state.v, self.dj[sl]) - self._take(state.v, self.di[sl])
-        A = self.A[sl]
-        f = self.k[sl] * np.einsum("nji,nj->ni", A, du) + self.c[sl] * np.einsum("nji,nj->ni", A, dv)
-        np.maximum(self.peak[sl], np.abs(f), out=self.peak[sl])
-
-    def summary(self) -> dict:
-        """Per spring type: the largest longitudinal, lateral and vertical force (N) and where (m) it was."""
-        out = {}
-        for code, name in self.TYPES.items():
-            m = self.type == code
-            if not m.any():
-                continue
-            entry = {}
-            for j, axis in enumerate(("longitudinal", "lateral", "vertical")):
-                i = int(np.argmax(np.where(m, self.peak[:, j], -1.0)))
-                entry[axis] = float(self.peak[i, j])
-                entry[f"{axis}_s_m"] = float(self.s[i])
-            out[name] = entry
-        return out
 
 
 def run_recorded(track_cfg, history: LoadHistory, out_dir=None, observation_points: Sequence[float] | None = None,
