@@ -7,8 +7,8 @@ Entry points (import from the submodules; this package import stays light):
   ``rail_top_and_gauge_point``
 * :mod:`contact.wheelset`  -- ``ContactConfig``, ``WheelsetContactModel``, ``WheelsetKinematics``,
   ``evaluate_wheelset``,
-  ``evaluate_many`` / ``evaluate_arrays`` (the vehicle's API), ``ContactPoint``, ``WheelsetContact``, ``ContactBatch``,
-  ``ContactWarm``
+  ``evaluate_many`` / ``evaluate_arrays`` (the vehicle's API), ``ContactWarm``; the results ``ContactPoint``,
+  ``WheelsetContact``, ``ContactBatch`` (defined in :mod:`contact.results`)
 * :mod:`contact.geometry_table` -- contact geometry functions and equivalent conicity (``railcosim contact-table``)
 * :mod:`contact.elastic_table` -- the elastic patches at a given wheel load (``railcosim contact-table --wheel-load``)
 * :mod:`contact.slots` -- the record layout every model writes (re-exported here and from ``contact.wheelset``):
