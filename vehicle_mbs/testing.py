@@ -17,7 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ArcGeometry", "SimpleRailPose", "PlaceholderPoint", "PlaceholderWheelRail"]
+from contact.results import ContactPoint
+
+__all__ = ["ArcGeometry", "SimpleRailPose", "PlaceholderWheelRail"]
 
 
 def _rotation(a: np.ndarray, axis: int) -> np.ndarray:
@@ -94,33 +96,10 @@ class ArcGeometry:
 
 
 @dataclass
-class PlaceholderPoint:
-    """Duck-typed ``contact.ContactPoint`` with the fields the vehicle records (forces ON THE WHEEL, N); ``patch``
-    0 is the tread point, 1 the flange spring (its force is lateral: contact angle pi/2)."""
-
-    active: bool
-    patch: int
-    side: int
-    s_rail: float
-    p_wheel_W: np.ndarray
-    p_rail_W: np.ndarray
-    A_contact_W: np.ndarray
-    penetration: float
-    f_normal_W: np.ndarray
-    f_tangent_W: np.ndarray
-    nu_x: float = 0.0
-    nu_y: float = 0.0
-    phi: float = 0.0
-    a: float = 0.0
-    b: float = 0.0
-    u_wheel: float = 0.0
-    u_rail: float = 0.0
-    contact_angle: float = 0.0
-
-
-@dataclass
 class PlaceholderWheelRail:
-    """Linear conical wheel on a flat rail top. ``evaluate(geometry, kin, rail_state) -> list of points``.
+    """Linear conical wheel on a flat rail top. ``evaluate(geometry, kin, rail_state) -> list of
+    contact.results.ContactPoint``: per wheel ``patch`` 0 the tread point and 1 the flange spring (its force is
+    lateral: contact angle pi/2); forces ON THE WHEEL (N); no rolling radius (0) nor contact geometry (u, a, b 0).
 
     Rolling radius r = r0 + lam * (sigma * y) (sigma = +1 left wheel), contact at lateral +-e from the wheelset
     centre; normal Hertz N = K delta^1.5 (1 + c_h d(delta)/dt) along the track normal; creep forces
@@ -178,13 +157,21 @@ class PlaceholderWheelRail:
                         F *= self.mu * Nmag / mag
                     fT = F[0] * t1 + F[1] * t2
             p_r = p_w + delta * n
-            pts.append(PlaceholderPoint(delta > 0, 0, side, float(pose.s_rail[0]), p_w, p_r,
-                                        np.column_stack([t1, t2, n]), max(delta, 0.0), fN, fT, nux, nuy))
+            pts.append(_point(delta > 0, 0, side, float(pose.s_rail[0]), p_w, p_r, np.column_stack([t1, t2, n]),
+                              max(delta, 0.0), fN, fT, nux, nuy, 0.0))
             over = sigma * y - self.play
             fl = np.zeros(3)
             if over > 0:
                 fl = -sigma * self.k_flange * over * t2
-            pts.append(PlaceholderPoint(over > 0, 1, side, float(pose.s_rail[0]), p_w + 0.0 * n, p_r,
-                                        np.column_stack([t1, t2, n]), max(over, 0.0), fl, np.zeros(3),
-                                        contact_angle=0.5 * math.pi))
+            pts.append(_point(over > 0, 1, side, float(pose.s_rail[0]), p_w + 0.0 * n, p_r,
+                              np.column_stack([t1, t2, n]), max(over, 0.0), fl, np.zeros(3), 0.0, 0.0, 0.5 * math.pi))
         return pts
+
+
+def _point(active, patch, side, s_rail, p_w, p_r, A_C, pen, f_n, f_t, nu_x, nu_y, angle) -> ContactPoint:
+    """A placeholder contact point (forces ON THE WHEEL, N; f_t (3,) along t1, t2 of A_C (3,3))."""
+    return ContactPoint(active=bool(active), patch=patch, side=side, s_rail=s_rail, p_wheel_W=p_w, p_rail_W=p_r,
+                        A_contact_W=A_C, u_wheel=0.0, u_rail=0.0, penetration=pen, a=0.0, b=0.0, nu_x=nu_x,
+                        nu_y=nu_y, phi=0.0, f_normal_W=f_n, f_tangent_W=f_t, contact_angle=angle,
+                        rolling_radius=0.0, normal_force=float(np.linalg.norm(f_n)),
+                        f_tangent_C=np.array([f_t @ A_C[:, 0], f_t @ A_C[:, 1]]))
