@@ -34,7 +34,8 @@ import numpy as np
 from railcore.strict import ConfigError
 
 from .assessment import LIMITS, QUANTITIES, AssessmentSettings, assess, assess_track
-from .sweep_config import TRACK_ANALYSES, Sweep, load_sweep, point_toml
+from .sweep_config import TRACK_ANALYSES, Sweep, load_sweep
+from .sweep_points import point_toml
 
 __all__ = ["assess_point", "plot_results", "point_spec", "run_point", "run_sweep", "write_table"]
 

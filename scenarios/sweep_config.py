@@ -46,12 +46,9 @@ an out-of-range value anywhere is a :class:`ConfigError` naming the field. Each 
 from __future__ import annotations
 
 import copy
-import hashlib
 import itertools
-import json
 import math
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -59,8 +56,9 @@ from typing import Any
 from railcore.strict import ConfigError, from_mapping, load_toml, param
 
 from .assessment import QUANTITIES, AssessmentSettings
+from .sweep_points import absolute_paths, point_hash, set_dotted, validate_point
 
-__all__ = ["ANALYSES", "Parameter", "Sweep", "SweepPoint", "load_sweep", "point_toml", "set_dotted"]
+__all__ = ["ANALYSES", "Parameter", "Sweep", "SweepPoint", "load_sweep"]
 
 ANALYSES = ("realistic", "coupled", "simplified", "vehicle")
 #: analyses that railcosim run performs (the others: vehicle = vehicle_mbs.run.run_rigid)
@@ -207,91 +205,6 @@ def _parameter(tbl: Any, where: str) -> Parameter:
     return Parameter(key, "lhs", low=lo, high=hi, label=label, scale=scale)
 
 
-def set_dotted(doc: dict, key: str, value: Any, where: str) -> None:
-    """Set ``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating missing tables; a value on the way is an
-    error (the path would go through it)."""
-    parts = key.split(".")
-    node = doc
-    for i, part in enumerate(parts[:-1]):
-        nxt = node.setdefault(part, {})
-        if not isinstance(nxt, dict):
-            raise ConfigError(f"{where}: bad dotted path {key!r}: {'.'.join(parts[:i + 1])} is a value, not a "
-                              f"table, so it has no key {parts[i + 1]!r}.")
-        node = nxt
-    if isinstance(node.get(parts[-1]), dict):
-        raise ConfigError(f"{where}: bad dotted path {key!r} names a table; name one of its keys "
-                          f"({', '.join(sorted(node[parts[-1]]))}).")
-    node[parts[-1]] = value
-
-
-def _absolute_paths(doc: dict, base_dir: Path) -> list[Path]:
-    """Make the file names of a scenario absolute (it is rewritten elsewhere) and return the files it names."""
-    from track_fe.geometry.track_geometry import DATA_DIR as TRACK_DATA
-    from vehicle_mbs.config import DATA_DIR as VEHICLE_DATA
-
-    files: list[Path] = []
-    track = doc.get("track") if isinstance(doc.get("track"), dict) else {}
-    geo = track.get("geometry") if isinstance(track.get("geometry"), dict) else {}
-    inc = geo.get("include")
-    if isinstance(inc, str):
-        shipped = TRACK_DATA / f"geometry_{inc}.toml"
-        if shipped.is_file():
-            files.append(shipped)
-        elif not Path(inc).is_absolute():
-            geo["include"] = str((base_dir / inc).resolve())
-            files.append(Path(geo["include"]))
-    for tbl, name in ((geo, "table"), (track.get("irregularities"), "file")):
-        if isinstance(tbl, dict) and isinstance(tbl.get(name), str):
-            if not Path(tbl[name]).is_absolute():
-                tbl[name] = str((base_dir / tbl[name]).resolve())
-            files.append(Path(tbl[name]))
-    veh = doc.get("vehicle")
-    if isinstance(veh, dict):
-        vfile = veh.get("file", "manchester_passenger_iberian")
-        if isinstance(vfile, str):
-            p = Path(vfile)
-            if not p.is_absolute() and (base_dir / p).is_file():
-                veh["file"] = str((base_dir / p).resolve())
-                files.append(Path(veh["file"]))
-            elif (VEHICLE_DATA / f"{vfile}.toml").is_file():
-                files.append(VEHICLE_DATA / f"{vfile}.toml")
-            elif p.is_file():
-                files.append(p)
-    return files
-
-
-def point_toml(doc: dict) -> str:
-    import tomli_w
-
-    return tomli_w.dumps(doc)
-
-
-def _hash(doc: dict, files: list[Path], analyses: tuple[str, ...]) -> str:
-    h = hashlib.sha256()
-    h.update(json.dumps({"doc": doc, "analyses": sorted(analyses)}, sort_keys=True, default=str).encode())
-    for f in sorted(set(files)):
-        if f.is_file():
-            h.update(str(f).encode())
-            h.update(hashlib.sha256(f.read_bytes()).digest())
-    return h.hexdigest()
-
-
-def _validate_point(doc: dict, analyses: tuple[str, ...], where: str) -> None:
-    from scenarios.config import load_scenario
-
-    with tempfile.TemporaryDirectory(prefix="railcosim-sweep-") as tmp:
-        path = Path(tmp) / "scenario.toml"
-        path.write_text(point_toml(doc))
-        try:
-            load_scenario(path)
-            if "vehicle" in analyses:
-                from vehicle_mbs.run import load_case
-
-                load_case(path)
-        except ConfigError as exc:
-            raise ConfigError(f"{where}: {str(exc).replace(str(path) + ': ', '')}") from None
-
-
 def load_sweep(path: str | Path, validate: bool = True) -> Sweep:
     """Load and validate a sweep file and every point's scenario (see the module docstring)."""
     path = Path(path)
@@ -369,7 +282,7 @@ def load_sweep(path: str | Path, validate: bool = True) -> Sweep:
             raise ConfigError(f"{path}: {k} is both in [set] and a swept parameter.")
 
     base_doc = load_toml(base)
-    files = _absolute_paths(base_doc, base.parent)
+    files = absolute_paths(base_doc, base.parent)
     for k, v in fixed.items():
         set_dotted(base_doc, k, v, f"{path}: set")
 
@@ -400,14 +313,14 @@ def load_sweep(path: str | Path, validate: bool = True) -> Sweep:
         track_modes = [a for a in analyses if a in TRACK_ANALYSES]
         if track_modes:
             pdoc.setdefault("run", {})["modes"] = track_modes
-        h = _hash(pdoc, files, analyses)
+        h = point_hash(pdoc, files, analyses)
         if "coupled" in analyses:
             # its own zenoh key prefix (the port: a free one, picked by the point's coupled run itself)
             z = pdoc.setdefault("cosim", {}).setdefault("zenoh", {})
             if isinstance(z, dict):
                 z.setdefault("key_prefix", f"railcosim-sweep-{h[:12]}")
         if validate:
-            _validate_point(pdoc, analyses, where)
+            validate_point(pdoc, analyses, where)
         points.append(SweepPoint(len(points), values, pdoc, h))
     ids = [p.id for p in points]
     if len(set(ids)) != len(ids):

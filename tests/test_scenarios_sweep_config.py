@@ -11,7 +11,8 @@ import pytest
 
 from railcore.strict import ConfigError
 from scenarios.cli import main
-from scenarios.sweep_config import load_sweep, point_toml
+from scenarios.sweep_config import load_sweep
+from scenarios.sweep_points import point_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "suburban-short.toml"
