@@ -65,7 +65,7 @@ def _cosim(args) -> int:
 
 def _replay(args) -> int:
     from .tools import replay
-    from .transport_zenoh import ZenohSettings
+    from .zenoh_settings import ZenohSettings
 
     zs = ZenohSettings(port=args.port)
     n = replay(args.log, rate=args.rate, topics=args.topic or None, settings=zs, session=args.session,
@@ -90,7 +90,8 @@ def _plot(args) -> int:
 
 
 def _scene(args) -> int:
-    from .scene import SceneSettings, write_scene
+    from .scene import SceneSettings
+    from .scene_file import write_scene
 
     cfg = SceneSettings(rate=args.rate, rail_scale=args.rail_scale, force_scale=args.force_scale)
     info = write_scene(args.log, args.out, cfg)
