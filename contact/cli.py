@@ -26,6 +26,8 @@ import argparse
 import math
 from pathlib import Path
 
+from railcore.safe_files import save_figure, write_new_text
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("contact-table", help="contact geometry functions and equivalent conicity (CSV + PNG)",
@@ -127,10 +129,10 @@ def _run(args) -> int:
                 else:
                     vals += [nan] * 6
         lines.append(",".join(f"{v:.9g}" for v in vals))
-    (out / "contact_table.csv").write_text("\n".join(lines) + "\n")
-    (out / "conicity.csv").write_text(
-        "# EN 15302 linearization: first-harmonic slope of Delta r / 2 over y = A sin(theta)\namplitude_m,"
-        "equivalent_conicity\n" + "".join(f"{a:.6g},{g:.6g}\n" for a, g in zip(amps, gam)))
+    write_new_text(out / "contact_table.csv", "\n".join(lines) + "\n")
+    write_new_text(out / "conicity.csv",
+                   "# EN 15302 linearization: first-harmonic slope of Delta r / 2 over y = A sin(theta)\n"
+                   "amplitude_m,equivalent_conicity\n" + "".join(f"{a:.6g},{g:.6g}\n" for a, g in zip(amps, gam)))
     _plot(rows, elastic, yc, dr, amps, gam, out / "contact_table.png", args)
     print(f"contact-table: {len(rows)} poses -> {out / 'contact_table.csv'}, {out / 'contact_table.png'}")
     for a, g in zip(amps, gam):
@@ -170,5 +172,5 @@ def _plot(rows, elastic, yc, dr, amps, gam, path, args) -> None:
     for a in ax.ravel():
         a.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)

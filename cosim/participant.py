@@ -34,6 +34,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from railcore.safe_files import open_replacing, write_new_text
 from railcore.strict import ConfigError, from_mapping, to_mapping
 
 from .auth import SECRET_ENV, read_secret_file, secret_from_hex, write_secret_file
@@ -180,7 +181,7 @@ def write_spec(path: Path, role: str, factory: str, scenario: Any, settings: Cou
     ``result``, ``secret_file``). The scenario is written into the spec as plain data."""
     data = spec_data(role, factory, scenario, settings, zsettings, session, **extra)
     path = Path(path)
-    path.write_text(json.dumps(data, indent=1, allow_nan=False))
+    write_new_text(path, json.dumps(data, indent=1, allow_nan=False))
     return path
 
 
@@ -296,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{role}] built in {time.perf_counter() - t0:.2f} s; opening zenoh session "
               f"{spec.zenoh.endpoints(role)}", file=sys.stderr, flush=True)
         if spec.pid_file is not None:
-            spec.pid_file.write_text(str(os.getpid()))
+            write_new_text(spec.pid_file, str(os.getpid()))  # appears whole (never read half-written)
         transport = ZenohTransport(role, spec.zenoh, spec.session, secret=secret)
         channel = Channel(transport, spec.settings.timeout)
         if role == "track":
@@ -310,7 +311,8 @@ def main(argv: list[str] | None = None) -> int:
                 arrays = {f"obs.{k}": v for k, v in participant.observe().items()}
                 arrays["rail_u_W"] = np.stack([r.u_W for r in res.rail_states])
                 arrays["iterations"] = np.asarray(res.iterations)
-                np.savez(spec.result, **arrays)
+                with open_replacing(spec.result, "wb") as fh:  # exactly that name (no .npz appended)
+                    np.savez(fh, **arrays)
         if transport.rejected:
             print(f"[{role}] dropped unauthenticated messages: {transport.rejected}", file=sys.stderr, flush=True)
         print(f"[{role}] done after {steps} macro steps", file=sys.stderr, flush=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from railcore.safe_files import replacing
 from railcore.strict import ConfigError
 
 from .log import LogWriter
@@ -39,7 +40,6 @@ def write_scene(log_path, out_path, settings: SceneSettings | None = None, progr
     has_state = bool(log.messages.get("/vehicle/state"))
     stream = SceneStream.from_scenario(log.scenario, cfg, vehicle_states=has_state)
     out = Path(out_path)
-    tmp = out.with_name(out.name + ".part")  # a failed run never leaves a half-written scene under the name
     n = 0
     meta = {"scene": {"source": str(Path(log_path).resolve()), "rate_hz": repr(cfg.rate),
                       "rail_scale": repr(cfg.rail_scale), "force_scale_m_per_N": repr(cfg.force_scale),
@@ -48,17 +48,14 @@ def write_scene(log_path, out_path, settings: SceneSettings | None = None, progr
     for k, v in log.metadata.items():
         if k not in ("scenario", "software"):
             meta[k] = v
-    try:
-        with LogWriter(tmp, log.scenario, extra_metadata=meta) as w:
-            for topic, t, msg in _log_stream(log):
-                for tp, tt, m in stream.feed(topic, t, msg):
-                    if isinstance(m, dict):
-                        w.write(tp, tt, m)
-                    else:
-                        w.write_proto(tp, tt, m)
-                    n += 1
-        tmp.replace(out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # a failed run never leaves a half-written scene under the name, and it is never written through a link
+    with replacing(out) as tmp, LogWriter(tmp, log.scenario, extra_metadata=meta) as w:
+        for topic, t, msg in _log_stream(log):
+            for tp, tt, m in stream.feed(topic, t, msg):
+                if isinstance(m, dict):
+                    w.write(tp, tt, m)
+                else:
+                    w.write_proto(tp, tt, m)
+                n += 1
     return {"frames": stream.frames, "messages": n, "bytes": out.stat().st_size, "vehicle_states": has_state}

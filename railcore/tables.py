@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.safe_files import open_new
+from railcore.safe_files import open_replacing
 
 __all__ = ["TABLE_SUFFIX", "table_path", "find_table", "write_table", "read_table"]
 
@@ -38,12 +38,12 @@ def find_table(folder: str | Path, stem: str) -> Path | None:
 
 def write_table(path: str | Path, columns: Sequence[str], data: np.ndarray, fmt: str = "%.9g") -> Path:
     """``data (rows, len(columns))`` as CSV with a header line of ``columns`` into ``path`` (gzip if it ends in
-    ``.gz``), as a new file never written through a symbolic link (:func:`railcore.safe_files.open_new`)."""
+    ``.gz``), never through a symbolic link and never half-written (:func:`railcore.safe_files.replacing`)."""
     path = Path(path)
     data = np.asarray(data)
     if data.ndim != 2 or data.shape[1] != len(columns):
         raise ValueError(f"{path}: {data.shape} data for {len(columns)} columns")
-    with open_new(path, "wb") as fh:
+    with open_replacing(path, "wb") as fh:
         if path.suffix == ".gz":
             with gzip.GzipFile(filename="", mode="wb", fileobj=fh, mtime=0) as gz:
                 np.savetxt(gz, data, delimiter=",", header=",".join(columns), comments="", fmt=fmt)

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import replacing
+
 __all__ = [
     "WheelSignals",
     "load_wheel_signals",
@@ -54,8 +56,9 @@ def save_wheel_signals(path, sig: WheelSignals) -> Path:
     6e-8, against the assessment's limits and 2 m sliding means; half the file)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, t=sig.t, s_ws=sig.s_ws, Q=np.asarray(sig.Q, np.float32),
-                        Y=np.asarray(sig.Y, np.float32), YQ=np.asarray(sig.YQ, np.float32))
+    with replacing(path) as tmp:  # never through a symbolic link, never half-written
+        np.savez_compressed(tmp, t=sig.t, s_ws=sig.s_ws, Q=np.asarray(sig.Q, np.float32),
+                            Y=np.asarray(sig.Y, np.float32), YQ=np.asarray(sig.YQ, np.float32))
     return path
 
 

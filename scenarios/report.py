@@ -32,7 +32,11 @@ MODES = ("simplified", "realistic", "coupled")
 
 
 def _first(folder: Path, pattern: str) -> Path | None:
-    hits = sorted(folder.rglob(pattern))
+    from railcore.safe_files import PRIVATE_PREFIX
+
+    # not a file of a write that was killed before it finished (left in its private folder)
+    hits = sorted(p for p in folder.rglob(pattern)
+                  if not any(part.startswith(PRIVATE_PREFIX) for part in p.relative_to(folder).parts))
     return hits[0] if hits else None
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.safe_files import open_new, write_new_text
+from railcore.safe_files import open_replacing, write_new_text
 from scenarios.records import N_WHEELS, WheelForceHistory, wheel_index
 
 __all__ = ["Section", "track_sections", "outer_side", "section_of", "section_force_rows", "curve_ratio_rows",
@@ -197,7 +197,7 @@ def markdown_table(rows: Sequence[dict], columns: Sequence[str]) -> str:
 
 
 def _write_csv(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> None:
-    with open_new(path, "w", newline="") as fh:
+    with open_replacing(path, "w", newline="") as fh:
         wr = csv.DictWriter(fh, fieldnames=list(columns))
         wr.writeheader()
         for r in rows:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import replacing, save_figure, write_new_text
 from railcore.strict import ConfigError
 
 from .assessment import LIMITS, QUANTITIES, AssessmentSettings, assess, assess_track
@@ -50,9 +51,7 @@ def point_spec(sweep: Sweep, point, out: Path) -> dict:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2, default=str))
-    tmp.replace(path)  # atomic: a crash never leaves a half-written marker
+    write_new_text(path, json.dumps(data, indent=2, default=str))  # atomic: never a half-written marker
 
 
 def run_point(spec: dict) -> dict:
@@ -65,7 +64,7 @@ def run_point(spec: dict) -> dict:
     try:
         out.mkdir(parents=True, exist_ok=True)
         scen = out / "scenario.toml"
-        scen.write_text(spec["toml"])
+        write_new_text(scen, spec["toml"])
         if (out / "point.json").exists():
             (out / "point.json").unlink()  # a rerun of a failed point: its old marker goes first
         if "coupled" in spec["analyses"]:
@@ -309,8 +308,9 @@ def write_table(rows: list[dict], out: Path) -> dict[str, Path]:
 
     table = pa.Table.from_pylist(rows)
     files = {"csv": out / "results.csv", "parquet": out / "results.parquet"}
-    pacsv.write_csv(table, files["csv"])
-    pq.write_table(table, files["parquet"])
+    for name, write in (("csv", pacsv.write_csv), ("parquet", pq.write_table)):
+        with replacing(files[name]) as tmp:  # never through a symbolic link, never half-written
+            write(table, str(tmp))
     return files
 
 
@@ -362,7 +362,7 @@ def plot_results(sweep: Sweep, rows: list[dict], folder: Path) -> dict[str, Path
             fig.tight_layout()
             name = f"{q}_vs_{key.replace('.', '_')}"
             files[name] = folder / f"{name}.png"
-            fig.savefig(files[name], dpi=110)
+            save_figure(fig, files[name], dpi=110)
             plt.close(fig)
     keys = sweep.swept_keys
     if len(keys) == 2:
@@ -392,6 +392,6 @@ def plot_results(sweep: Sweep, rows: list[dict], folder: Path) -> dict[str, Path
                 fig.tight_layout()
                 name = f"{q}_heatmap_{a}"
                 files[name] = folder / f"{name}.png"
-                fig.savefig(files[name], dpi=110)
+                save_figure(fig, files[name], dpi=110)
                 plt.close(fig)
     return files

@@ -63,7 +63,7 @@ def test_spec_naming_an_arbitrary_function_is_refused_and_runs_nothing(tmp_path)
         assert r.returncode == 2, r.stderr
         assert f"factory {factory!r} is not one of the registered participant factories" in r.stderr
         assert "Traceback" not in r.stderr
-    assert not marker.exists()
+    assert not marker.exists() and sorted(os.listdir(tmp_path)) == ["spec.json"]  # nothing written
     with pytest.raises(ConfigError, match="builds a track, but role = 'vehicle'"):
         read_spec(dict(spec, role="vehicle"))
 
@@ -111,6 +111,12 @@ def test_swapped_spec_fields_are_errors_naming_the_field(tmp_path):
     (tmp_path / "spec.json").write_text("{not json")
     r = _run_participant(tmp_path / "spec.json", {SECRET_ENV: new_secret().hex()})
     assert r.returncode == 2 and "not valid JSON" in r.stderr and "Traceback" not in r.stderr
+    # a spec naming output files (pid, result) that is refused writes none of them
+    bad = dict(spec, factory="os:system", pid_file=str(tmp_path / "pid"), result=str(tmp_path / "result.npz"))
+    (tmp_path / "spec.json").write_text(json.dumps(bad))
+    r = _run_participant(tmp_path / "spec.json", {SECRET_ENV: new_secret().hex()})
+    assert r.returncode == 2 and "is not one of the registered participant factories" in r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["spec.json"]
 
 
 def test_real_scenario_crosses_as_plain_data_with_the_same_hash():

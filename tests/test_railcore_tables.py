@@ -1,5 +1,5 @@
 """railcore.tables: gzip CSV tables read back by numpy alike, the same bytes for the same table, plain CSV of
-earlier runs found too, never written through a symbolic link."""
+earlier runs found too, never written through a symbolic link (a link at the path is replaced)."""
 
 import gzip
 
@@ -38,8 +38,11 @@ def test_never_through_a_link_and_shape_checked(tmp_path):
     victim = tmp_path / "victim"
     victim.write_text("keep me")
     (tmp_path / "d.csv.gz").symlink_to(victim)
-    with pytest.raises(UnsafeOutputError):
-        write_table(tmp_path / "d.csv.gz", ["a"], np.ones((2, 1)))
-    assert victim.read_text() == "keep me"
+    write_table(tmp_path / "d.csv.gz", ["a"], np.ones((2, 1)))  # the link is replaced, never followed
+    assert victim.read_text() == "keep me" and not (tmp_path / "d.csv.gz").is_symlink()
+    assert read_table(tmp_path / "d.csv.gz")[0] == ["a"]
+    (tmp_path / "e.csv.gz").mkdir()
+    with pytest.raises(UnsafeOutputError, match="not a regular file"):
+        write_table(tmp_path / "e.csv.gz", ["a"], np.ones((2, 1)))
     with pytest.raises(ValueError, match="columns"):
-        write_table(tmp_path / "e.csv.gz", ["a", "b"], np.ones((2, 3)))
+        write_table(tmp_path / "f.csv.gz", ["a", "b"], np.ones((2, 3)))

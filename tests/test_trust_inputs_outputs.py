@@ -155,7 +155,8 @@ def _vehicle_file(tmp_path: Path, wheel_profile: Path) -> Path:
     return p
 
 
-@pytest.mark.parametrize("case", ["missing_rail", "noise_rail", "cut_rail", "wheel_cell", "obs_off_mesh"])
+@pytest.mark.parametrize("case", ["missing_rail", "missing_wheel", "noise_rail", "cut_rail", "wheel_cell",
+                                  "obs_off_mesh"])
 def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path, capsys):
     inputs = tmp_path / "inputs"
     inputs.mkdir()
@@ -163,6 +164,10 @@ def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path
     kw = {}
     if case == "missing_rail":
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{inputs / "missing.prr"}"\n', "missing.prr"
+    elif case == "missing_wheel":
+        veh = _vehicle_file(inputs, inputs / "missing.prw")
+        kw["replace"] = {'file = "manchester_passenger_iberian"': f'file = "{veh}"'}
+        expect = "missing.prw: profile file not found"
     elif case == "noise_rail":
         rail.write_bytes(os.urandom(3000))
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{rail}"\n', "rail.prr: not a text file"
@@ -352,6 +357,11 @@ def test_every_log_says_how_it_ended_and_plot_warns_up_to_when(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "failed.mcap is aborted (RuntimeError: the FE solver blew up); its data go up to t = 0.3 s" in err
     assert main(["inspect", str(cut)]) == 0
+    assert json.loads(capsys.readouterr().out)["end"]["status"] in ("truncated", "not closed")
+    assert main(["plot", str(cut), "--out", str(tmp_path / "plots_cut")]) == 0
+    err = capsys.readouterr().err
+    assert "cut.mcap is truncated" in err or "cut.mcap is not closed" in err, err
+    assert "its data go up to t = " in err
     assert main(["plot", str(tmp_path / "ok.mcap"), "--out", str(tmp_path / "plots2")]) == 0
     assert "warning" not in capsys.readouterr().err
 
@@ -366,6 +376,13 @@ def test_replay_of_an_aborted_log_warns(tmp_path, capsys):
     with pytest.raises(CosimTimeout, match="no subscriber"):  # nobody listens; the warning comes first
         replay(bad, rate=0, settings=ZenohSettings(port=free_port()), wait_subscriber=0.1)
     assert "its data go up to t = 0.2 s" in capsys.readouterr().err
+    raw = _toy_log(tmp_path / "ok.mcap", "d" * 64).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) // 2])  # a log whose writer was killed
+    with pytest.raises(CosimTimeout, match="no subscriber"):
+        replay(cut, rate=0, settings=ZenohSettings(port=free_port()), wait_subscriber=0.1)
+    err = capsys.readouterr().err
+    assert ("cut.mcap is truncated" in err or "cut.mcap is not closed" in err) and "its data go up to t = " in err
 
 
 def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):

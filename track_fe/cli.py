@@ -40,6 +40,7 @@ def _mesh(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
+    from railcore.safe_files import write_new_text
     from railcore.strict import ConfigError
     from track_fe.config import load_track_config
     from track_fe.io.export import export_npz, plot_mesh_png, write_mesh_vtu
@@ -65,7 +66,7 @@ def _mesh(args: argparse.Namespace) -> int:
                "n_beams": int(mesh.beam_nodes.shape[0]), "n_springs": int(mesh.spring_nodes.shape[0]),
                "n_sleepers": mesh.info["n_sleepers"], "half_bandwidth": model.bandwidth, "nnz_K": int(model.K.nnz),
                "mesh_time_s": t1 - t0, "assembly_time_s": t2 - t1}
-    (out / "mesh_summary.json").write_text(json.dumps(summary, indent=2))
+    write_new_text(out / "mesh_summary.json", json.dumps(summary, indent=2))
     written.append(out / "mesh_summary.json")
     print(f"mesh: {mesh.n_nodes} nodes, {model.n_dofs} free DOFs, half bandwidth {model.bandwidth}, "
           f"mesh {t1 - t0:.2f} s, assembly {t2 - t1:.2f} s")

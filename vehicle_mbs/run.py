@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from railcore.safe_files import replacing, write_new_text
 from railcore.strict import ConfigError, load_toml, to_mapping
 
 from .config import VehicleConfig, load_vehicle_config, track_end_for_car, validate_against_track
@@ -184,8 +185,9 @@ def write_outputs(sim: Any, out: Path, res: RunResult | None = None, settle_wall
             data.append(W[f][:, k].astype(float) if n else np.zeros(0))
     files = []
     p = out / "wheel_loads.csv"
-    np.savetxt(p, np.column_stack(data) if n else np.zeros((0, len(cols))), delimiter=",", header=",".join(cols),
-               comments="", fmt="%.8g")
+    with replacing(p) as tmp:  # every output: never through a symbolic link, never half-written
+        np.savetxt(tmp, np.column_stack(data) if n else np.zeros((0, len(cols))), delimiter=",",
+                   header=",".join(cols), comments="", fmt="%.8g")
     files.append(p)
     from .model import BODY_NAMES
 
@@ -199,11 +201,13 @@ def write_outputs(sim: Any, out: Path, res: RunResult | None = None, settle_wall
             bcols.append(f"{bn}_v{ax}")
             bdata.append(r["bodies"]["v_W"][:, i, j] if n else np.zeros(0))
     p = out / "bodies.csv"
-    np.savetxt(p, np.column_stack(bdata) if n else np.zeros((0, len(bcols))), delimiter=",",
-               header=",".join(bcols), comments="", fmt="%.10g")
+    with replacing(p) as tmp:
+        np.savetxt(tmp, np.column_stack(bdata) if n else np.zeros((0, len(bcols))), delimiter=",",
+                   header=",".join(bcols), comments="", fmt="%.10g")
     files.append(p)
     p = out / "results.npz"
-    np.savez_compressed(p, **r)
+    with replacing(p) as tmp:
+        np.savez_compressed(tmp, **r)
     files.append(p)
     tm = sim.timing
     summary = {
@@ -216,6 +220,6 @@ def write_outputs(sim: Any, out: Path, res: RunResult | None = None, settle_wall
         "speed_min_max_m_s": [float(r["speed"].min()), float(r["speed"].max())] if n else None,
     }
     p = out / "run_summary.json"
-    p.write_text(json.dumps(summary, indent=2, default=str))
+    write_new_text(p, json.dumps(summary, indent=2, default=str))
     files.append(p)
     return files

@@ -22,6 +22,7 @@ from typing import Literal
 
 import numpy as np
 
+from railcore.safe_files import replacing
 from railcore.strict import ConfigError, from_mapping, param, read_numeric_csv
 from track_fe.geometry.psd import CHANNEL_NAMES, ERRI_B, psd, synthesize
 
@@ -97,7 +98,8 @@ class Irregularities:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         arr = np.column_stack([self.s] + [getattr(self, c) for c in CHANNELS])
-        np.savetxt(path, arr, delimiter=",", header=",".join(("s",) + CHANNELS), comments="", fmt="%.12g")
+        with replacing(path) as tmp:  # never through a symbolic link, never half-written
+            np.savetxt(tmp, arr, delimiter=",", header=",".join(("s",) + CHANNELS), comments="", fmt="%.12g")
         return path
 
     # --------------------------------------------------------------- interpolation

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import replacing
 from railcore.strict import ConfigError
 
 __all__ = ["table1", "write_table1_csv"]
@@ -51,5 +52,6 @@ def write_table1_csv(geo, path: str | Path, ds: float = 1.0) -> Path:
                 data.append(v[:, i])
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savetxt(path, np.column_stack(data), delimiter=",", header=",".join(cols), comments="", fmt="%.15g")
+    with replacing(path) as tmp:  # never through a symbolic link, never half-written
+        np.savetxt(tmp, np.column_stack(data), delimiter=",", header=",".join(cols), comments="", fmt="%.15g")
     return path

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.safe_files import fresh_path, save_figure, write_new_text
+from railcore.safe_files import open_replacing, replacing, save_figure, write_new_text
 from track_fe.mesh.track_mesh import BEAM_PROP_COLUMNS, ELEMENT_TYPES, TrackMesh
 
 __all__ = ["write_mesh_vtu", "write_rail_series", "export_npz", "load_npz", "plot_mesh_png", "NPZ_README"]
@@ -70,8 +70,9 @@ def write_mesh_vtu(mesh: TrackMesh, path: str | Path, displacement: np.ndarray |
     if displacement is not None:
         point_data["displacement"] = np.asarray(displacement, dtype=float)
     cd = {k: [v] for k, v in _cell_data(mesh).items()}
-    meshio.write(fresh_path(path), meshio.Mesh(mesh.nodes_W, [("line", cells)], point_data=point_data, cell_data=cd),
-                 file_format="vtu")
+    with replacing(path) as tmp:  # never through a symbolic link, never half-written
+        meshio.write(tmp, meshio.Mesh(mesh.nodes_W, [("line", cells)], point_data=point_data, cell_data=cd),
+                     file_format="vtu")
     return path
 
 
@@ -103,7 +104,8 @@ def write_rail_series(mesh: TrackMesh, times: np.ndarray, frames, vtk_dir: str |
         disp = np.concatenate([fr[0], fr[1]])
         mesh_k = meshio.Mesh(pts.astype(np.float32), [("line", lines)],
                              point_data={"displacement": disp.astype(np.float32), "side": side})
-        meshio.write(fresh_path(vtk_dir / name), mesh_k, file_format="vtu", compression="lzma")
+        with replacing(vtk_dir / name) as tmp:
+            meshio.write(tmp, mesh_k, file_format="vtu", compression="lzma")
         rel = ((vtk_dir / name).relative_to(pvd_path.parent) if vtk_dir.is_relative_to(pvd_path.parent)
                else vtk_dir / name)
         entries.append(f'    <DataSet timestep="{float(t):.6g}" group="" part="0" file="{rel.as_posix()}"/>')
@@ -117,8 +119,14 @@ def export_npz(mesh: TrackMesh, path: str | Path) -> Path:
     """Compact, self-describing mesh export (numpy .npz, see :data:`NPZ_README`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    with open_replacing(path, "wb") as fh:  # exactly this name (numpy appends .npz to a path without it)
+        _savez_mesh(fh, mesh)
+    return path
+
+
+def _savez_mesh(fh, mesh: TrackMesh) -> None:
     np.savez_compressed(
-        fresh_path(path),
+        fh,
         readme=np.array(NPZ_README),
         nodes_W=mesh.nodes_W, node_kind=mesh.node_kind, node_s=mesh.node_s, fixed=mesh.fixed,
         lumped_mass=mesh.lumped_mass,
@@ -131,7 +139,6 @@ def export_npz(mesh: TrackMesh, path: str | Path) -> Path:
         rail_elem=mesh.rail_elem, rail_s_i=mesh.rail_s_i, rail_s_j=mesh.rail_s_j,
         sleeper_s=mesh.sleeper_s, D=np.array(mesh.D),
     )
-    return path
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:

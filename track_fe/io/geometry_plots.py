@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import welch
 
+from railcore.safe_files import save_figure
 from track_fe.geometry.psd import psd
 
 __all__ = ["plot_geometry", "plot_cross_section", "plot_irregularities", "plot_irregularity_psd"]
@@ -75,7 +76,7 @@ def plot_geometry(geo, path: str | Path, marks: tuple[float, ...] = (), ds: floa
         for x in b:
             a.axvline(x, color="0.7", lw=0.5)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)  # never through a symbolic link, never half-written
     plt.close(fig)
     return path
 
@@ -131,7 +132,7 @@ def plot_cross_section(geo, s: float, path: str | Path, profile: np.ndarray | No
         ax.set_xlabel("lateral, to the left (m)")
     axes[0].set_ylabel("up (m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)  # never through a symbolic link, never half-written
     plt.close(fig)
     return path
 
@@ -155,7 +156,7 @@ def plot_irregularities(irr, path: str | Path, title: str = "track irregularitie
     ax[0].set_title(title)
     ax[-1].set_xlabel("s (m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)  # never through a symbolic link, never half-written
     plt.close(fig)
     return path
 
@@ -185,6 +186,6 @@ def plot_irregularity_psd(irr, path: str | Path, spectrum: str | None = None, np
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)  # never through a symbolic link, never half-written
     plt.close(fig)
     return path

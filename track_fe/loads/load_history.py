@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from railcore.safe_files import open_replacing
 from railcore.strict import ConfigError
 from track_fe.loads.rail_loads import RailLoads
 
@@ -171,8 +172,9 @@ class LoadHistory:
     def save(self, path: str | Path) -> Path:
         """Write the history as a compressed ``.npz`` (the field names above, SI units)."""
         path = Path(path)
-        np.savez_compressed(path, t=self.t, side=self.side, s_rail=self.s_rail, p_contact_W=self.p_contact_W,
-                            f_W=self.f_W, active=self.active, wheel=self.wheel)
+        with open_replacing(path, "wb") as fh:  # never through a symbolic link, never half-written
+            np.savez_compressed(fh, t=self.t, side=self.side, s_rail=self.s_rail, p_contact_W=self.p_contact_W,
+                                f_W=self.f_W, active=self.active, wheel=self.wheel)
         return path
 
     @staticmethod
