@@ -203,8 +203,8 @@ def test_a_link_at_the_output_before_or_during_the_write_is_replaced_never_follo
         _hooked(mp, target, plant)
         write(final)
     assert planted, "the hook never ran: the writer did not go through the library call"
-    assert final.is_symlink() is False and stat.S_ISREG(os.lstat(final).st_mode)
     assert victim.read_text() == KEEP
+    assert stat.S_ISREG(os.lstat(final).st_mode)  # the planted link was replaced by the finished file
     check(final)
     assert _leftovers(out) == []
 

@@ -402,7 +402,16 @@ def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):
     t0 = time.monotonic()
     while not log.exists() and p.poll() is None and time.monotonic() - t0 < 300:
         time.sleep(0.1)
-    time.sleep(2.0)  # inside the vehicle's time stepping (exudyn and its Python callbacks)
+
+    def has_data() -> bool:  # the log (read as it grows) holds a message: the vehicle's time stepping runs
+        try:
+            return end_record(read_log(log))["t_last_s"] is not None
+        except Exception:  # not even its header yet
+            return False
+
+    # inside the vehicle's time stepping (exudyn and its Python callbacks), however slow the machine is
+    while p.poll() is None and not has_data() and time.monotonic() - t0 < 600:
+        time.sleep(0.25)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
