@@ -26,7 +26,7 @@ import argparse
 import math
 from pathlib import Path
 
-from railcore.safe_files import save_figure, write_new_text
+from railcore.safe_files import check_output_tree, save_figure, write_new_text
 
 
 def register(subparsers) -> None:
@@ -65,6 +65,7 @@ def _check(args) -> None:
         raise ConfigError(f"--yaw = {args.yaw!r} rad must satisfy |yaw| < 0.1 rad.")
     if not (math.isfinite(args.wheel_load) and 0 < args.wheel_load <= 1e6):
         raise ConfigError(f"--wheel-load = {args.wheel_load!r} must be in (0, 1e6] N.")
+    check_output_tree(args.out)  # --out naming a file (or a folder with links) refused before the computation
 
 
 def _run(args) -> int:

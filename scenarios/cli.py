@@ -51,6 +51,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"railcosim {args.command}: interrupted (Ctrl-C); the logs written so far are closed and marked "
               "aborted", file=sys.stderr)
         return 130
+    except (FileExistsError, NotADirectoryError) as exc:  # an output folder's path names a file (--out FILE)
+        what = "exists and is not a folder" if isinstance(exc, FileExistsError) else "a part of it is not a folder"
+        print(f"railcosim {args.command}: error: {exc.filename}: {what}; choose another output folder",
+              file=sys.stderr)
+        return 2
     except Exception as exc:
         if _is_interrupt(exc):  # Ctrl-C inside exudyn's callbacks arrives wrapped in its own exception
             print(f"railcosim {args.command}: interrupted (Ctrl-C); the logs written so far are closed and marked "

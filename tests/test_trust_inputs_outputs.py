@@ -204,6 +204,21 @@ def test_out_naming_a_regular_file_exits_2_and_leaves_it(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.txt"]
 
 
+@pytest.mark.parametrize("argv", [("mesh", SHORT), ("geometry", SHORT), ("contact-table",), ("vehicle", SHORT),
+                                  ("simplified", SHORT), ("geometry", SHORT, "sub")])
+def test_every_command_refuses_an_out_naming_a_file_with_exit_2(argv, tmp_path, capsys):
+    f = tmp_path / "results.txt"
+    f.write_text("precious")
+    *argv, sub = argv if argv[-1] == "sub" else (*argv, None)
+    out = f / sub if sub else f  # the file itself, or a folder below it
+    code = main([*map(str, argv), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"{out}: exists and is not a folder" in err or f"{out}: a part of it is not a folder" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert f.read_text() == "precious" and sorted(os.listdir(tmp_path)) == ["results.txt"]
+
+
 # ------------------------------------------------------------------------------- output folder: links, stale runs
 
 def test_open_new_never_follows_a_link_and_replaces_a_regular_file(tmp_path):
