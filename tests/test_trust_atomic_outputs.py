@@ -10,6 +10,7 @@ file under the final name and no private folder behind. The incremental logs (MC
 ``O_EXCL | O_NOFOLLOW`` creation: a link planted between the removal of an old log and the creation is refused.
 """
 
+import ast
 import json
 import os
 import stat
@@ -290,3 +291,80 @@ def test_open_new_of_the_incremental_logs_refuses_a_link_planted_after_the_remov
     with pytest.raises(UnsafeOutputError, match="is a symbolic link"):
         LogWriter(dangling, {})
     assert not (tmp_path / "not-yet").exists()
+
+
+# ------------------------------------------------------------------- no writer that bypasses railcore.safe_files
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("railcore", "track_fe", "contact", "vehicle_mbs", "cosim", "scenarios")
+#: calls that open their first argument for writing themselves (name of the method or function)
+LIBRARY_WRITERS = {"savetxt", "savez", "savez_compressed", "save", "savefig", "write_csv", "tofile"}
+#: ``with X(...) as name``: ``name`` is a private path or a file object that never follows a link
+SAFE_BINDERS = {"replacing", "open_replacing", "open_new", "GzipFile"}
+#: writes that need no protection, with the reason
+EXEMPT = {
+    ("railcore/safe_files.py", "open"): "the private path inside replacing's 0700 folder",
+    ("scenarios/sweep_config.py", "write_text"): "a file in a TemporaryDirectory of its own (0700)",
+}
+
+
+def _name(func) -> str:
+    return func.id if isinstance(func, ast.Name) else func.attr if isinstance(func, ast.Attribute) else ""
+
+
+def _is_write_mode(value) -> bool:
+    return isinstance(value, str) and 0 < len(value) <= 3 and set(value) <= set("rwxabt+") and bool(
+        set(value) & set("wax+"))
+
+
+def _unsafe_writes(path: Path, root: Path = ROOT) -> list[str]:
+    tree = ast.parse(path.read_text(), str(path))
+    rel = str(path.relative_to(root))
+    bad = []
+    scopes = [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))] + [tree]
+    seen = set()
+    for scope in scopes:
+        safe = {item.optional_vars.id for node in ast.walk(scope) if isinstance(node, ast.With)
+                for item in node.items if isinstance(item.context_expr, ast.Call)
+                and _name(item.context_expr.func) in SAFE_BINDERS and isinstance(item.optional_vars, ast.Name)}
+        for node in ast.walk(scope):
+            if not isinstance(node, ast.Call) or id(node) in seen:
+                continue
+            name = _name(node.func)
+            # open(p, "w"), gzip.open(p, "wt"), Path.open("w"), open(p, mode="w")
+            modes = [a.value for a in node.args[:2] if isinstance(a, ast.Constant)]
+            modes += [k.value.value for k in node.keywords if k.arg == "mode" and isinstance(k.value, ast.Constant)]
+            if name in ("write_text", "write_bytes") or (name == "open" and any(map(_is_write_mode, modes))):
+                why = "writes a path itself"
+            elif name in LIBRARY_WRITERS or (name == "write" and isinstance(node.func, ast.Attribute)
+                                             and _name(node.func.value) == "meshio") or (
+                    name == "write_table" and _name(getattr(node.func, "value", None)) == "pq"):
+                target = node.args[1 if name == "write_table" else 0] if node.args else None
+                if isinstance(target, ast.Name) and target.id in safe:
+                    seen.add(id(node))
+                    continue
+                why = "a library writes a path that is not the private one of replacing/open_replacing"
+            else:
+                continue
+            seen.add(id(node))
+            if (rel, name) not in EXEMPT:
+                bad.append(f"{rel}:{node.lineno}: {name}(...): {why}")
+    return bad
+
+
+def test_no_output_of_the_project_is_written_around_safe_files(tmp_path):
+    """A static check over every module of the packages: each call that writes a file (``write_text``,
+    ``open(..., "w")``, numpy/matplotlib/meshio/pyarrow writers) writes into the private path (or the file
+    object) of :func:`replacing`, :func:`open_replacing` or :func:`open_new`; a new writer that bypasses them
+    fails here. The checker itself is checked on a module that does it wrong."""
+    bad = [b for pkg in PACKAGES for f in sorted((ROOT / pkg).rglob("*.py")) for b in _unsafe_writes(f)]
+    assert bad == []
+    probe = tmp_path / "probe.py"
+    probe.write_text("import gzip\nimport numpy as np\nimport meshio\nfrom railcore.safe_files import replacing\n"
+                     "def f(p, fig, m):\n    np.savetxt(p, [1])\n    fig.savefig(p)\n    meshio.write(p, m)\n"
+                     "    p.write_text('x')\n    open(p, 'w')\n    p.open('ab')\n    gzip.open(p, mode='wt')\n"
+                     "    open(p)\n    p.open('rb')\n"  # reads: fine
+                     "    with replacing(p) as tmp:\n        np.savetxt(tmp, [1])\n        fig.savefig(tmp)\n")
+    found = _unsafe_writes(probe, tmp_path)
+    assert [b.split(": ")[1] for b in found] == ["savetxt(...)", "savefig(...)", "write(...)", "write_text(...)",
+                                                  "open(...)", "open(...)", "open(...)"], found

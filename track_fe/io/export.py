@@ -119,14 +119,7 @@ def export_npz(mesh: TrackMesh, path: str | Path) -> Path:
     """Compact, self-describing mesh export (numpy .npz, see :data:`NPZ_README`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open_replacing(path, "wb") as fh:  # exactly this name (numpy appends .npz to a path without it)
-        _savez_mesh(fh, mesh)
-    return path
-
-
-def _savez_mesh(fh, mesh: TrackMesh) -> None:
-    np.savez_compressed(
-        fh,
+    arrays = dict(
         readme=np.array(NPZ_README),
         nodes_W=mesh.nodes_W, node_kind=mesh.node_kind, node_s=mesh.node_s, fixed=mesh.fixed,
         lumped_mass=mesh.lumped_mass,
@@ -139,6 +132,9 @@ def _savez_mesh(fh, mesh: TrackMesh) -> None:
         rail_elem=mesh.rail_elem, rail_s_i=mesh.rail_s_i, rail_s_j=mesh.rail_s_j,
         sleeper_s=mesh.sleeper_s, D=np.array(mesh.D),
     )
+    with open_replacing(path, "wb") as fh:  # exactly this name (numpy appends .npz to a path without it)
+        np.savez_compressed(fh, **arrays)
+    return path
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:
