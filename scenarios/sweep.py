@@ -163,17 +163,24 @@ def assess_point(point_dir, analyses, settings: AssessmentSettings) -> dict[str,
 
 
 def _client(workers: int | None, scheduler: str | None):
+    """(client, cluster or None). The local cluster speaks TLS with a certificate made for this run
+    (``Security.temporary()``, held in memory only): Dask runs whatever pickled function a client submits, so a
+    plain TCP scheduler on loopback would run the code of any local process that connects; without the
+    certificate the TLS handshake fails. Scheduler and dashboard listen on loopback only."""
     import dask
     from dask.distributed import Client, LocalCluster
+    from distributed.security import Security
 
     if scheduler:
         return Client(scheduler), None
     # not daemonic: a coupled point starts the track process and the MCAP writer process (cosim.logproc)
     dask.config.set({"distributed.worker.daemon": False})
     n = workers or os.cpu_count() or 1
+    security = Security.temporary()
     # one single-threaded process per core: a point is one Python process (its coupled run adds the track's)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
-    return Client(cluster), cluster
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", protocol="tls://",
+                           security=security, dashboard_address="127.0.0.1:0")
+    return Client(cluster, security=security), cluster
 
 
 def _done(out: Path, p) -> dict | None:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -150,3 +152,59 @@ def test_a_point_alone_is_bitwise_and_a_failed_point_does_not_stop_the_others(sc
     assert "3 already done, 1 to run" in capsys.readouterr().out
     rows = pq.read_table(out / "results.parquet").to_pylist()
     assert [r["status"] for r in rows] == ["ok"] * 4
+
+
+def _pwn(marker: str) -> str:
+    Path(marker).write_text("code of another process ran")
+    return "ran"
+
+
+def test_local_cluster_runs_only_the_code_of_a_client_with_its_certificate(tmp_path):
+    """Dask runs whatever pickled function a client submits: the local cluster of ``railcosim sweep`` speaks TLS
+    with a certificate made for the run (loopback only), so another local process can neither connect over TCP
+    nor with a certificate of its own, and its function never runs; the sweep's own client works."""
+    from dask.distributed import Client
+    from distributed.security import Security
+
+    from scenarios.sweep import _client
+
+    marker = tmp_path / "marker"
+    client, cluster = _client(1, None)
+    try:
+        addr = cluster.scheduler_address
+        assert addr.startswith("tls://127.0.0.1:") and client.dashboard_link.startswith("http://127.0.0.1:")
+        assert client.submit(len, "abc").result(timeout=120) == 3  # the sweep's own client
+        for a, sec in ((addr.replace("tls://", "tcp://"), None), (addr, Security.temporary())):
+            try:
+                intruder = Client(a, security=sec, timeout=5)
+            except (OSError, TimeoutError):  # refused (plain TCP; TLS with another certificate)
+                pass
+            else:  # pragma: no cover - the failure this test exists for
+                result = intruder.submit(_pwn, str(marker)).result(timeout=30)
+                intruder.close()
+                pytest.fail(f"{a}: an intruder without the run's certificate connected and ran code ({result})")
+        # an intruder that does not check the scheduler's certificate and shows its own: the scheduler (mutual
+        # TLS) refuses it, it never gets a byte of the Dask protocol
+        host, port = addr[len("tls://"):].rsplit(":", 1)
+
+        def first_bytes(sec, name) -> bytes:
+            """What the scheduler sends (its handshake, at once) to a TLS peer showing ``sec``'s certificate."""
+            cert, key = tmp_path / f"{name}.crt", tmp_path / f"{name}.pem"
+            cert.write_text(sec.tls_client_cert)
+            key.write_text(sec.tls_client_key)
+            ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
+            ctx.check_hostname, ctx.verify_mode = False, ssl.CERT_NONE
+            ctx.load_cert_chain(cert, key)
+            with socket.create_connection((host, int(port)), timeout=10) as raw:
+                try:
+                    with ctx.wrap_socket(raw) as tls:
+                        return tls.recv(1024)
+                except (ssl.SSLError, ConnectionError):
+                    return b""
+
+        assert first_bytes(client.security, "own") != b""  # the control: the run's certificate is answered
+        assert first_bytes(Security.temporary(), "intruder") == b""
+        assert not marker.exists()
+    finally:
+        client.close()
+        cluster.close()
