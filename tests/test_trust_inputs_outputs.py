@@ -155,8 +155,8 @@ def _vehicle_file(tmp_path: Path, wheel_profile: Path) -> Path:
     return p
 
 
-@pytest.mark.parametrize("case", ["missing_rail", "missing_wheel", "noise_rail", "cut_rail", "wheel_cell",
-                                  "obs_off_mesh"])
+@pytest.mark.parametrize("case", ["missing_rail", "missing_wheel", "noise_rail", "cut_rail", "half_wheel",
+                                  "wheel_cell", "obs_off_mesh"])
 def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path, capsys):
     inputs = tmp_path / "inputs"
     inputs.mkdir()
@@ -174,6 +174,11 @@ def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path
     elif case == "cut_rail":
         _cut(DATA / "MBench_UIC60_v3.prr", rail, 300, "  +1.2")
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{rail}"\n', "rail.prr:301: a point line"
+    elif case == "half_wheel":  # a .prw cut at a line boundary: was half a profile, failing much later
+        wheel = _cut(DATA / "MBench_S1002_v3.prw", inputs / "half.prw", 240)
+        veh = _vehicle_file(inputs, wheel)
+        kw["replace"] = {'file = "manchester_passenger_iberian"': f'file = "{veh}"'}
+        expect = "half.prw:240: the file ends without 'point.end'"
     elif case == "wheel_cell":
         yz = _s1002_points()
         rows = [f"{float(a)!r},{float(b)!r}\n" for a, b in yz]
@@ -331,7 +336,26 @@ def _toy_log(path: Path, sha: str | None, *, fail: bool = False, t_end: float = 
     return path
 
 
-def test_report_takes_only_finished_logs_of_this_scenario(tmp_path, capsys):
+def test_a_failed_rerun_never_reports_the_previous_runs_log(tmp_path, capsys):
+    """The issue's case: after a failed coupled run the report was rebuilt from the previous run's cosim.mcap."""
+    from scenarios.config import load_scenario
+    from scenarios.report import collect_records
+    from scenarios.runner import prepare_output
+
+    scn = load_scenario(SHORT)
+    out = tmp_path / "out"
+    prepare_output(out, scn, ("coupled",))
+    _toy_log(out / "coupled" / "cosim.mcap", scn.sha256)  # the first run: finished, this scenario
+    prepare_output(out, scn, ("coupled",))  # the re-run starts: the old results go aside ...
+    assert (out / "coupled.previous" / "cosim.mcap").is_file() and not (out / "coupled").exists()
+    # ... and fails before its log exists (the track died during setup): the old log is not taken
+    assert collect_records(out, None, modes=("coupled",), scenario_sha256=scn.sha256) == ([], [])
+    _toy_log(out / "coupled" / "cosim.mcap", scn.sha256, fail=True)  # ... or fails half-way: left out, said so
+    capsys.readouterr()
+    assert collect_records(out, None, modes=("coupled",), scenario_sha256=scn.sha256) == ([], [])
+    err = capsys.readouterr().err
+    assert "report: coupled left out" in err and "aborted: RuntimeError: the FE solver blew up" in err, err
+
     from scenarios.report import check_log
 
     sha = "a" * 64
