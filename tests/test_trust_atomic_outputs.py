@@ -39,7 +39,7 @@ def _plant(final: Path, victim: Path) -> None:
 # ------------------------------------------------------------------------------------ one writer per library
 
 def _irregularities():
-    from track_fe.irregularities import Irregularities
+    from track_fe.geometry.irregularities import Irregularities
 
     s = np.linspace(0.0, 10.0, 11)
     return Irregularities.from_arrays(s, dh=1e-3 * np.sin(s), A_r=-2e-4 * s)
@@ -56,8 +56,8 @@ def _signals():
 def _mesh():
     from track_fe_testgeom import ArcGeometry
 
-    from track_fe.config import TrackStructure
-    from track_fe.mesh import build_mesh
+    from track_fe.mesh.structure import TrackStructure
+    from track_fe.mesh.track_mesh import build_mesh
 
     return build_mesh(TrackStructure(), ArcGeometry(length=2.4, kappa=-1 / 60, h=0.1))
 
@@ -83,7 +83,7 @@ def _case(name):
         irr = _irregularities()
 
         def check(p):
-            from track_fe.irregularities import Irregularities
+            from track_fe.geometry.irregularities import Irregularities
 
             back = Irregularities.from_csv(p)
             np.testing.assert_allclose(back.dh, irr.dh, rtol=1e-11)
@@ -100,7 +100,7 @@ def _case(name):
             np.testing.assert_array_equal(back.Q, sig.Q.astype(np.float32))
         return "wheel_signals.npz", lambda p: save_wheel_signals(p, sig), check, (np, "savez_compressed", 0)
     if name == "meshio-vtu":
-        from track_fe.export import write_mesh_vtu
+        from track_fe.io.export import write_mesh_vtu
 
         mesh = _mesh()
 
