@@ -304,7 +304,7 @@ SAFE_BINDERS = {"replacing", "open_replacing", "open_new", "GzipFile"}
 #: writes that need no protection, with the reason
 EXEMPT = {
     ("railcore/safe_files.py", "open"): "the private path inside replacing's 0700 folder",
-    ("scenarios/sweep_config.py", "write_text"): "a file in a TemporaryDirectory of its own (0700)",
+    ("scenarios/sweep_points.py", "write_text"): "a file in a TemporaryDirectory of its own (0700)",
 }
 
 
