@@ -155,7 +155,8 @@ def _vehicle_file(tmp_path: Path, wheel_profile: Path) -> Path:
     return p
 
 
-@pytest.mark.parametrize("case", ["missing_rail", "noise_rail", "cut_rail", "wheel_cell", "obs_off_mesh"])
+@pytest.mark.parametrize("case", ["missing_rail", "missing_wheel", "noise_rail", "cut_rail", "half_wheel",
+                                  "wheel_cell", "obs_off_mesh"])
 def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path, capsys):
     inputs = tmp_path / "inputs"
     inputs.mkdir()
@@ -163,12 +164,21 @@ def test_bad_input_files_exit_2_naming_the_file_and_write_nothing(case, tmp_path
     kw = {}
     if case == "missing_rail":
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{inputs / "missing.prr"}"\n', "missing.prr"
+    elif case == "missing_wheel":
+        veh = _vehicle_file(inputs, inputs / "missing.prw")
+        kw["replace"] = {'file = "manchester_passenger_iberian"': f'file = "{veh}"'}
+        expect = "missing.prw: profile file not found"
     elif case == "noise_rail":
         rail.write_bytes(os.urandom(3000))
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{rail}"\n', "rail.prr: not a text file"
     elif case == "cut_rail":
         _cut(DATA / "MBench_UIC60_v3.prr", rail, 300, "  +1.2")
         kw["append"], expect = f'\n[vehicle.contact]\nrail_profile = "{rail}"\n', "rail.prr:301: a point line"
+    elif case == "half_wheel":  # a .prw cut at a line boundary: was half a profile, failing much later
+        wheel = _cut(DATA / "MBench_S1002_v3.prw", inputs / "half.prw", 240)
+        veh = _vehicle_file(inputs, wheel)
+        kw["replace"] = {'file = "manchester_passenger_iberian"': f'file = "{veh}"'}
+        expect = "half.prw:240: the file ends without 'point.end'"
     elif case == "wheel_cell":
         yz = _s1002_points()
         rows = [f"{float(a)!r},{float(b)!r}\n" for a, b in yz]
@@ -197,6 +207,21 @@ def test_out_naming_a_regular_file_exits_2_and_leaves_it(tmp_path, capsys):
     code, err = run_cli(capsys, SHORT, "--out", f, "--only", "simplified")
     assert code == 2 and "exists and is not a folder" in err and f.read_text() == "precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.txt"]
+
+
+@pytest.mark.parametrize("argv", [("mesh", SHORT), ("geometry", SHORT), ("contact-table",), ("vehicle", SHORT),
+                                  ("simplified", SHORT), ("geometry", SHORT, "sub")])
+def test_every_command_refuses_an_out_naming_a_file_with_exit_2(argv, tmp_path, capsys):
+    f = tmp_path / "results.txt"
+    f.write_text("precious")
+    *argv, sub = argv if argv[-1] == "sub" else (*argv, None)
+    out = f / sub if sub else f  # the file itself, or a folder below it
+    code = main([*map(str, argv), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"{out}: exists and is not a folder" in err or f"{out}: a part of it is not a folder" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert f.read_text() == "precious" and sorted(os.listdir(tmp_path)) == ["results.txt"]
 
 
 # ------------------------------------------------------------------------------- output folder: links, stale runs
@@ -311,7 +336,26 @@ def _toy_log(path: Path, sha: str | None, *, fail: bool = False, t_end: float = 
     return path
 
 
-def test_report_takes_only_finished_logs_of_this_scenario(tmp_path, capsys):
+def test_a_failed_rerun_never_reports_the_previous_runs_log(tmp_path, capsys):
+    """The issue's case: after a failed coupled run the report was rebuilt from the previous run's cosim.mcap."""
+    from scenarios.config import load_scenario
+    from scenarios.report import collect_records
+    from scenarios.runner import prepare_output
+
+    scn = load_scenario(SHORT)
+    out = tmp_path / "out"
+    prepare_output(out, scn, ("coupled",))
+    _toy_log(out / "coupled" / "cosim.mcap", scn.sha256)  # the first run: finished, this scenario
+    prepare_output(out, scn, ("coupled",))  # the re-run starts: the old results go aside ...
+    assert (out / "coupled.previous" / "cosim.mcap").is_file() and not (out / "coupled").exists()
+    # ... and fails before its log exists (the track died during setup): the old log is not taken
+    assert collect_records(out, None, modes=("coupled",), scenario_sha256=scn.sha256) == ([], [])
+    _toy_log(out / "coupled" / "cosim.mcap", scn.sha256, fail=True)  # ... or fails half-way: left out, said so
+    capsys.readouterr()
+    assert collect_records(out, None, modes=("coupled",), scenario_sha256=scn.sha256) == ([], [])
+    err = capsys.readouterr().err
+    assert "report: coupled left out" in err and "aborted: RuntimeError: the FE solver blew up" in err, err
+
     from scenarios.report import check_log
 
     sha = "a" * 64
@@ -352,6 +396,11 @@ def test_every_log_says_how_it_ended_and_plot_warns_up_to_when(tmp_path, capsys)
     err = capsys.readouterr().err
     assert "failed.mcap is aborted (RuntimeError: the FE solver blew up); its data go up to t = 0.3 s" in err
     assert main(["inspect", str(cut)]) == 0
+    assert json.loads(capsys.readouterr().out)["end"]["status"] in ("truncated", "not closed")
+    assert main(["plot", str(cut), "--out", str(tmp_path / "plots_cut")]) == 0
+    err = capsys.readouterr().err
+    assert "cut.mcap is truncated" in err or "cut.mcap is not closed" in err, err
+    assert "its data go up to t = " in err
     assert main(["plot", str(tmp_path / "ok.mcap"), "--out", str(tmp_path / "plots2")]) == 0
     assert "warning" not in capsys.readouterr().err
 
@@ -366,6 +415,13 @@ def test_replay_of_an_aborted_log_warns(tmp_path, capsys):
     with pytest.raises(CosimTimeout, match="no subscriber"):  # nobody listens; the warning comes first
         replay(bad, rate=0, settings=ZenohSettings(port=free_port()), wait_subscriber=0.1)
     assert "its data go up to t = 0.2 s" in capsys.readouterr().err
+    raw = _toy_log(tmp_path / "ok.mcap", "d" * 64).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: len(raw) // 2])  # a log whose writer was killed
+    with pytest.raises(CosimTimeout, match="no subscriber"):
+        replay(cut, rate=0, settings=ZenohSettings(port=free_port()), wait_subscriber=0.1)
+    err = capsys.readouterr().err
+    assert ("cut.mcap is truncated" in err or "cut.mcap is not closed" in err) and "its data go up to t = " in err
 
 
 def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):
@@ -385,7 +441,16 @@ def test_ctrl_c_ends_a_run_with_one_line_exit_130_and_aborted_logs(tmp_path):
     t0 = time.monotonic()
     while not log.exists() and p.poll() is None and time.monotonic() - t0 < 300:
         time.sleep(0.1)
-    time.sleep(2.0)  # inside the vehicle's time stepping (exudyn and its Python callbacks)
+
+    def has_data() -> bool:  # the log (read as it grows) holds a message: the vehicle's time stepping runs
+        try:
+            return end_record(read_log(log))["t_last_s"] is not None
+        except Exception:  # not even its header yet
+            return False
+
+    # inside the vehicle's time stepping (exudyn and its Python callbacks), however slow the machine is
+    while p.poll() is None and not has_data() and time.monotonic() - t0 < 600:
+        time.sleep(0.25)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, err
