@@ -24,7 +24,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# the quick-start job end to end (slow-marked, ~11 min on 2 cores); .ci/run runs it after `make test`
+# the quick-start job end to end (slow-marked, ~25 min on 2 cores); .ci/run runs it after `make test`
 test-e2e: $(STAMP)
 	$(PY) -m pytest -q -m slow tests/test_scenarios_end_to_end.py
 
