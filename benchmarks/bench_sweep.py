@@ -10,13 +10,11 @@ Run: ``nice .venv/bin/python benchmarks/bench_sweep.py [SWEEP.toml] [--workers N
 (s) shortens every point's vehicle run (a reduced sweep for a busy machine; 0: the sweep as it is). Default: the
 shipped speed sweep ``scenarios/sweep-speed-curve.toml`` reduced to 0.3 s per point. Prints; asserts nothing.
 
-Measured 2026-12-21 15:48-16:04 UTC on the shared 2-core machine, load average 9-18 from other sessions (not
-idle), by hand with this procedure at eb3f0f8: the speed sweep reduced to 4 speeds (40, 60, 80, 100 km/h) of 0.3 s
-each (car from 185 m, realistic loading):
-``--workers 1`` 450 s wall (points 69-169 s, sum 432 s); ``--workers 2`` 512 s wall (points 233-243 s each, sum
-957 s): ratio 1.18, no speed-up, because the machine was oversubscribed (load average 9-18 on 2 cores) and two
-workers got no more CPU together than one alone; the per-point results were bit for bit the same in both runs.
-The goal (<= 0.6) can only be checked on an otherwise idle machine.
+Measured 2026-12-21 23:39-23:56 UTC at 596ac62 on the otherwise idle 2-core machine (load average 1.0-2.3),
+the shipped speed sweep in full (``--t-end 0``): ``--workers 1`` 646.4 s wall (points 634.1 s), ``--workers 2``
+371.7 s: ratio 0.59 (goal <= 0.6), per-point results bit for bit the same. The default reduced sweep (0.3 s per
+point) gives 0.91 on the idle machine (its fixed costs per point dominate); on a loaded machine (load average
+9-18, earlier) two workers got no more CPU than one (ratio 1.18), so measure on an idle one.
 """
 
 from __future__ import annotations
