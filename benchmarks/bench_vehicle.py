@@ -320,23 +320,29 @@ def print_extraction(r: dict, full_time: float, extrapolated: bool) -> None:
           f"against the run's {r['prestep'] / max(r['sim_time'], 1e-9):.2f}")
 
 
-def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: float = 190.0,
-             label: str = "first transition", sampling: str = "midpoint") -> None:
+def _settled_run(s_start: float, dt: float, t_end: float, sampling: str):
+    """The car settled at s_start (m), then run with step dt (s) to t_end (s): (sim, geometry, sim.results(),
+    wall time of the run after settling (s), status "ok" or where it derailed)."""
     from vehicle_mbs.simulation import Derailment, VehicleSimulation
 
+    cfg, geo = _setup(s_start, dt, sampling=sampling)
+    sim = VehicleSimulation(cfg, geo)
+    sim.settle()
+    t0 = time.perf_counter()
+    status = "ok"
+    try:
+        sim.advance(t_end)
+    except Derailment as exc:
+        status = f"derailed at t = {exc.info['t']:.2f} s"
+    return sim, geo, sim.results(), time.perf_counter() - t0, status
+
+
+def accuracy(dts=(1.25e-4, 2.5e-4, 5e-4, 1e-3), t_end: float = 2.0, s_start: float = 190.0,
+             label: str = "first transition", sampling: str = "midpoint") -> None:
     hist = {}
     for dt in dts:
-        cfg, geo = _setup(s_start, dt, sampling=sampling)
-        sim = VehicleSimulation(cfg, geo)
-        sim.settle()
-        t0 = time.perf_counter()
-        status = "ok"
-        try:
-            sim.advance(t_end)
-        except Derailment as exc:
-            status = f"derailed at t = {exc.info['t']:.2f} s"
-        r = sim.results()
-        hist[dt] = (r["t"], r["wheels"]["Q"][:, :2], r["wheels"]["Y"][:, :2], time.perf_counter() - t0, status)
+        _, _, r, wall, status = _settled_run(s_start, dt, t_end, sampling)
+        hist[dt] = (r["t"], r["wheels"]["Q"][:, :2], r["wheels"]["Y"][:, :2], wall, status)
     ref_dt = dts[0]
     tr, Qr, Yr, _, _ = hist[ref_dt]
     Q0 = float(np.mean(Qr[: max(1, len(tr) // 20)]))
@@ -369,21 +375,10 @@ def curve_run(dt: float, t_end: float, s_start: float = 300.0, sampling: str = "
     means) to t_end (s): t (n,) s, the leading outer (left) wheel's Q, Y (n,) N, the sum of the lateral wheel
     forces Y_eta (n,) N, speed (n,) m/s, the closed-form unbalanced centrifugal force's factor M (kg) and the
     rail distance e = geometry.D (m), wall time (s), status."""
-    from vehicle_mbs.simulation import Derailment, VehicleSimulation
-
-    cfg, geo = _setup(s_start, dt, sampling=sampling)
-    sim = VehicleSimulation(cfg, geo)
-    sim.settle()
-    t0 = time.perf_counter()
-    status = "ok"
-    try:
-        sim.advance(t_end)
-    except Derailment as exc:
-        status = f"derailed at t = {exc.info['t']:.2f} s"
-    r = sim.results()
+    sim, geo, r, wall, status = _settled_run(s_start, dt, t_end, sampling)
     return {"t": r["t"], "Q": r["wheels"]["Q"][:, 0], "Y": r["wheels"]["Y"][:, 0],
             "Y_eta": r["wheels"]["Y_eta"].sum(axis=1), "speed": r["speed"], "M": sim.vehicle.total_mass,
-            "e": geo.D, "wall": time.perf_counter() - t0, "status": status}
+            "e": geo.D, "wall": wall, "status": status}
 
 
 def curve_statistics(run: dict, t0: float = CURVE_WINDOW_START, R: float = 300.0, cant: float = 0.100) -> dict:
